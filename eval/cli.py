@@ -1,0 +1,160 @@
+"""The ``roomenv`` command line.
+
+    roomenv houses generate --seed S --count N --out DIR
+    roomenv houses preview SCENE --out FILE.png
+    roomenv houses builtin [--split all]
+    roomenv scene info PATH [--json]
+    roomenv render SCENE --room ID --views N --out DIR
+    roomenv bench ...
+
+Exit codes: 0 success, 1 bad input or failure (message on stderr), 2 usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+
+def _scene_info(scene) -> dict:
+    rooms = []
+    for room in scene.rooms:
+        objects = scene.objects_in(room.id)
+        rooms.append({
+            "id": room.id, "level": room.level_id, "region_code": room.region_code,
+            "label": room.label,
+            "bbox": {"lo": [round(v, 4) for v in room.box.lo.tolist()],
+                     "hi": [round(v, 4) for v in room.box.hi.tolist()]},
+            "n_objects": len(objects),
+            "object_counts": {
+                space: dict(sorted(collections.Counter(
+                    o.label(space) for o in objects if o.label(space) is not None).items()))
+                for space in ("nyuClass", "mpcat40")},
+        })
+    return {
+        "scene": scene.id, "source": scene.metadata.get("source"), "n_levels": len(scene.levels),
+        "n_regions": len(scene.rooms), "n_objects": len(scene.objects),
+        "n_reassigned_objects": scene.metadata.get("reassigned_objects", 0),
+        "mesh": str(scene.mesh_path) if scene.mesh_path else None,
+        "rooms": rooms,
+        "objects": [{"id": o.id, "room": o.room_id, "raw_category": o.raw_category,
+                     "nyuClass": o.nyu_class, "mpcat40": o.mpcat40,
+                     "position": [round(v, 4) for v in o.position.tolist()]} for o in scene.objects],
+    }
+
+
+def cmd_scene_info(args):
+    from roomenv.scene.mp3d import load_scene
+
+    info = _scene_info(load_scene(args.path))
+    if args.json:
+        print(json.dumps(info, indent=1))
+        return
+    print(f"scene {info['scene']}: {info['n_levels']} level(s), {info['n_regions']} regions, "
+          f"{info['n_objects']} objects")
+    for room in info["rooms"]:
+        lo, hi = room["bbox"]["lo"], room["bbox"]["hi"]
+        size = " x ".join(f"{h - l:.2f}" for l, h in zip(lo, hi))
+        print(f"  region {room['id']:>3} [{room['region_code']}] {str(room['label']):<16} "
+              f"{size} m, {room['n_objects']} objects")
+        for space in ("nyuClass", "mpcat40"):
+            counts = ", ".join(f"{k} x{v}" if v > 1 else k for k, v in room["object_counts"][space].items())
+            print(f"      {space:<8} {counts}")
+
+
+def cmd_houses_generate(args):
+    from tqdm.auto import tqdm
+
+    from roomenv.scene.mp3d import write_generated
+    from roomenv.scene.procedural import generate_house
+
+    out = Path(args.out)
+    start = time.perf_counter()
+    rows = []
+    for i in tqdm(range(args.count), desc="generating houses", disable=args.quiet):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            house = generate_house(args.seed + i)
+        for warning in caught:
+            print(f"warning: {warning.message}", file=sys.stderr)
+        directory = write_generated(house, out)
+        scene = house.scene
+        rows.append((scene.id, len(scene.levels), len(scene.rooms), len(scene.objects),
+                     ", ".join(r.label for r in scene.rooms), directory))
+    elapsed = time.perf_counter() - start
+    for scene_id, levels, rooms, objects, room_labels, directory in rows:
+        print(f"{scene_id}: {levels} level(s), {rooms} rooms, {objects} objects -> {directory}")
+        print(f"    {room_labels}")
+    print(f"{len(rows)} house(s) in {elapsed:.1f} s")
+
+
+def cmd_houses_preview(args):
+    from roomenv.scene.mp3d import load_scene
+    from roomenv.scene.preview import save_preview
+
+    path = save_preview(load_scene(args.scene), args.out)
+    print(f"wrote {path}")
+
+
+def cmd_houses_builtin(args):
+    from roomenv.scene import builtin
+
+    start = time.perf_counter()
+    dirs = builtin.ensure_split(args.split)
+    print(f"built-in house set {builtin.VERSION} ({args.split}): {len(dirs)} houses in "
+          f"{builtin.builtin_dir()} ({time.perf_counter() - start:.1f} s)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="roomenv", description="Room classification benchmark for 3D houses.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    houses = sub.add_parser("houses", help="procedural houses").add_subparsers(dest="action", required=True)
+    gen = houses.add_parser("generate", help="generate houses in the Matterport3D habitat layout")
+    gen.add_argument("--seed", type=int, default=0, help="seed of the first house (house i uses seed+i)")
+    gen.add_argument("--count", type=int, default=1)
+    gen.add_argument("--out", required=True, help="output directory (one sub-directory per house)")
+    gen.add_argument("--quiet", action="store_true", help="no progress bar")
+    gen.set_defaults(func=cmd_houses_generate)
+    prev = houses.add_parser("preview", help="top-down plan of a scene as PNG")
+    prev.add_argument("scene", help="scene directory or .house file")
+    prev.add_argument("--out", required=True)
+    prev.set_defaults(func=cmd_houses_preview)
+    bi = houses.add_parser("builtin", help="generate (or check) the built-in house set")
+    bi.add_argument("--split", default="all", choices=["train", "val", "test", "all"])
+    bi.set_defaults(func=cmd_houses_builtin)
+
+    scene = sub.add_parser("scene", help="inspect scenes").add_subparsers(dest="action", required=True)
+    info = scene.add_parser("info", help="rooms, labels, boxes and object counts of a scene")
+    info.add_argument("path", help="scene directory or .house file")
+    info.add_argument("--json", action="store_true", help="machine-readable output")
+    info.set_defaults(func=cmd_scene_info)
+
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stdout = open(os.devnull, "w")
+        return 0
+    except (ValueError, FileNotFoundError, KeyError, RuntimeError) as error:
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        print(f"roomenv: error: {message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""The built-in house set: a fixed, versioned set of procedural houses, split by house.
+
+``builtin-v1`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
+Houses are generated on first use into the cache (``$ROOMENV_CACHE/builtin-v1``), not shipped.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+from tqdm.auto import tqdm
+
+from roomenv.cache import cache_dir
+from roomenv.scene.procedural import GENERATOR_VERSION
+
+VERSION = "v1"
+N_HOUSES = 40
+SPLITS = {"train": range(0, 24), "val": range(24, 32), "test": range(32, 40)}
+SPLIT_NAMES = (*SPLITS, "all")
+
+
+class UnknownSplitError(ValueError):
+    pass
+
+
+def split_seeds(split: str) -> list[int]:
+    if split == "all":
+        return list(range(N_HOUSES))
+    if split not in SPLITS:
+        raise UnknownSplitError(f"unknown split {split!r}; expected one of {list(SPLIT_NAMES)}")
+    return list(SPLITS[split])
+
+
+def builtin_dir() -> Path:
+    return cache_dir(f"builtin-{VERSION}")
+
+
+def house_dir(seed: int, root: Path | None = None) -> Path:
+    return (root or builtin_dir()) / f"procedural_{seed:06d}"
+
+
+def _complete(directory: Path) -> bool:
+    marker = directory / "COMPLETE"
+    return marker.is_file() and marker.read_text().strip() == GENERATOR_VERSION
+
+
+def ensure_house(seed: int, root: Path | None = None) -> Path:
+    """The directory of a generated house, generating it first when the cache lacks it."""
+    from roomenv.scene.mp3d import write_generated
+    from roomenv.scene.procedural import generate_house
+
+    directory = house_dir(seed, root)
+    if not _complete(directory):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            house = generate_house(seed)
+        write_generated(house, directory.parent)
+        (directory / "COMPLETE").write_text(GENERATOR_VERSION + "\n")
+    return directory
+
+
+def ensure_split(split: str = "all", progress: bool = True) -> list[Path]:
+    """Directories of every house in a split, generating missing ones with a progress bar."""
+    seeds = split_seeds(split)
+    missing = [s for s in seeds if not _complete(house_dir(s))]
+    if missing:
+        for seed in tqdm(missing, desc=f"generating built-in houses ({split})", disable=not progress):
+            ensure_house(seed)
+        manifest = {"version": VERSION, "generator": GENERATOR_VERSION,
+                    "splits": {k: list(v) for k, v in SPLITS.items()}}
+        (builtin_dir() / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    return [house_dir(s) for s in seeds]

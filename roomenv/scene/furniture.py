@@ -1,0 +1,329 @@
+"""Furniture models: Debian's ``sweethome3d-furniture`` catalogues (CC0 and CC-BY collections only)
+mapped to nyuClass labels, with simple primitive shapes for labels that have no model.
+
+Every model is converted to metres, z up, its footprint centred on the origin, its base at z = 0 and
+its front facing -y; it is decimated to a small triangle budget with one colour per part.
+"""
+
+from __future__ import annotations
+
+import functools
+import io
+import re
+import warnings
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from roomenv.cache import cache_dir
+
+FURNITURE_DIR = Path("/usr/share/sweethome3d/furniture")
+#: The only collections used (never the GPL default catalogue, never Reallusion's terms).
+COLLECTIONS = {
+    "BlendSwap-CC-0": "CC0-1.0",
+    "BlendSwap-CC-BY": "CC-BY-3.0",
+    "KatorLegaz": "CC-BY-3.0-US",
+    "Scopia": "CC-BY-3.0",
+}
+MAX_FACES = 2500  # triangle budget of one decimated model
+
+#: nyuClass label -> catalogue model names (lower case) that depict it.
+MODEL_NAMES: dict[str, tuple[str, ...]] = {
+    "bed": ("bed", "double bed", "iron bed", "captain's bed", "day bed", "child bed"),
+    "chair": ("chair", "oak chair", "osaka chair", "cafe chair", "chair with cushion", "teck chair",
+              "plastic chair", "folding chair", "armchair", "modern armchair", "winchester armchair"),
+    "stool": ("stool", "bar stool", "bar chair"),
+    "sofa": ("sofa", "couch", "corner sofa", "winchester sofa", "burlap sofa", "sofa 2 seats",
+             "sofa 3 seats", "futon couch", "rattan sofa"),
+    "table": ("table", "oak table", "round table", "glass table", "cafe table", "wooden table",
+              "black table", "wooden alder table", "wooden teak table", "table with tablecloth"),
+    "coffee table": ("coffee table",),
+    "desk": ("desk", "wooden desk", "desk table"),
+    "night stand": ("bedside table",),
+    "dresser": ("dresser with drawers", "drawers cabinet", "dressing table"),
+    "wardrobe": ("wardrobe",),
+    "cabinet": ("cupboard", "high cabinet", "lower cabinet", "small lower cabinet",
+                "glass door cabinet", "filing cabinet"),
+    "bookshelf": ("bookcase", "full bookcase"),
+    "shelves": ("shelves", "vertical shelves"),
+    "toilet": ("toilets unit",),
+    "sink": ("washbasin", "sink", "basin", "small lavatory"),
+    "bathtub": ("bath", "corner bathtub", "island bath"),
+    "shower head": ("shower head and faucet",),
+    "refrigerator": ("refrigerator", "large fridge", "fridge"),
+    "stove": ("stove", "cooktop", "large stove", "cooker"),
+    "oven": ("oven", "double oven", "small oven"),
+    "microwave": ("microwave",),
+    "range hood": ("range hood", "hood"),
+    "washing machine": ("washing machine", "clothes washing machine", "dryer machine"),
+    "television": ("tv", "tv 16:9", "wall flat tv"),
+    "tv stand": ("tv stand", "television cabinet"),
+    "lamp": ("lamp", "desk lamp", "little lamp", "pedestal vase lamp"),
+    "chandelier": ("chandelier lamp",),
+    "plant": ("plant", "decorative plant", "indoor plant", "little plant", "spathiphyllum",
+              "spider plant", "yucca", "ficus", "orchids", "succulent plant", "bonsai tree"),
+    "piano": ("grand piano", "upright piano"),
+    "pool table": ("pool table",),
+    "ping pong table": ("table tennis",),
+    "foosball table": ("football table",),
+    "treadmill": ("treadmill",),
+    "exercise equipment": ("abdominal bench", "fitness tower", "indoor bike", "punching ball"),
+    "bicycle": ("bike", "bicycle"),
+    "car": ("ford focus", "vw new beetle", "smart car", "renault scenic", "seat leon"),
+    "garbage bin": ("dustbin", "residential trashcan", "recycling bin", "bullet trash can"),
+    "towel": ("towel",),
+    "clothes": ("hanging clothes", "folded clothes", "suit", "dress", "jacket"),
+    "fireplace": ("fireplace",),
+    "radiator": ("radiator",),
+    "laptop": ("laptop", "apple ibook"),
+    "computer": ("apple imac 1998", "apple imac 2004"),
+    "bench": ("bench", "piano bench"),
+    "box": ("box", "cardboard box", "crate"),
+    "vase": ("vase",),
+    "clock": ("clock", "cuckoo clock"),
+    "curtain": ("curtain",),
+    "ladder": ("step ladder", "small step ladder"),
+    "speaker": ("speaker",),
+    "fan": ("ceiling fan", "table fan"),
+    "water heater": ("electric water heater", "boiler", "gaz water heater"),
+    "furnace": ("furnace",),
+    "whiteboard": ("white board",),
+    "printer": ("inkjet printer and scanner",),
+    "telephone": ("phone", "wireless phone"),
+    "crib": ("crib",),
+    "ottoman": ("armchair ottoman", "puff"),
+    "laundry basket": ("clothes basket",),
+    "stuffed animal": ("teddy bear",),
+    "bowl": ("bowl",),
+    "bottle": ("bottle",),
+    "wine bottle": ("wine bottle",),
+    "guitar": ("electric guitar",),
+    "projector": ("video projector",),
+    "toaster": ("toaster",),
+    "coffee machine": ("coffee machine", "coffee maker", "coffee brewer"),
+    "fire extinguisher": ("extinguisher",),
+    "kitchen island": ("island",),
+    "cup": ("cup", "coffee cup", "coffee mug"),
+    "plate": ("plate", "oval plate"),
+    "backpack": ("backpack",),
+    "luggage": ("suitcase",),
+    "candle": ("candle",),
+    "book": ("book",),
+    "scale": ("electronic scale",),
+    "water cooler": ("water cooler",),
+}
+
+
+@dataclass(frozen=True)
+class CatalogueEntry:
+    collection: str
+    index: int
+    name: str
+    model: str            # path of the OBJ inside the .sh3f zip
+    size: tuple[float, float, float]  # width, depth, height in metres
+    creator: str
+    license: str
+    rotation: tuple[float, ...] | None
+    door_or_window: bool
+
+    @property
+    def key(self) -> str:
+        return f"{self.collection}#{self.index}"
+
+    def attribution(self) -> str:
+        return f"'{self.name}' by {self.creator} ({self.collection}, {self.license})"
+
+
+def _unescape(value: str) -> str:
+    value = re.sub(r"\\u([0-9a-fA-F]{4})", lambda m: chr(int(m.group(1), 16)), value)
+    return value.replace("\\:", ":").replace("\\=", "=").replace("\\ ", " ").strip()
+
+
+def parse_catalogue(path: Path) -> list[CatalogueEntry]:
+    """Entries of one ``.sh3f`` archive (its ``PluginFurnitureCatalog.properties``)."""
+    collection = path.stem
+    with zipfile.ZipFile(path) as archive:
+        text = archive.read("PluginFurnitureCatalog.properties").decode("latin-1")
+    props: dict[int, dict[str, str]] = {}
+    for line in text.splitlines():
+        match = re.match(r"^(\w+)#(\d+)=(.*)$", line)
+        if match:
+            props.setdefault(int(match.group(2)), {})[match.group(1)] = _unescape(match.group(3))
+    entries = []
+    for index, p in sorted(props.items()):
+        try:
+            size = tuple(float(p[k]) / 100.0 for k in ("width", "depth", "height"))
+            model = p["model"].lstrip("/")
+        except (KeyError, ValueError):
+            continue
+        rotation = tuple(float(x) for x in p["modelRotation"].split()) if "modelRotation" in p else None
+        entries.append(CatalogueEntry(
+            collection, index, p.get("name", "?"), model, size, p.get("creator", "unknown"),
+            COLLECTIONS[collection], rotation, p.get("doorOrWindow", "false") == "true"))
+    return entries
+
+
+class FurnitureLibrary:
+    """Models by nyuClass label, loaded lazily from the catalogues and cached once decimated."""
+
+    def __init__(self, furniture_dir: Path | None = FURNITURE_DIR):
+        self.entries: dict[str, list[CatalogueEntry]] = {}
+        self.directory = Path(furniture_dir) if furniture_dir else None
+        self._archives: dict[str, zipfile.ZipFile] = {}
+        found = self.directory is not None and all(
+            (self.directory / f"{c}.sh3f").is_file() for c in COLLECTIONS)
+        if not found:
+            warnings.warn(
+                f"sweethome3d-furniture not found in {self.directory}; houses use primitive shapes "
+                "(install it with: apt-get install sweethome3d-furniture)", stacklevel=2)
+            return
+        by_name: dict[str, list[CatalogueEntry]] = {}
+        for collection in COLLECTIONS:
+            for entry in parse_catalogue(self.directory / f"{collection}.sh3f"):
+                if not entry.door_or_window:
+                    by_name.setdefault(entry.name.lower(), []).append(entry)
+        for label, names in MODEL_NAMES.items():
+            candidates = [e for n in names for e in by_name.get(n, [])]
+            if candidates:
+                self.entries[label] = candidates
+
+    @property
+    def available(self) -> bool:
+        return bool(self.entries)
+
+    def candidates(self, label: str) -> list[CatalogueEntry]:
+        return self.entries.get(label, [])
+
+    def mesh(self, entry: CatalogueEntry) -> trimesh.Trimesh:
+        """The decimated model in its local frame, with per-face colours."""
+        return _load_model(self, entry).copy()
+
+    def _archive(self, collection: str) -> zipfile.ZipFile:
+        if collection not in self._archives:
+            self._archives[collection] = zipfile.ZipFile(self.directory / f"{collection}.sh3f")
+        return self._archives[collection]
+
+    def close(self):
+        for archive in self._archives.values():
+            archive.close()
+        self._archives.clear()
+
+
+@functools.lru_cache(maxsize=512)
+def _load_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.Trimesh:
+    """Decimated model, from the on-disk model cache when it was converted before."""
+    path = cache_dir("models") / f"{entry.collection}_{entry.index}_{MAX_FACES}.npz"
+    if path.is_file():
+        data = np.load(path)
+        mesh = trimesh.Trimesh(data["vertices"], data["faces"], process=False)
+        mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=data["colors"])
+        return mesh
+    mesh = _convert_model(library, entry)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, vertices=mesh.vertices, faces=mesh.faces,
+                        colors=np.asarray(mesh.visual.face_colors, dtype=np.uint8))
+    tmp.replace(path)
+    return mesh
+
+
+def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.Trimesh:
+    archive = library._archive(entry.collection)
+    folder = entry.model.rsplit("/", 1)[0]
+    resources = {n: io.BytesIO(archive.read(n)) for n in archive.namelist()
+                 if n.startswith(folder + "/") and not n.endswith("/")}
+    loaded = trimesh.load(io.BytesIO(archive.read(entry.model)), file_type="obj", force="scene",
+                          resolver=trimesh.resolvers.ZipResolver(resources, folder),
+                          process=False, skip_materials=False)
+    parts = [g for _, g in sorted(loaded.geometry.items()) if len(g.faces)]
+    total = sum(len(g.faces) for g in parts)
+    meshes = []
+    for part in parts:
+        colour = _part_colour(part)
+        budget = max(12, int(MAX_FACES * len(part.faces) / total))
+        vertices, faces = np.asarray(part.vertices, dtype=np.float64), np.asarray(part.faces)
+        if len(faces) > budget:
+            import fast_simplification
+
+            vertices, faces = fast_simplification.simplify(
+                vertices.astype(np.float32), faces.astype(np.int32),
+                target_reduction=1.0 - budget / len(faces))
+        mesh = trimesh.Trimesh(vertices, faces, process=False)
+        mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=np.tile(colour, (len(faces), 1)))
+        meshes.append(mesh)
+    mesh = trimesh.util.concatenate(meshes)
+    if entry.rotation:
+        rot = np.array(entry.rotation).reshape(3, 3)
+        mesh.vertices = mesh.vertices @ rot.T
+    # OBJ is y up with the front towards +z: local frame is x right, -y front, z up.
+    v = np.asarray(mesh.vertices)
+    mesh.vertices = np.column_stack([v[:, 0], -v[:, 2], v[:, 1]])
+    lo, hi = mesh.bounds
+    extent = np.maximum(hi - lo, 1e-6)
+    scale = np.array(entry.size) / extent
+    mesh.vertices = (mesh.vertices - [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]) * scale
+    return mesh
+
+
+def _part_colour(part: trimesh.Trimesh) -> np.ndarray:
+    """One RGBA colour for a model part: its texture's mean colour or its material colour."""
+    visual = part.visual
+    material = getattr(visual, "material", None)
+    image = getattr(material, "image", None)
+    if image is not None:
+        pixels = np.asarray(image.convert("RGB").resize((16, 16))).reshape(-1, 3)
+        return np.append(pixels.mean(axis=0), 255).astype(np.uint8)
+    for attr in ("main_color", "diffuse"):
+        colour = getattr(material, attr, None)
+        if colour is not None:
+            colour = np.asarray(colour, dtype=np.float64).ravel()
+            if colour.max() <= 1.0:
+                colour = colour * 255
+            return np.append(colour[:3], 255).astype(np.uint8)
+    return np.array([180, 180, 180, 255], dtype=np.uint8)
+
+
+#: Primitive sizes (width, depth, height in metres) and colours for labels without a model.
+PRIMITIVES: dict[str, tuple[tuple[float, float, float], tuple[int, int, int]]] = {
+    "picture": ((0.7, 0.03, 0.5), (150, 90, 60)),
+    "mirror": ((0.6, 0.02, 0.9), (200, 220, 230)),
+    "pillow": ((0.5, 0.35, 0.15), (230, 220, 200)),
+    "counter": ((1.8, 0.6, 0.9), (200, 195, 185)),
+    "kitchen counter": ((2.2, 0.6, 0.9), (190, 180, 170)),
+    "stairs": ((1.0, 2.6, 1.5), (150, 110, 80)),
+    "banister": ((0.06, 2.6, 0.9), (90, 60, 40)),
+    "railing": ((0.06, 1.5, 0.9), (90, 90, 90)),
+    "column": ((0.3, 0.3, 2.4), (230, 230, 225)),
+    "blinds": ((1.0, 0.04, 1.0), (235, 235, 225)),
+    "shower curtain": ((0.05, 1.2, 1.8), (220, 230, 240)),
+    "floor mat": ((0.8, 0.5, 0.01), (120, 90, 80)),
+    "door": ((0.9, 0.12, 2.1), (120, 80, 50)),
+    "window": ((1.2, 0.05, 1.2), (170, 200, 230)),
+    "board": ((1.2, 0.03, 0.9), (240, 240, 240)),
+    "blackboard": ((1.8, 0.03, 1.0), (40, 60, 50)),
+    "light switch": ((0.08, 0.02, 0.12), (245, 245, 245)),
+    "thermostat": ((0.1, 0.03, 0.1), (230, 230, 230)),
+}
+DEFAULT_PRIMITIVE = ((0.35, 0.35, 0.35), (160, 150, 140))
+
+
+def primitive_mesh(label: str, size: tuple[float, float, float] | None = None) -> trimesh.Trimesh:
+    """A box (tables get legs, stairs get steps) in the local frame, coloured per label."""
+    (default_size, colour) = PRIMITIVES.get(label, DEFAULT_PRIMITIVE)
+    w, d, h = size or default_size
+    if label == "stairs":
+        steps = max(3, int(round(h / 0.18)))
+        parts = [trimesh.creation.box((w, d * (steps - i) / steps, h / steps)).apply_translation(
+            (0, d / 2 - d * (steps - i) / steps / 2, h / steps * (i + 0.5))) for i in range(steps)]
+        mesh = trimesh.util.concatenate(parts)
+    else:
+        mesh = trimesh.creation.box((w, d, h)).apply_translation((0, 0, h / 2))
+    rgba = np.array([*colour, 255], dtype=np.uint8)
+    mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=np.tile(rgba, (len(mesh.faces), 1)))
+    return mesh
+
+
+def primitive_size(label: str) -> tuple[float, float, float]:
+    return PRIMITIVES.get(label, DEFAULT_PRIMITIVE)[0]

@@ -1,0 +1,153 @@
+"""Scene meshes: the textured ``{scene}.glb`` and the ``{scene}_semantic.ply`` (object id per face).
+
+For generated houses both files hold the same triangles in the same order, so one geometry carries
+colour, texture and object ids. For Matterport3D scenes, whose two meshes differ, the semantic mesh
+(vertex colours + object ids) is used for everything.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from PIL import Image
+
+
+@dataclass
+class MeshPart:
+    vertices: np.ndarray          # (N, 3) float32, world frame, z up
+    faces: np.ndarray             # (M, 3) int32
+    face_ids: np.ndarray          # (M,) int32 object id per face (-1: none)
+    colors: np.ndarray | None = None   # (N, 4) uint8 vertex colours
+    uv: np.ndarray | None = None       # (N, 2) float32 texture coordinates
+    texture: Image.Image | None = None
+    name: str = ""
+
+
+@dataclass
+class SceneMesh:
+    parts: list[MeshPart]
+
+    @property
+    def n_faces(self) -> int:
+        return sum(len(p.faces) for p in self.parts)
+
+    def merged(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All parts as one (vertices, faces, face_ids) triple."""
+        vertices, faces, ids, offset = [], [], [], 0
+        for part in self.parts:
+            vertices.append(part.vertices)
+            faces.append(part.faces + offset)
+            ids.append(part.face_ids)
+            offset += len(part.vertices)
+        return np.concatenate(vertices), np.concatenate(faces), np.concatenate(ids)
+
+
+class MeshFormatError(ValueError):
+    pass
+
+
+# ------------------------------------------------------------------ semantic PLY
+def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray, face_ids: np.ndarray,
+                       colors: np.ndarray):
+    """Binary PLY in habitat's MP3D semantic layout: vertex xyz + rgb, face indices + object_id."""
+    n_v, n_f = len(vertices), len(faces)
+    header = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"element vertex {n_v}\nproperty float x\nproperty float y\nproperty float z\n"
+        "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+        f"element face {n_f}\nproperty list uchar int vertex_indices\nproperty int object_id\n"
+        "end_header\n")
+    vertex = np.zeros(n_v, dtype=[("p", "<f4", 3), ("c", "u1", 3)])
+    vertex["p"], vertex["c"] = vertices, colors[:, :3]
+    face = np.zeros(n_f, dtype=[("n", "u1"), ("i", "<i4", 3), ("id", "<i4")])
+    face["n"], face["i"], face["id"] = 3, faces, face_ids
+    with open(path, "wb") as handle:
+        handle.write(header.encode("ascii"))
+        handle.write(vertex.tobytes())
+        handle.write(face.tobytes())
+
+
+def read_semantic_ply(path: Path) -> MeshPart:
+    """Read a semantic PLY (vertex colours, per-face ``object_id``) with trimesh."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"semantic mesh not found: {path}")
+    try:
+        mesh = trimesh.load(path, file_type="ply", process=False, force="mesh")
+        raw = mesh.metadata.get("_ply_raw", {}).get("face", {}).get("data")
+    except Exception as error:  # trimesh raises many types on broken files
+        raise MeshFormatError(f"{path}: cannot read PLY mesh: {error}") from error
+    if raw is None or "object_id" not in raw.dtype.names:
+        raise MeshFormatError(f"{path}: PLY faces have no 'object_id' property")
+    ids = np.asarray(raw["object_id"]).astype(np.int32).ravel()
+    colors = getattr(mesh.visual, "vertex_colors", None)
+    return MeshPart(np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.int32),
+                    ids, None if colors is None else np.asarray(colors, dtype=np.uint8), name="semantic")
+
+
+# ------------------------------------------------------------------ GLB
+def write_glb(path: Path, parts: list[MeshPart]):
+    scene = trimesh.Scene()
+    for i, part in enumerate(parts):
+        mesh = trimesh.Trimesh(part.vertices, part.faces, process=False)
+        if part.texture is not None:
+            material = trimesh.visual.material.SimpleMaterial(image=part.texture)
+            mesh.visual = trimesh.visual.TextureVisuals(uv=part.uv, material=material)
+        else:
+            mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=part.colors)
+        name = f"{i:03d}_{part.name}"
+        scene.add_geometry(mesh, geom_name=name, node_name=name)
+    scene.export(path)
+
+
+def read_glb(path: Path) -> list[MeshPart]:
+    """Geometry of a GLB in node-name order, world transforms applied, with textures/colours."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"mesh not found: {path}")
+    try:
+        scene = trimesh.load(path, force="scene", process=False)
+    except Exception as error:
+        raise MeshFormatError(f"{path}: cannot read GLB mesh: {error}") from error
+    parts = []
+    for node in sorted(scene.graph.nodes_geometry):
+        transform, geom_name = scene.graph[node]
+        mesh = scene.geometry[geom_name]
+        vertices = trimesh.transform_points(np.asarray(mesh.vertices), transform).astype(np.float32)
+        part = MeshPart(vertices, np.asarray(mesh.faces, dtype=np.int32),
+                        np.full(len(mesh.faces), -1, dtype=np.int32), name=geom_name)
+        visual = mesh.visual
+        if visual.kind == "texture" and getattr(visual, "uv", None) is not None:
+            image = getattr(visual.material, "image", None) or getattr(visual.material, "baseColorTexture", None)
+            if image is not None:
+                part.uv = np.asarray(visual.uv, dtype=np.float32)
+                part.texture = image.convert("RGB")
+        if part.texture is None:
+            colour_visual = visual if isinstance(visual, trimesh.visual.ColorVisuals) else visual.to_color()
+            part.colors = np.asarray(colour_visual.vertex_colors, dtype=np.uint8)
+        parts.append(part)
+    return parts
+
+
+def load_scene_mesh(glb_path: Path | None, ply_path: Path | None) -> SceneMesh:
+    """The render mesh of a scene: GLB parts with ids from the PLY when their faces line up."""
+    semantic = read_semantic_ply(ply_path) if ply_path is not None and Path(ply_path).is_file() else None
+    if glb_path is not None and Path(glb_path).is_file():
+        parts = read_glb(glb_path)
+        n_faces = sum(len(p.faces) for p in parts)
+        if semantic is None:
+            return SceneMesh(parts)
+        if n_faces == len(semantic.faces):
+            offset = 0
+            for part in parts:
+                part.face_ids = semantic.face_ids[offset:offset + len(part.faces)]
+                offset += len(part.faces)
+            return SceneMesh(parts)
+    if semantic is None:
+        raise FileNotFoundError(f"scene has no mesh: neither {glb_path} nor {ply_path} exists")
+    if semantic.colors is None:
+        semantic.colors = np.full((len(semantic.vertices), 4), 180, dtype=np.uint8)
+    return SceneMesh([semantic])

@@ -1,0 +1,91 @@
+"""Scenes in Matterport3D's habitat layout: ``{scene}/{scene}.house``, ``{scene}.glb``,
+``{scene}_semantic.ply`` (plus roomenv's optional ``{scene}_roomenv.json`` metadata sidecar)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from roomenv.scene import materials
+from roomenv.scene.house_file import read_house, write_house
+from roomenv.scene.mesh import MeshPart, SceneMesh, load_scene_mesh, write_glb, write_semantic_ply
+from roomenv.scene.model import Scene
+
+
+class SceneNotFoundError(FileNotFoundError):
+    pass
+
+
+def scene_paths(path: str | Path) -> dict[str, Path]:
+    """The files of a scene given its directory or its ``.house`` file."""
+    path = Path(path)
+    if path.is_dir():
+        houses = sorted(path.glob("*.house"))
+        if not houses:
+            raise SceneNotFoundError(f"no .house file in scene directory {path}")
+        house = path / f"{path.name}.house" if (path / f"{path.name}.house").is_file() else houses[0]
+    elif path.suffix == ".house":
+        if not path.is_file():
+            raise SceneNotFoundError(f"house file not found: {path}")
+        house = path
+    else:
+        raise SceneNotFoundError(f"not a scene directory or .house file: {path}")
+    stem = house.with_suffix("")
+    return {"house": house, "glb": stem.with_suffix(".glb"),
+            "semantic": stem.parent / f"{stem.name}_semantic.ply",
+            "metadata": stem.parent / f"{stem.name}_roomenv.json"}
+
+
+def load_scene(path: str | Path) -> Scene:
+    paths = scene_paths(path)
+    scene = read_house(paths["house"])
+    scene.mesh_path = paths["glb"] if paths["glb"].is_file() else None
+    scene.semantic_mesh_path = paths["semantic"] if paths["semantic"].is_file() else None
+    if paths["metadata"].is_file():
+        scene.metadata.update(json.loads(paths["metadata"].read_text()))
+    return scene
+
+
+def load_mesh(scene: Scene) -> SceneMesh:
+    return load_scene_mesh(scene.mesh_path, scene.semantic_mesh_path)
+
+
+def find_scenes(dataset: str | Path) -> list[Path]:
+    """Scene directories of a dataset in the habitat layout (``DIR/{scene}/{scene}.house``)."""
+    dataset = Path(dataset)
+    if not dataset.is_dir():
+        raise SceneNotFoundError(f"dataset directory not found: {dataset}")
+    scenes = sorted(p.parent for p in dataset.glob("*/*.house"))
+    if not scenes and any(dataset.glob("*.house")):
+        scenes = [dataset]
+    if not scenes:
+        raise SceneNotFoundError(f"no scenes in {dataset}: expected {dataset}/<scene>/<scene>.house")
+    return scenes
+
+
+def write_generated(house, out_dir: str | Path) -> Path:
+    """Write a :class:`~roomenv.scene.procedural.GeneratedHouse` as ``out_dir/{id}/{id}.*``."""
+    scene = house.scene
+    directory = Path(out_dir) / scene.id
+    directory.mkdir(parents=True, exist_ok=True)
+    parts = []
+    for name, (mesh, ids) in house.meshes.items():
+        part = MeshPart(np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.int32),
+                        ids, name=name)
+        if name in materials.MATERIALS:
+            part.uv = np.asarray(mesh.visual.uv, dtype=np.float32)
+            part.texture = materials.texture(name)
+            part.colors = np.tile(np.array([*materials.MATERIALS[name][1], 255], dtype=np.uint8),
+                                  (len(part.vertices), 1))
+        else:
+            part.colors = np.asarray(mesh.visual.vertex_colors, dtype=np.uint8)
+        parts.append(part)
+    write_house(scene, directory / f"{scene.id}.house")
+    write_glb(directory / f"{scene.id}.glb", parts)
+    merged = SceneMesh(parts).merged()
+    colors = np.concatenate([p.colors for p in parts])
+    write_semantic_ply(directory / f"{scene.id}_semantic.ply", *merged, colors)
+    (directory / f"{scene.id}_roomenv.json").write_text(json.dumps(scene.metadata, indent=1) + "\n")
+    return directory
