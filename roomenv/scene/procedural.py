@@ -34,7 +34,7 @@ MAX_FLOOR_COVER = 0.45
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres
 ROOM_SIZES = {
-    "bathroom": ((1.8, 2.8), (2.0, 3.0)), "closet": ((1.4, 2.0), (1.6, 2.4)),
+    "bathroom": ((1.8, 2.8), (2.0, 3.0)), "closet": ((1.6, 2.2), (2.0, 2.6)),
     "bedroom": ((3.0, 4.5), (3.2, 4.5)), "kitchen": ((3.0, 4.5), (3.0, 4.5)),
     "living room": ((4.0, 6.0), (4.0, 5.5)), "family room": ((3.8, 5.5), (3.8, 5.0)),
     "dining room": ((3.2, 4.5), (3.2, 4.5)), "office": ((2.6, 3.8), (2.8, 4.0)),
@@ -260,7 +260,7 @@ class HouseGenerator:
 
     def _add_windows(self):
         for room in self.rooms:
-            if room.label == "hallway":
+            if room.label in ("hallway", "staircase"):
                 continue
             p_window = self.stats.get(room.label, {}).get("presence", {}).get("window", 0.6)
             for n, (axis, coord, s0, s1) in enumerate(self._walls(room)):
@@ -481,7 +481,8 @@ class HouseGenerator:
             center = (x1 - size[0] / 2, (y0 + y1) / 2)
             mesh = primitive_mesh("stairs", size)
             placement = Placement("stairs", room.index, center, size, 0.0, 0.0, mesh=mesh)
-            state.accept(placement, "free")
+            state.floor.append(placement.footprint())  # the room is built around its stairs
+            state.placed.append(placement)
             self.placements.append(placement)
         size = (y1 - y0 - 0.4, 0.06, 0.9)
         center = (x1 - 1.05, (y0 + y1) / 2)
