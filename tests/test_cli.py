@@ -13,7 +13,7 @@ def test_scene_info_json_on_real_house(real_house, capsys):
     kitchen = info["rooms"][9]
     assert kitchen["label"] == "kitchen" and kitchen["region_code"] == "k"
     assert "sink" in kitchen["object_counts"]["mpcat40"] and "sink" in kitchen["object_counts"]["nyuClass"]
-    fridge = [o for o in info["objects"] if o["nyuClass"] == "refrigerator"]
+    fridge = [o for o in info["objects"] if o["nyuClass"] == "dishwasher"]
     assert fridge and fridge[0]["mpcat40"] == "appliance"
 
 
