@@ -28,7 +28,12 @@ COLLECTIONS = {
     "KatorLegaz": "CC-BY-3.0-US",
     "Scopia": "CC-BY-3.0",
 }
-MAX_FACES = 2500  # triangle budget of one decimated model
+MAX_FACES = 1500  # triangle budget of the largest decimated model; small things get fewer
+
+
+def face_budget(size: tuple[float, float, float]) -> int:
+    """Triangles kept for a model of this size (metres): about 700 per metre of its largest side."""
+    return int(np.clip(700 * max(size), 150, MAX_FACES))
 
 #: nyuClass label -> catalogue model names (lower case) that depict it.
 MODEL_NAMES: dict[str, tuple[str, ...]] = {
@@ -215,7 +220,7 @@ class FurnitureLibrary:
 @functools.lru_cache(maxsize=512)
 def _load_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.Trimesh:
     """Decimated model, from the on-disk model cache when it was converted before."""
-    path = cache_dir("models") / f"{entry.collection}_{entry.index}_{MAX_FACES}.npz"
+    path = cache_dir("models") / f"{entry.collection}_{entry.index}_{face_budget(entry.size)}.npz"
     if path.is_file():
         data = np.load(path)
         mesh = trimesh.Trimesh(data["vertices"], data["faces"], process=False)
@@ -239,10 +244,11 @@ def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.
                           process=False, skip_materials=False)
     parts = [g for _, g in sorted(loaded.geometry.items()) if len(g.faces)]
     total = sum(len(g.faces) for g in parts)
+    target = face_budget(entry.size)
     meshes = []
     for part in parts:
         colour = _part_colour(part)
-        budget = max(12, int(MAX_FACES * len(part.faces) / total))
+        budget = max(8, int(target * len(part.faces) / total))
         vertices, faces = np.asarray(part.vertices, dtype=np.float64), np.asarray(part.faces)
         if len(faces) > budget:
             import fast_simplification
@@ -254,6 +260,8 @@ def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.
         mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=np.tile(colour, (len(faces), 1)))
         meshes.append(mesh)
     mesh = trimesh.util.concatenate(meshes)
+    if len(mesh.faces) > 1.5 * target:  # many tiny parts resist decimation: cluster vertices
+        mesh = _cluster_vertices(mesh, target)
     if entry.rotation:
         rot = np.array(entry.rotation).reshape(3, 3)
         mesh.vertices = mesh.vertices @ rot.T
@@ -265,6 +273,31 @@ def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.
     scale = np.array(entry.size) / extent
     mesh.vertices = (mesh.vertices - [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]) * scale
     return mesh
+
+
+def _cluster_vertices(mesh: trimesh.Trimesh, target: int) -> trimesh.Trimesh:
+    """Snap vertices to ever coarser grids until at most ~1.5 x target faces remain."""
+    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    colors = np.asarray(mesh.visual.face_colors)
+    extent = float(np.max(mesh.extents))
+    for cells in (48, 32, 24, 16, 12, 8):
+        cell = extent / cells
+        keys = np.floor(vertices / cell).astype(np.int64)
+        _, inverse = np.unique(keys, axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+        snapped = np.zeros((inverse.max() + 1, 3))
+        np.add.at(snapped, inverse, vertices)
+        snapped /= np.bincount(inverse)[:, None]
+        new_faces = inverse[faces]
+        keep = ((new_faces[:, 0] != new_faces[:, 1]) & (new_faces[:, 1] != new_faces[:, 2])
+                & (new_faces[:, 0] != new_faces[:, 2]))
+        _, first = np.unique(np.sort(new_faces[keep], axis=1), axis=0, return_index=True)
+        first = np.sort(first)
+        if len(first) <= 1.5 * target or cells == 8:
+            result = trimesh.Trimesh(snapped, new_faces[keep][first], process=False)
+            result.visual = trimesh.visual.ColorVisuals(result, face_colors=colors[keep][first])
+            return result
+    raise AssertionError("unreachable")
 
 
 def _part_colour(part: trimesh.Trimesh) -> np.ndarray:

@@ -456,16 +456,18 @@ class HouseGenerator:
         for opening in state.openings:
             length = opening.s1 - opening.s0
             mid = (opening.s0 + opening.s1) / 2
+            # door frames stand 3 cm proud of the wall so no face is coplanar with it
+            depth = WALL + 0.03 if opening.kind == "door" else WALL
             if opening.axis == "y":
                 inward = 1.0 if abs(opening.coord - y0) < 1e-6 else -1.0
-                center = (mid, opening.coord + inward * WALL / 2)
+                center = (mid, opening.coord + inward * depth / 2)
                 yaw = 0.0
             else:
                 inward = 1.0 if abs(opening.coord - x0) < 1e-6 else -1.0
-                center = (opening.coord + inward * WALL / 2, mid)
+                center = (opening.coord + inward * depth / 2, mid)
                 yaw = math.pi / 2
             if opening.kind == "door":
-                size = (length + 0.1, WALL, DOOR_HEIGHT + 0.05)
+                size = (length + 0.1, depth, DOOR_HEIGHT + 0.05)
                 mesh = _door_frame(size)
                 z = 0.0
             else:
@@ -584,7 +586,7 @@ class HouseGenerator:
             ((x0 + x1) / 2, (y0 + y1) / 2, z + h + 0.01))
         pieces = []
         for axis, coord, s0, s1 in self._walls(room):
-            inward = 1.0 if coord in (x0, y0) else -1.0
+            inward = 1.0 if coord == (y0 if axis == "y" else x0) else -1.0
             cuts = sorted((o.s0, o.s1, *o.z_range) for o in self.openings
                           if o.axis == axis and abs(o.coord - coord) < 1e-6 and o.s0 < s1 and s0 < o.s1
                           and self.rooms[o.rooms[0]].level == room.level)

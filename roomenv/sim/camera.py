@@ -1,0 +1,64 @@
+"""Pinhole camera in a z-up world: position, yaw (0 looks along +x, counter-clockwise), pitch."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Camera:
+    position: tuple[float, float, float]
+    yaw: float = 0.0
+    pitch: float = 0.0
+    hfov_deg: float = 90.0
+    width: int = 224
+    height: int = 224
+
+    def __post_init__(self):
+        if self.width < 1 or self.height < 1:
+            raise ValueError(f"camera resolution must be positive, got {self.width}x{self.height}")
+        if not 1.0 <= self.hfov_deg <= 170.0:
+            raise ValueError(f"camera hfov_deg must be within [1, 170], got {self.hfov_deg}")
+
+    @property
+    def vfov(self) -> float:
+        return 2 * math.atan(math.tan(math.radians(self.hfov_deg) / 2) * self.height / self.width)
+
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(right, up, forward) unit vectors in the world frame."""
+        cp, sp = math.cos(self.pitch), math.sin(self.pitch)
+        forward = np.array([cp * math.cos(self.yaw), cp * math.sin(self.yaw), sp])
+        right = np.array([math.sin(self.yaw), -math.cos(self.yaw), 0.0])
+        up = np.cross(right, forward)
+        return right, up, forward
+
+    def view_matrix(self) -> np.ndarray:
+        right, up, forward = self.axes()
+        rotation = np.stack([right, up, -forward])
+        view = np.eye(4)
+        view[:3, :3] = rotation
+        view[:3, 3] = -rotation @ np.asarray(self.position, dtype=np.float64)
+        return view
+
+    def projection_matrix(self, near: float = 0.05, far: float = 100.0) -> np.ndarray:
+        tx = math.tan(math.radians(self.hfov_deg) / 2)
+        ty = math.tan(self.vfov / 2)
+        return np.array([
+            [1 / tx, 0, 0, 0],
+            [0, 1 / ty, 0, 0],
+            [0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)],
+            [0, 0, -1, 0],
+        ])
+
+    def pixel_rays(self) -> np.ndarray:
+        """World-frame ray directions through pixel centres, (H, W, 3), with unit forward component."""
+        tx = math.tan(math.radians(self.hfov_deg) / 2)
+        ty = math.tan(self.vfov / 2)
+        xs = (2 * (np.arange(self.width) + 0.5) / self.width - 1) * tx
+        ys = (1 - 2 * (np.arange(self.height) + 0.5) / self.height) * ty
+        right, up, forward = self.axes()
+        grid_x, grid_y = np.meshgrid(xs, ys)
+        return grid_x[..., None] * right + grid_y[..., None] * up + forward

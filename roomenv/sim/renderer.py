@@ -1,0 +1,234 @@
+"""Headless OpenGL renderer (moderngl on EGL): RGB, linear depth and object ids in one pass.
+
+Runs on Mesa's llvmpipe on a CPU-only machine and on an NVIDIA GPU where its EGL driver is present.
+Triangles are grouped into 2 m spatial chunks and each frame draws only the chunks inside the view
+frustum, so million-triangle Matterport3D meshes stay usable.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from roomenv.scene.mesh import SceneMesh
+from roomenv.sim.camera import Camera
+
+EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1"
+CHUNK_SIZE = 2.0
+
+VERTEX_SHADER = """
+#version 330
+uniform mat4 mvp;
+uniform mat4 view;
+in vec3 in_position;
+in vec2 in_uv;
+in vec4 in_color;
+in float in_layer;
+in int in_id;
+out vec3 v_world;
+out vec2 v_uv;
+out vec4 v_color;
+out float v_depth;
+flat out float v_layer;
+flat out int v_id;
+void main() {
+    gl_Position = mvp * vec4(in_position, 1.0);
+    v_world = in_position;
+    v_uv = in_uv;
+    v_color = in_color;
+    v_depth = -(view * vec4(in_position, 1.0)).z;
+    v_layer = in_layer;
+    v_id = in_id;
+}
+"""
+
+FRAGMENT_SHADER = """
+#version 330
+uniform sampler2DArray tex;
+uniform bool textured;  // a uniform, not a per-vertex test: llvmpipe then skips the sampling
+in vec3 v_world;
+in vec2 v_uv;
+in vec4 v_color;
+in float v_depth;
+flat in float v_layer;
+flat in int v_id;
+layout(location = 0) out vec4 out_color;
+layout(location = 1) out float out_depth;
+layout(location = 2) out float out_id;
+void main() {
+    vec3 normal = normalize(cross(dFdx(v_world), dFdy(v_world)));
+    float shade = 0.6 + 0.25 * abs(normal.z) + 0.15 * abs(dot(normal, normalize(vec3(0.4, 0.7, 0.2))));
+    vec3 base = textured ? texture(tex, vec3(v_uv, v_layer)).rgb : v_color.rgb;
+    out_color = vec4(base * shade, 1.0);
+    out_depth = v_depth;
+    out_id = float(v_id + 1);
+}
+"""
+
+
+class RendererError(RuntimeError):
+    pass
+
+
+def create_egl_context():
+    import moderngl
+
+    try:
+        return moderngl.create_context(standalone=True, backend="egl")
+    except Exception as error:
+        raise RendererError(
+            f"cannot start a headless EGL OpenGL context ({error}). On Debian/Ubuntu install the Mesa "
+            f"EGL libraries: apt-get install {EGL_PACKAGES}") from error
+
+
+class Renderer:
+    """Renders one SceneMesh; create one per scene and ``close()`` it (closing twice is safe).
+
+    All parts go into one vertex buffer (textures into one texture array), sorted by spatial chunk,
+    so a frame is a handful of draw calls over the visible chunks' index ranges.
+    """
+
+    def __init__(self, mesh: SceneMesh, width: int = 224, height: int = 224, ctx=None):
+        self.width, self.height = width, height
+        self._own_ctx = ctx is None
+        self.ctx = ctx or create_egl_context()
+        ctx = self.ctx
+        self.closed = False
+        self.program = ctx.program(vertex_shader=VERTEX_SHADER, fragment_shader=FRAGMENT_SHADER)
+        self._resources = [self.program]
+        self._upload(mesh)
+        self.color = ctx.renderbuffer((width, height), 4)
+        self.depth_out = ctx.renderbuffer((width, height), 1, dtype="f4")
+        self.ids = ctx.renderbuffer((width, height), 1, dtype="f4")   # object id + 1, exact below 2^24
+        self.zbuffer = ctx.depth_renderbuffer((width, height))
+        self.fbo = ctx.framebuffer([self.color, self.depth_out, self.ids], self.zbuffer)
+        self._resources += [self.color, self.depth_out, self.ids, self.zbuffer, self.fbo]
+        self.n_triangles = mesh.n_faces
+        self.last_drawn = 0
+
+    def _upload(self, mesh: SceneMesh):
+        """One indexed mesh, faces sorted by 2 m chunk, equal corners shared as one vertex."""
+        textured = [p for p in mesh.parts if p.texture is not None]
+        layer_of = {id(p): i for i, p in enumerate(textured)}
+        records, chunks, corners_all = [], [], []
+        for part in mesh.parts:
+            faces = part.faces
+            corners = part.vertices[faces]
+            data = np.zeros(len(faces) * 3, dtype=[("p", "f4", 3), ("uv", "f4", 2), ("c", "u1", 4),
+                                                    ("layer", "f4"), ("id", "i4")])
+            flat = faces.reshape(-1)
+            data["p"] = part.vertices[flat]
+            if part.uv is not None:
+                data["uv"] = part.uv[flat]
+            data["c"] = part.colors[flat] if part.colors is not None else 180
+            data["layer"] = layer_of.get(id(part), -1)
+            data["id"] = np.repeat(part.face_ids, 3)
+            records.append(data.reshape(-1, 3))
+            corners_all.append(corners)
+            cell = np.floor(corners.mean(axis=1)[:, :2] / CHUNK_SIZE).astype(np.int64)
+            group = np.full((len(faces), 1), int(part.texture is not None))
+            chunks.append(np.hstack([group, cell]))
+        records, corners = np.concatenate(records), np.concatenate(corners_all)
+        keys, chunk = np.unique(np.concatenate(chunks), axis=0, return_inverse=True)
+        chunk = chunk.ravel()
+        self.chunk_textured = keys[:, 0] == 1   # chunks sort colour first, then textured
+        order = np.argsort(chunk, kind="stable")
+        chunk, records, corners = chunk[order], records[order].reshape(-1), corners[order]
+        unique, index = np.unique(records.view(np.dtype((np.void, records.dtype.itemsize))),
+                                  return_inverse=True)
+        vbo = self.ctx.buffer(unique.view(records.dtype).tobytes())
+        ibo = self.ctx.buffer(index.ravel().astype("i4").tobytes())
+        self.vao = self.ctx.vertex_array(
+            self.program,
+            [(vbo, "3f 2f 4f1 1f 1i", "in_position", "in_uv", "in_color", "in_layer", "in_id")],
+            index_buffer=ibo, index_element_size=4)
+        self._resources += [vbo, ibo, self.vao]
+        self.textures = None
+        if textured:
+            size = max(max(p.texture.size) for p in textured)
+            size = min(size, 512)
+            pixels = b"".join(p.texture.convert("RGB").resize((size, size)).tobytes() for p in textured)
+            self.textures = self.ctx.texture_array((size, size, len(textured)), 3, pixels)
+            self.textures.build_mipmaps()
+            self.textures.repeat_x = self.textures.repeat_y = True
+            self._resources.append(self.textures)
+        starts = np.flatnonzero(np.r_[True, chunk[1:] != chunk[:-1]])
+        ends = np.r_[starts[1:], len(chunk)]
+        self.chunk_boxes = np.stack([
+            np.stack([corners[a:b].reshape(-1, 3).min(0), corners[a:b].reshape(-1, 3).max(0)])
+            for a, b in zip(starts, ends)])
+        self.chunk_ranges = np.stack([starts, ends], axis=1)
+
+    def render(self, camera: Camera) -> dict[str, np.ndarray]:
+        """rgb (H, W, 3) uint8, depth (H, W) float32 metres (0: nothing), semantic (H, W) int32 (-1)."""
+        if self.closed:
+            raise RendererError("renderer is closed")
+        if (camera.width, camera.height) != (self.width, self.height):
+            raise ValueError(f"camera is {camera.width}x{camera.height}, renderer {self.width}x{self.height}")
+        import moderngl
+
+        view = camera.view_matrix()
+        mvp = camera.projection_matrix() @ view
+        self.fbo.use()
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE)
+        self.fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)  # depth target 0 and id target 0 = no hit
+        self.program["mvp"].write(mvp.T.astype("f4").tobytes())
+        self.program["view"].write(view.T.astype("f4").tobytes())
+        if self.textures is not None:
+            self.textures.use(0)
+            self.program["tex"].value = 0
+        visible = _in_frustum(self.chunk_boxes, mvp)
+        drawn = 0
+        for textured in (False, True):
+            self.program["textured"].value = textured
+            for first, last in _runs(self.chunk_ranges[visible & (self.chunk_textured == textured)]):
+                self.vao.render(moderngl.TRIANGLES, vertices=int(last - first) * 3, first=int(first) * 3)
+                drawn += int(last - first)
+        self.last_drawn = drawn
+        shape = (self.height, self.width)
+        rgb = np.frombuffer(self.fbo.read(components=3, attachment=0), np.uint8).reshape(*shape, 3)
+        depth = np.frombuffer(self.fbo.read(components=1, attachment=1, dtype="f4"), np.float32).reshape(shape)
+        ids = np.frombuffer(self.fbo.read(components=1, attachment=2, dtype="f4"), np.float32).reshape(shape)
+        ids = np.rint(ids).astype(np.int32) - 1
+        return {"rgb": rgb[::-1].copy(), "depth": depth[::-1].copy(), "semantic": ids[::-1].copy()}
+
+    def close(self):
+        if self.closed:
+            return
+        for resource in reversed(self._resources):
+            resource.release()
+        self._resources.clear()
+        if self._own_ctx:
+            self.ctx.release()
+        self.closed = True
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+def _runs(ranges: np.ndarray):
+    """Merge (start, end) face ranges that touch into maximal runs."""
+    if len(ranges) == 0:
+        return []
+    breaks = np.flatnonzero(ranges[1:, 0] != ranges[:-1, 1]) + 1
+    starts = np.r_[0, breaks]
+    ends = np.r_[breaks, len(ranges)] - 1
+    return list(zip(ranges[starts, 0], ranges[ends, 1]))
+
+
+def _in_frustum(boxes: np.ndarray, mvp: np.ndarray) -> np.ndarray:
+    """Which axis-aligned boxes (K, 2, 3) intersect the clip volume (conservative)."""
+    lo, hi = boxes[:, 0], boxes[:, 1]
+    signs = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    corners = np.where(signs[None, :, :] == 1, hi[:, None, :], lo[:, None, :])   # (K, 8, 3)
+    clip = corners @ mvp[:3, :3].T + mvp[:3, 3]
+    w = corners @ mvp[3, :3] + mvp[3, 3]
+    clip = np.concatenate([clip, w[..., None]], axis=-1)
+    outside = np.zeros(len(boxes), dtype=bool)
+    for axis in range(3):
+        outside |= np.all(clip[..., axis] > clip[..., 3], axis=1)
+        outside |= np.all(clip[..., axis] < -clip[..., 3], axis=1)
+    return ~outside
