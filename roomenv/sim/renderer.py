@@ -93,6 +93,13 @@ class Renderer:
         self.ctx = ctx or create_egl_context()
         ctx = self.ctx
         self.closed = False
+        with ctx:  # make this context current: other contexts may exist in the process
+            self._build(mesh)
+        self.n_triangles = mesh.n_faces
+        self.last_drawn = 0
+
+    def _build(self, mesh: SceneMesh):
+        ctx, width, height = self.ctx, self.width, self.height
         self.program = ctx.program(vertex_shader=VERTEX_SHADER, fragment_shader=FRAGMENT_SHADER)
         self._resources = [self.program]
         self._upload(mesh)
@@ -102,8 +109,6 @@ class Renderer:
         self.zbuffer = ctx.depth_renderbuffer((width, height))
         self.fbo = ctx.framebuffer([self.color, self.depth_out, self.ids], self.zbuffer)
         self._resources += [self.color, self.depth_out, self.ids, self.zbuffer, self.fbo]
-        self.n_triangles = mesh.n_faces
-        self.last_drawn = 0
 
     def _upload(self, mesh: SceneMesh):
         """One indexed mesh, faces sorted by 2 m chunk, equal corners shared as one vertex."""
@@ -164,6 +169,10 @@ class Renderer:
             raise RendererError("renderer is closed")
         if (camera.width, camera.height) != (self.width, self.height):
             raise ValueError(f"camera is {camera.width}x{camera.height}, renderer {self.width}x{self.height}")
+        with self.ctx:
+            return self._render(camera)
+
+    def _render(self, camera: Camera) -> dict[str, np.ndarray]:
         import moderngl
 
         view = camera.view_matrix()
@@ -195,8 +204,9 @@ class Renderer:
     def close(self):
         if self.closed:
             return
-        for resource in reversed(self._resources):
-            resource.release()
+        with self.ctx:
+            for resource in reversed(self._resources):
+                resource.release()
         self._resources.clear()
         if self._own_ctx:
             self.ctx.release()

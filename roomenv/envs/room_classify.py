@@ -1,0 +1,73 @@
+"""``RoomClassify-v0``: one episode per room, one view per step, a room label answered per step.
+
+The reward is 1 for a right answer and 0 otherwise, so an episode's return over its views counts
+its image-wise correct answers. Language-only sources (room->object lists) have one step per room.
+"""
+
+from __future__ import annotations
+
+from gymnasium import spaces
+
+from roomenv.envs.base import RoomEnvBase
+
+
+class RoomClassifyEnv(RoomEnvBase):
+    def __init__(self, views_per_room: int = 8, **kwargs):
+        super().__init__(**kwargs)
+        if not 1 <= int(views_per_room) <= 100:
+            raise ValueError(f"views_per_room must be within [1, 100], got {views_per_room!r}")
+        self.views_per_room = int(views_per_room) if self.has_images else 1
+        self.action_space = spaces.Discrete(len(self.room_labels))
+        self.poses = []
+        self.view_index = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        record = self._start_episode(seed, options)
+        self.label_index = self.room_labels.index(record.label)
+        self.view_index = 0
+        self._view = None
+        if self.has_images:
+            sim = self.simulator()
+            self.poses = sim.sample_poses(record.room_id, self._episode_rng(), 100, self.camera_height)
+            self.poses = self.poses[: self.views_per_room]
+            self._free = sim.free_space(record.room_id)
+        else:
+            self.poses = []
+        self._obs = self._observation(self._pose())
+        return self._copy_obs(), self._info()
+
+    @property
+    def n_views(self) -> int:
+        return max(1, len(self.poses))
+
+    def _pose(self):
+        return self.poses[self.view_index] if self.poses else None
+
+    def _info(self, **extra) -> dict:
+        pose = self._pose()
+        return {"scene_id": self.record.scene_id, "room_id": self.record.room_id,
+                "label": self.record.label, "label_index": self.label_index,
+                "episode_index": self.episode_index, "view_index": self.view_index,
+                "n_views": self.n_views, "pose": None if pose is None else
+                (pose.x, pose.y, pose.z, pose.yaw), **extra}
+
+    def step(self, action):
+        if self.record is None:
+            raise RuntimeError("call reset() before step()")
+        if self.view_index >= self.n_views:
+            raise RuntimeError("episode is over: call reset()")
+        answer = self._check_action(action)
+        correct = answer == self.label_index
+        info = self._info(answer=answer, correct=correct)
+        self.view_index += 1
+        terminated = self.view_index >= self.n_views
+        if not terminated:
+            self._obs = self._observation(self._pose())
+        return self._copy_obs(), float(correct), terminated, False, info
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.record is None:
+            return None
+        current = self.poses[min(self.view_index, len(self.poses) - 1)] if self.poses else None
+        return self._render_frame(self.poses, current)

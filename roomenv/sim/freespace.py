@@ -1,0 +1,105 @@
+"""Top-down free space of a room and camera-pose sampling (the paper's image protocol).
+
+For a room: a grid of 0.1 m cells at the room's floor height over its bounding box. A ray cast down
+from ``band_top`` (1.5 m) above the floor finds, per cell, the highest surface below that height:
+the cell is floor when that surface is the floor itself (an upward face within 0.1 m of the floor
+height), occupied when it is something 0.2-1.5 m above the floor (or the ray starts inside a solid,
+hitting a downward face). Occupied cells are dilated by a 3x3 filter; free cells are floor cells
+that are neither occupied nor next to an occupied cell. Poses: up to 100 free cells sampled without
+replacement, each with a uniformly random yaw, the camera ``camera_height`` above the floor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from roomenv.scene.model import Room
+from roomenv.sim.raycast import RayCaster
+
+CELL = 0.1
+BAND = (0.2, 1.5)
+FLOOR_TOLERANCE = 0.1
+
+
+@dataclass
+class FreeSpaceGrid:
+    """Boolean maps over a room's box; row i is y = origin_y + (i + 0.5) * cell, column j is x."""
+
+    origin: np.ndarray      # (x, y) of the grid corner
+    cell: float
+    floor_z: float
+    floor: np.ndarray       # (H, W) standable floor seen from above
+    occupied: np.ndarray    # (H, W) something 0.2-1.5 m above the floor
+    free: np.ndarray        # (H, W) floor, not occupied, after 3x3 dilation of occupied
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.free.shape
+
+    def cell_center(self, rows, cols) -> np.ndarray:
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        return np.stack([self.origin[0] + (cols + 0.5) * self.cell,
+                         self.origin[1] + (rows + 0.5) * self.cell], axis=-1)
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
+        col = int(np.floor((x - self.origin[0]) / self.cell))
+        row = int(np.floor((y - self.origin[1]) / self.cell))
+        if 0 <= row < self.free.shape[0] and 0 <= col < self.free.shape[1]:
+            return row, col
+        return None
+
+    def is_free(self, x: float, y: float) -> bool:
+        cell = self.cell_of(x, y)
+        return cell is not None and bool(self.free[cell])
+
+
+def compute_free_space(raycaster: RayCaster, room: Room, cell: float = CELL, band=BAND) -> FreeSpaceGrid:
+    lo, hi = room.box.lo[:2], room.box.hi[:2]
+    cols = max(1, int(np.ceil((hi[0] - lo[0]) / cell - 1e-6)))
+    rows = max(1, int(np.ceil((hi[1] - lo[1]) / cell - 1e-6)))
+    centers = np.stack(np.meshgrid(lo[0] + (np.arange(cols) + 0.5) * cell,
+                                   lo[1] + (np.arange(rows) + 0.5) * cell), axis=-1).reshape(-1, 2)
+    top = room.floor_z + band[1]
+    origins = np.column_stack([centers, np.full(len(centers), top)])
+    directions = np.tile([0.0, 0.0, -1.0], (len(centers), 1))
+    triangles, distance = raycaster.cast(origins, directions)
+    hit = triangles >= 0
+    height = np.where(hit, band[1] - distance, -np.inf)          # above the floor
+    facing_up = np.zeros(len(centers), dtype=bool)
+    facing_up[hit] = raycaster.normals[triangles[hit], 2] > 0.5
+    inside_solid = hit & ~facing_up & (raycaster.normals[np.maximum(triangles, 0), 2] < -0.5)
+    floor = hit & facing_up & (np.abs(height) <= FLOOR_TOLERANCE)
+    occupied = (hit & (height >= band[0])) | inside_solid
+    floor, occupied = floor.reshape(rows, cols), occupied.reshape(rows, cols)
+    blocked = ndimage.binary_dilation(occupied | ~floor, structure=np.ones((3, 3), bool))
+    free = floor & ~blocked
+    return FreeSpaceGrid(np.asarray(lo, dtype=np.float64), cell, room.floor_z, floor, occupied, free)
+
+
+@dataclass(frozen=True)
+class Pose:
+    x: float
+    y: float
+    z: float
+    yaw: float
+
+    @property
+    def position(self) -> tuple[float, float, float]:
+        return (self.x, self.y, self.z)
+
+
+def sample_camera_poses(grid: FreeSpaceGrid, rng: np.random.Generator, max_poses: int = 100,
+                        camera_height: float = 1.5) -> list[Pose]:
+    """Up to ``max_poses`` free cells without replacement, each with a uniform random yaw."""
+    rows, cols = np.nonzero(grid.free)
+    if len(rows) == 0:
+        return []
+    count = min(max_poses, len(rows))
+    chosen = rng.choice(len(rows), size=count, replace=False)
+    yaws = rng.uniform(0.0, 2 * np.pi, size=count)
+    centers = grid.cell_center(rows[chosen], cols[chosen])
+    z = grid.floor_z + camera_height
+    return [Pose(float(x), float(y), float(z), float(yaw)) for (x, y), yaw in zip(centers, yaws)]

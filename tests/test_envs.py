@@ -1,0 +1,288 @@
+import json
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import roomenv  # noqa: F401
+from roomenv.rooms import DataSourceError
+from roomenv.wrappers import SB3Observation, object_names
+
+pytestmark = pytest.mark.slow
+SMALL = dict(split="test", resolution=64)
+JSONL_ROW = {"id": "r0", "room": "kitchen", "objects": ["stove", "refrigerator", "sink"]}
+
+
+@pytest.fixture
+def jsonl(tmp_path):
+    path = tmp_path / "rooms.jsonl"
+    path.write_text(json.dumps(JSONL_ROW) + "\n" + json.dumps({"room": "bedroom", "objects": ["bed"]}) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("env_id,kwargs", [
+    ("RoomClassify-v0", dict(views_per_room=2, **SMALL)),
+    ("RoomClassify-v0", dict(views_per_room=2, obs_keys=("rgb", "depth", "semantic", "objects"), **SMALL)),
+    ("RoomClassifyActive-v0", dict(**SMALL)),
+    ("RoomClassifyActive-v0", dict(look_actions=True, **SMALL)),
+])
+def test_check_env_passes(env_id, kwargs):
+    env = gym.make(env_id, **kwargs)
+    check_env(env.unwrapped, skip_render_check=False)
+    env.close()
+    env.close()
+
+
+def test_every_registered_id_passes_check_env():
+    ids = [i for i in gym.registry if i.startswith("RoomClassify")]
+    assert sorted(ids) == ["RoomClassify-v0", "RoomClassifyActive-v0"]
+    for env_id in ids:
+        env = gym.make(env_id, **SMALL)
+        check_env(env.unwrapped)
+        env.close()
+
+
+def test_default_env_after_install():
+    env = gym.make("RoomClassify-v0")
+    obs, info = env.reset(seed=0)
+    assert sorted(obs) == ["object_labels", "object_mask", "object_positions", "objects", "rgb", "room_size"]
+    assert obs["rgb"].shape == (224, 224, 3) and obs["rgb"].dtype == np.uint8
+    assert info["label"] in env.unwrapped.room_labels
+    env.close()
+
+
+def test_sb3_check_env_on_wrapper():
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    for env_id in ("RoomClassify-v0", "RoomClassifyActive-v0"):
+        env = SB3Observation(gym.make(env_id, **SMALL).unwrapped)
+        sb3_check_env(env, warn=True)
+        env.close()
+
+
+def test_episode_rewards_tally_image_accuracy():
+    env = gym.make("RoomClassify-v0", views_per_room=3, **SMALL)
+    obs, info = env.reset(seed=1)
+    assert info["n_views"] == 3
+    total, steps = 0.0, 0
+    answers = [info["label_index"], 0, info["label_index"]]
+    for answer in answers:
+        obs, reward, terminated, truncated, step_info = env.step(answer)
+        total += reward
+        steps += 1
+        assert step_info["correct"] == (answer == info["label_index"])
+    assert terminated and not truncated and steps == 3
+    assert total == sum(a == info["label_index"] for a in answers)
+    names = object_names(obs, env)
+    assert names == sorted(set(env.unwrapped.record.object_labels["nyuClass"]))
+    env.close()
+
+
+def test_observations_describe_the_room():
+    env = gym.make("RoomClassify-v0", views_per_room=1, **SMALL)
+    obs, info = env.reset(seed=0, options={"episode_index": 3})
+    record = env.unwrapped.record
+    mask = obs["object_mask"].astype(bool)
+    labels = [env.unwrapped.object_vocabulary[i] for i in obs["object_labels"][mask]]
+    assert labels == record.object_labels["nyuClass"][: env.unwrapped.max_objects]
+    np.testing.assert_allclose(obs["room_size"], record.room_size)
+    assert np.all(np.abs(obs["object_positions"][mask]) <= record.room_size / 2 + 0.05)
+    assert (obs["object_labels"][~mask] == -1).all()
+    env.close()
+
+
+def test_same_seed_same_episodes_and_images_within_process():
+    runs = []
+    for _ in range(2):
+        env = gym.make("RoomClassify-v0", views_per_room=2, shuffle=True, **SMALL)
+        obs, info = env.reset(seed=5)
+        obs2, *_ = env.step(0)
+        runs.append((info["scene_id"], info["room_id"], info["pose"], obs["rgb"], obs2["rgb"]))
+        env.close()
+    assert runs[0][:3] == runs[1][:3]
+    np.testing.assert_array_equal(runs[0][3], runs[1][3])
+    np.testing.assert_array_equal(runs[0][4], runs[1][4])
+
+
+DETERMINISM_SCRIPT = """
+import hashlib, gymnasium as gym, roomenv
+env = gym.make("RoomClassifyActive-v0", split="test", resolution=64)
+obs, info = env.reset(seed=11)
+digest = hashlib.sha256(obs["rgb"].tobytes())
+for action in [0, 1, 0, 2, 0]:
+    obs, *_ = env.step(action)
+    digest.update(obs["rgb"].tobytes())
+print(info["scene_id"], info["room_id"], digest.hexdigest())
+"""
+
+
+def test_determinism_across_processes():
+    outputs = [subprocess.run([sys.executable, "-c", DETERMINISM_SCRIPT], capture_output=True, text=True,
+                              check=True).stdout.split()[-3:] for _ in range(2)]
+    assert outputs[0] == outputs[1]
+
+
+def test_reset_options_pick_a_room():
+    env = gym.make("RoomClassify-v0", views_per_room=1, **SMALL)
+    record = env.unwrapped.records[4]
+    _, info = env.reset(options={"scene_id": record.scene_id, "room_id": record.room_id})
+    assert (info["scene_id"], info["room_id"]) == (record.scene_id, record.room_id)
+    with pytest.raises(ValueError, match="no room scene_id='nope'"):
+        env.reset(options={"scene_id": "nope", "room_id": 0})
+    with pytest.raises(ValueError, match="unknown reset options"):
+        env.reset(options={"room": 3})
+    env.close()
+
+
+def test_episodes_iterate_the_split_in_order():
+    env = gym.make("RoomClassify-v0", views_per_room=1, obs_keys=("objects",), **SMALL)
+    seen = [env.reset(seed=0)[1]["episode_index"]] + [env.reset()[1]["episode_index"] for _ in range(4)]
+    assert seen == [0, 1, 2, 3, 4]
+    env.close()
+
+
+def test_invalid_actions_and_options():
+    env = gym.make("RoomClassify-v0", views_per_room=1, **SMALL)
+    env.reset(seed=0)
+    for bad in (23, -1, 2.5, "kitchen"):
+        with pytest.raises(ValueError, match="invalid action"):
+            env.step(bad)
+    env.close()
+    with pytest.raises(ValueError, match="unknown label space 'nyu40'"):
+        gym.make("RoomClassify-v0", label_space="nyu40", **SMALL)
+    with pytest.raises(ValueError, match="unknown split 'training'"):
+        gym.make("RoomClassify-v0", split="training")
+    with pytest.raises(ValueError, match="views_per_room"):
+        gym.make("RoomClassify-v0", views_per_room=0, **SMALL)
+    with pytest.raises(ValueError, match="resolution"):
+        gym.make("RoomClassify-v0", split="test", resolution=(64,))
+    with pytest.raises(ValueError, match="unknown observation keys \\['lidar'\\]"):
+        gym.make("RoomClassify-v0", obs_keys=("lidar",), **SMALL)
+    with pytest.raises(DataSourceError, match="unknown data source 'habitat'"):
+        gym.make("RoomClassify-v0", source="habitat")
+
+
+def test_missing_dataset_paths(tmp_path):
+    with pytest.raises(FileNotFoundError, match="dataset directory not found: .*nowhere"):
+        gym.make("RoomClassify-v0", source="mp3d", data_path=str(tmp_path / "nowhere"))
+    with pytest.raises(DataSourceError, match="room-object file not found: .*none.jsonl"):
+        gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=str(tmp_path / "none.jsonl"))
+    with pytest.raises(DataSourceError, match="needs data_path"):
+        gym.make("RoomClassify-v0", source="mp3d")
+
+
+def test_language_only_source(jsonl):
+    env = gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=str(jsonl))
+    check_env(env.unwrapped)
+    obs, info = env.reset(seed=0)
+    assert sorted(obs) == ["object_labels", "object_mask", "objects"]
+    assert object_names(obs, env) == ["refrigerator", "sink", "stove"]
+    obs, reward, terminated, truncated, info = env.step(env.unwrapped.room_labels.index("kitchen"))
+    assert reward == 1.0 and terminated
+    with pytest.raises(ValueError, match="no \\['rgb'\\] observations"):
+        gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=str(jsonl), obs_keys=("rgb",))
+    env.close()
+
+
+@pytest.mark.parametrize("line,message", [
+    ('{"room": "kitchenette", "objects": []}', "field 'room' has unknown room label 'kitchenette'"),
+    ('{"room": "kitchen", "objects": ["warp core"]}', "labels outside nyuClass: \\['warp core'\\]"),
+    ('{"room": "kitchen"', "not valid JSON"),
+    ('{"room": "kitchen", "objects": "sink"}', "'objects' must be a list"),
+])
+def test_malformed_room_object_files(tmp_path, line, message):
+    path = tmp_path / "bad.jsonl"
+    path.write_text(json.dumps(JSONL_ROW) + "\n" + line + "\n")
+    with pytest.raises(DataSourceError, match=f"bad.jsonl:2: .*{message}"):
+        gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=str(path))
+
+
+def test_mp3d_directory_source(small_dataset):
+    env = gym.make("RoomClassify-v0", source="mp3d", data_path=str(small_dataset), split="all",
+                   resolution=64, views_per_room=2)
+    obs, info = env.reset(seed=0)
+    assert info["scene_id"] in ("procedural_000003", "procedural_000005")
+    assert obs["rgb"].std() > 5
+    env.close()
+
+
+def _step_vec(envs):
+    obs, infos = envs.reset(seed=3)
+    assert obs["rgb"].shape == (2, 64, 64, 3)
+    for _ in range(5):
+        obs, rewards, terminated, truncated, infos = envs.step(envs.action_space.sample())
+        assert rewards.shape == (2,)
+    envs.close()
+
+
+def test_make_vec_sync():
+    _step_vec(gym.make_vec("RoomClassify-v0", num_envs=2, vectorization_mode="sync", views_per_room=2,
+                           shuffle=True, **SMALL))
+
+
+def test_make_vec_async_in_a_process_that_has_rendered():
+    """Mesa's EGL state does not survive fork(): such a parent uses the 'spawn' start method."""
+    _step_vec(gym.make_vec("RoomClassify-v0", num_envs=2, vectorization_mode="async",
+                           vector_kwargs={"context": "spawn"}, views_per_room=2, shuffle=True, **SMALL))
+
+
+ASYNC_SCRIPT = """
+import gymnasium as gym, roomenv
+envs = gym.make_vec("RoomClassify-v0", num_envs=2, vectorization_mode="async", split="test",
+                    resolution=64, views_per_room=2, shuffle=True)
+obs, infos = envs.reset(seed=3)
+for _ in range(5):
+    obs, rewards, terminated, truncated, infos = envs.step(envs.action_space.sample())
+print(obs["rgb"].shape, rewards.shape, sorted(set(infos["scene_id"])))
+envs.close()
+"""
+
+
+def test_make_vec_async_default_fork():
+    run = subprocess.run([sys.executable, "-c", ASYNC_SCRIPT], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "(2, 64, 64, 3) (2,)" in run.stdout
+
+
+def test_active_env_moves_and_answers():
+    env = gym.make("RoomClassifyActive-v0", step_cost=0.05, max_steps=4, **SMALL)
+    obs, info = env.reset(seed=2)
+    start = info["pose"]
+    obs, reward, terminated, truncated, info = env.step(1)   # turn left 30 degrees
+    assert reward == pytest.approx(-0.05) and not terminated
+    assert info["pose"][3] == pytest.approx((start[3] + np.radians(30)) % (2 * np.pi))
+    moved = env.step(0)[4]
+    if not moved["collided"]:
+        dx = np.hypot(moved["pose"][0] - start[0], moved["pose"][1] - start[1])
+        assert dx == pytest.approx(0.25)
+        assert env.unwrapped._free.is_free(*moved["pose"][:2])
+    answer = 3 + info["label_index"]
+    obs, reward, terminated, truncated, info = env.step(answer)
+    assert terminated and info["correct"] and reward == pytest.approx(1 - 0.05)
+    env.reset(seed=2)
+    for step in range(4):
+        *_, terminated, truncated, _ = env.step(1)
+    assert truncated and not terminated
+    env.close()
+
+
+def test_active_env_never_walks_into_occupied_space():
+    env = gym.make("RoomClassifyActive-v0", max_steps=60, obs_keys=("objects",), **SMALL)
+    env.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        *_, info = env.step(int(rng.choice([0, 0, 0, 1, 2])))
+        assert env.unwrapped._free.is_free(*info["pose"][:2])
+    env.close()
+
+
+def test_render_rgb_array_shows_view_and_map():
+    env = gym.make("RoomClassify-v0", views_per_room=2, render_mode="rgb_array", **SMALL)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (64, 128, 3) and frame.dtype == np.uint8
+    assert frame[:, 64:].std() > 10     # the map has free and occupied cells
+    env.close()
