@@ -25,7 +25,7 @@ from roomenv.scene import materials
 from roomenv.scene.furniture import CatalogueEntry, FurnitureLibrary, primitive_mesh, primitive_size
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "2"
 WALL = 0.06          # half-thickness of a wall, inside each room
 DOOR_WIDTH, DOOR_HEIGHT = 0.9, 2.1
 WINDOW_SILL, WINDOW_TOP = 0.9, 2.1
@@ -577,20 +577,37 @@ class HouseGenerator:
         return Object(index, room, cat.index, cat.raw, cat.nyu_class, cat.mpcat40, obb)
 
     def _room_shell(self, room: PlanRoom):
-        """Floor, ceiling and walls (with door and window openings) of a room."""
+        """Floor, ceiling and walls (with door and window openings) of a room.
+
+        Floor and ceiling slabs (2 cm) cover the room inside its walls, plus a threshold in each
+        doorway; walls run through the slabs' thickness. No two faces are coplanar and overlapping,
+        so rays and rasterisation agree, and a ray starting inside a wall meets the wall's faces.
+        """
         x0, y0, x1, y1 = room.rect
         z, h = room.floor_z, room.height
-        floor = trimesh.creation.box((x1 - x0, y1 - y0, 0.02)).apply_translation(
-            ((x0 + x1) / 2, (y0 + y1) / 2, z - 0.01))
-        ceiling = trimesh.creation.box((x1 - x0, y1 - y0, 0.02)).apply_translation(
-            ((x0 + x1) / 2, (y0 + y1) / 2, z + h + 0.01))
+        ix0, iy0, ix1, iy1 = x0 + WALL, y0 + WALL, x1 - WALL, y1 - WALL
+
+        def slab(bx0, by0, bx1, by1, bottom):
+            return trimesh.creation.box((bx1 - bx0, by1 - by0, 0.02)).apply_translation(
+                ((bx0 + bx1) / 2, (by0 + by1) / 2, bottom + 0.01))
+
+        floor_parts = [slab(ix0, iy0, ix1, iy1, z - 0.02)]
+        ceiling = slab(ix0, iy0, ix1, iy1, z + h)
         pieces = []
         for axis, coord, s0, s1 in self._walls(room):
             inward = 1.0 if coord == (y0 if axis == "y" else x0) else -1.0
-            cuts = sorted((o.s0, o.s1, *o.z_range) for o in self.openings
-                          if o.axis == axis and abs(o.coord - coord) < 1e-6 and o.s0 < s1 and s0 < o.s1
-                          and self.rooms[o.rooms[0]].level == room.level)
+            openings = [o for o in self.openings
+                        if o.axis == axis and abs(o.coord - coord) < 1e-6 and o.s0 < s1 and s0 < o.s1
+                        and self.rooms[o.rooms[0]].level == room.level]
+            cuts = sorted((o.s0, o.s1, *o.z_range) for o in openings)
             pieces.extend(_wall_pieces(axis, coord + inward * WALL / 2, s0, s1, z, h, cuts))
+            inner = coord + inward * WALL
+            for o in openings:
+                if o.kind == "door":
+                    a, b = sorted((coord, inner))
+                    floor_parts.append(slab(o.s0, a, o.s1, b, z - 0.02) if axis == "y"
+                                       else slab(a, o.s0, b, o.s1, z - 0.02))
+        floor = trimesh.util.concatenate(floor_parts)
         walls = trimesh.util.concatenate(pieces)
         return [("floor", floor, room.floor_material), ("ceiling", ceiling, materials.CEILING_MATERIAL),
                 ("wall", walls, room.wall_material)]
@@ -716,6 +733,8 @@ def _wall_pieces(axis, coord, s0, s1, z, h, cuts):
     def piece(a, b, bottom, top):
         if b - a < 1e-3 or top - bottom < 1e-3:
             return
+        bottom = bottom - 0.02 if bottom <= 0.0 else bottom   # through the floor slab
+        top = top + 0.02 if top >= h else top                 # through the ceiling slab
         length, height = b - a, top - bottom
         if axis == "y":
             box = trimesh.creation.box((length, WALL, height)).apply_translation(((a + b) / 2, coord, z + (bottom + top) / 2))

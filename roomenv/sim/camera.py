@@ -43,7 +43,7 @@ class Camera:
         view[:3, 3] = -rotation @ np.asarray(self.position, dtype=np.float64)
         return view
 
-    def projection_matrix(self, near: float = 0.05, far: float = 100.0) -> np.ndarray:
+    def projection_matrix(self, near: float = 0.01, far: float = 100.0) -> np.ndarray:
         tx = math.tan(math.radians(self.hfov_deg) / 2)
         ty = math.tan(self.vfov / 2)
         return np.array([

@@ -3,10 +3,15 @@
 For a room: a grid of 0.1 m cells at the room's floor height over its bounding box. A ray cast down
 from ``band_top`` (1.5 m) above the floor finds, per cell, the highest surface below that height:
 the cell is floor when that surface is the floor itself (an upward face within 0.1 m of the floor
-height), occupied when it is something 0.2-1.5 m above the floor (or the ray starts inside a solid,
-hitting a downward face). Occupied cells are dilated by a 3x3 filter; free cells are floor cells
+height), occupied when it is something 0.2-1.5 m above the floor. A second ray cast up from the
+floor marks cells under something lower than 1.5 m (a table top) and cells inside solids (it meets
+an upward face from within, as in a wall). Occupied cells are dilated by a 3x3 filter; free cells are floor cells
 that are neither occupied nor next to an occupied cell. Poses: up to 100 free cells sampled without
 replacement, each with a uniformly random yaw, the camera ``camera_height`` above the floor.
+
+Vertical rays cannot see into hollow models (a fridge shell without a bottom face), so cells inside
+an annotated object's oriented box within the band (walls, floors, doors and windows aside) are
+occupied too.
 """
 
 from __future__ import annotations
@@ -56,7 +61,26 @@ class FreeSpaceGrid:
         return cell is not None and bool(self.free[cell])
 
 
-def compute_free_space(raycaster: RayCaster, room: Room, cell: float = CELL, band=BAND) -> FreeSpaceGrid:
+PASSABLE = {None, "door", "window"}  # labels whose boxes do not block (structure, doorways)
+
+
+def _inside_objects(centers: np.ndarray, objects, floor_z: float, band) -> np.ndarray:
+    """Cells whose column meets an object's oriented box between band[0] and band[1]."""
+    inside = np.zeros(len(centers), dtype=bool)
+    heights = np.linspace(band[0], band[1], 6) + floor_z
+    for obj in objects:
+        if obj.nyu_class in PASSABLE:
+            continue
+        obb = obj.obb
+        axes = np.stack([obb.axis0, obb.axis1, np.cross(obb.axis0, obb.axis1)])
+        for z in heights:
+            local = (np.column_stack([centers, np.full(len(centers), z)]) - obb.center) @ axes.T
+            inside |= np.all(np.abs(local) <= obb.radii, axis=1)
+    return inside
+
+
+def compute_free_space(raycaster: RayCaster, room: Room, cell: float = CELL, band=BAND,
+                       objects=()) -> FreeSpaceGrid:
     lo, hi = room.box.lo[:2], room.box.hi[:2]
     cols = max(1, int(np.ceil((hi[0] - lo[0]) / cell - 1e-6)))
     rows = max(1, int(np.ceil((hi[1] - lo[1]) / cell - 1e-6)))
@@ -71,10 +95,18 @@ def compute_free_space(raycaster: RayCaster, room: Room, cell: float = CELL, ban
     facing_up = np.zeros(len(centers), dtype=bool)
     facing_up[hit] = raycaster.normals[triangles[hit], 2] > 0.5
     inside_solid = hit & ~facing_up & (raycaster.normals[np.maximum(triangles, 0), 2] < -0.5)
-    floor = hit & facing_up & (np.abs(height) <= FLOOR_TOLERANCE)
-    occupied = (hit & (height >= band[0])) | inside_solid
+    # A ray cast up from just above the floor that meets an upward face started inside a solid
+    # (a wall standing on the floor, whose bottom face is coplanar with the floor's top).
+    up_origins = np.column_stack([centers, np.full(len(centers), room.floor_z + 0.02)])
+    up_tri, up_distance = raycaster.cast(up_origins, -directions)
+    up_hit = up_tri >= 0
+    inside_solid |= up_hit & (raycaster.normals[np.maximum(up_tri, 0), 2] > 0.5)
+    inside_solid |= up_hit & (up_distance + 0.02 < band[1])   # something overhead, lower than the band top
+    in_box = np.all((centers >= room.box.lo[:2]) & (centers <= room.box.hi[:2]), axis=1)
+    floor = hit & facing_up & (np.abs(height) <= FLOOR_TOLERANCE) & in_box
+    occupied = (hit & (height >= band[0])) | inside_solid | _inside_objects(centers, objects, room.floor_z, band)
     floor, occupied = floor.reshape(rows, cols), occupied.reshape(rows, cols)
-    blocked = ndimage.binary_dilation(occupied | ~floor, structure=np.ones((3, 3), bool))
+    blocked = ndimage.binary_dilation(occupied | ~floor, structure=np.ones((3, 3), bool), border_value=0)
     free = floor & ~blocked
     return FreeSpaceGrid(np.asarray(lo, dtype=np.float64), cell, room.floor_z, floor, occupied, free)
 

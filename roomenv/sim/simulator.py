@@ -46,7 +46,9 @@ class Simulator:
 
     def free_space(self, room_id: int) -> FreeSpaceGrid:
         if room_id not in self._free:
-            self._free[room_id] = compute_free_space(self.raycaster, self.scene.room(room_id))
+            room = self.scene.room(room_id)
+            nearby = [o for o in self.scene.objects if room.box.contains(o.position, tol=1.0)]
+            self._free[room_id] = compute_free_space(self.raycaster, room, objects=nearby)
         return self._free[room_id]
 
     def sample_poses(self, room_id: int, rng: np.random.Generator, max_poses: int = 100,

@@ -1,0 +1,117 @@
+import math
+
+import numpy as np
+import pytest
+
+from roomenv.scene.mp3d import load_mesh, load_scene
+from roomenv.sim.camera import Camera
+from roomenv.sim.freespace import compute_free_space, sample_camera_poses
+from roomenv.sim.raycast import RayCaster
+from roomenv.sim.simulator import Simulator
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def scene(small_dataset):
+    return load_scene(small_dataset / "procedural_000003")
+
+
+@pytest.fixture(scope="module")
+def simulator(scene):
+    sim = Simulator(scene, 128, 128)
+    yield sim
+    sim.close()
+    sim.close()
+
+
+def test_renderer_agrees_with_raycaster(scene, simulator):
+    agreements, depth_errors = [], []
+    for room in scene.rooms:
+        for pose in simulator.sample_poses(room.id, np.random.default_rng(room.id), 3):
+            camera = simulator.camera(pose)
+            raster = simulator.renderer.render(camera)
+            rays = simulator.raycaster.render(camera)
+            agreements.append((raster["semantic"] == rays["semantic"]).mean())
+            both = (raster["semantic"] >= 0) & (rays["semantic"] >= 0) & (raster["semantic"] == rays["semantic"])
+            depth_errors.append(np.mean(np.abs(raster["depth"] - rays["depth"])[both] <= 0.01))
+            assert raster["rgb"].shape == (128, 128, 3) and raster["rgb"].dtype == np.uint8
+            assert raster["depth"].dtype == np.float32 and raster["semantic"].dtype == np.int32
+    assert np.mean(agreements) >= 0.99 and min(agreements) >= 0.9
+    assert min(depth_errors) >= 0.99   # within 1 cm on 99% of pixels both hit (edges differ)
+
+
+def test_depth_is_linear_distance_along_the_optical_axis(scene, simulator):
+    room = scene.rooms[1]
+    pose = simulator.sample_poses(room.id, np.random.default_rng(0), 1)[0]
+    camera = Camera(pose.position, yaw=0.0, width=128, height=128)
+    depth = simulator.renderer.render(camera)["depth"]
+    centre = depth[63:65, 63:65].mean()
+    hits, distance = simulator.raycaster.cast(np.array([pose.position]), np.array([[1.0, 0, 0]]))
+    assert centre == pytest.approx(distance[0], abs=0.05)
+
+
+def test_free_space_protocol(scene, simulator):
+    raycaster = RayCaster(load_mesh(scene))
+    for room in scene.rooms:
+        grid = compute_free_space(raycaster, room, objects=scene.objects_in(room.id))
+        rows = int(math.ceil(room.box.size[1] / 0.1 - 1e-6))
+        cols = int(math.ceil(room.box.size[0] / 0.1 - 1e-6))
+        assert grid.shape == (rows, cols) and grid.cell == 0.1
+        assert grid.free.any(), room.label
+        # free cells: floor, not occupied, and no occupied neighbour (3x3 dilation)
+        r, c = np.nonzero(grid.free)
+        padded = np.pad(grid.occupied | ~grid.floor, 1, constant_values=False)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                assert not padded[r + 1 + dr, c + 1 + dc].any()
+        poses = sample_camera_poses(grid, np.random.default_rng(0), 100, camera_height=1.5)
+        assert len(poses) == min(100, int(grid.free.sum()))
+        cells = {grid.cell_of(p.x, p.y) for p in poses}
+        assert len(cells) == len(poses)                       # without replacement
+        assert all(grid.free[cell] for cell in cells)
+        assert all(room.box.contains([p.x, p.y, room.floor_z]) for p in poses)
+        assert all(p.z == pytest.approx(room.floor_z + 1.5) for p in poses)
+        assert all(0 <= p.yaw < 2 * math.pi for p in poses)
+    yaws = [p.yaw for p in sample_camera_poses(grid, np.random.default_rng(1), 100)]
+    assert np.std(yaws) > 1.0   # spread over the circle
+
+
+def test_free_space_marks_furniture_occupied(scene, simulator):
+    for room in scene.rooms:
+        grid = simulator.free_space(room.id)
+        for obj in scene.objects_in(room.id):
+            bottom = obj.obb.center[2] - obj.obb.radii[2] - room.floor_z
+            top = obj.obb.center[2] + obj.obb.radii[2] - room.floor_z
+            if obj.nyu_class in ("bed", "sofa", "table", "refrigerator") and bottom < 0.05 and top > 0.3:
+                cell = grid.cell_of(*obj.position[:2])
+                assert cell is not None and not grid.free[cell], obj.nyu_class
+
+
+def test_pose_sampling_is_seeded(simulator, scene):
+    a = simulator.sample_poses(scene.rooms[2].id, np.random.default_rng(9), 10)
+    b = simulator.sample_poses(scene.rooms[2].id, np.random.default_rng(9), 10)
+    c = simulator.sample_poses(scene.rooms[2].id, np.random.default_rng(10), 10)
+    assert a == b and a != c
+
+
+def test_egl_failure_names_the_debian_packages(monkeypatch):
+    import moderngl
+
+    from roomenv.sim import renderer
+
+    def broken(**kwargs):
+        raise RuntimeError("eglGetDisplay failed")
+
+    monkeypatch.setattr(moderngl, "create_context", broken)
+    with pytest.raises(renderer.RendererError, match="apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1"):
+        renderer.create_egl_context()
+
+
+def test_camera_validates_its_parameters():
+    with pytest.raises(ValueError, match="resolution"):
+        Camera((0, 0, 0), width=0)
+    with pytest.raises(ValueError, match="hfov_deg"):
+        Camera((0, 0, 0), hfov_deg=200)
+    with pytest.raises(ValueError, match="unknown render backend"):
+        Simulator.__init__(object.__new__(Simulator), "x", backend="vulkan")
