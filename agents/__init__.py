@@ -1,0 +1,30 @@
+"""Room-classification agents. ``make_agent(name, env_or_labels, **options)`` builds one by name."""
+
+from __future__ import annotations
+
+import importlib
+
+#: agent name -> "module:Class"
+REGISTRY = {
+    "majority": "agents.baselines:MajorityAgent",
+    "random": "agents.baselines:RandomAgent",
+    "logreg": "agents.baselines:LogRegAgent",
+    "statistical": "agents.statistical:StatisticalAgent",
+    "zero-shot-lm": "agents.zero_shot_lm:ZeroShotLMAgent",
+    "embedding-mlp": "agents.embedding_mlp:EmbeddingMLPAgent",
+}
+
+
+class UnknownAgentError(ValueError):
+    pass
+
+
+def agent_class(name: str):
+    if name not in REGISTRY:
+        raise UnknownAgentError(f"unknown agent {name!r}; available: {', '.join(REGISTRY)}")
+    module, cls = REGISTRY[name].split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def make_agent(name: str, room_labels, object_vocabulary, label_space: str, **options):
+    return agent_class(name)(room_labels, object_vocabulary, label_space, **options)

@@ -21,6 +21,8 @@ import time
 import warnings
 from pathlib import Path
 
+from eval import bench_cli, render_cli
+
 
 def _scene_info(scene) -> dict:
     rooms = []
@@ -136,6 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true", help="machine-readable output")
     info.set_defaults(func=cmd_scene_info)
 
+    render_cli.add_parser(sub)
+    bench_cli.add_parser(sub)
     return parser
 
 

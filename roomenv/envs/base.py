@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from roomenv import labels
 from roomenv.rooms import DataSourceError, RoomRecord, load_records
-from roomenv.sim.freespace import Pose
+from roomenv.sim.freespace import Pose, draw_free_space
 
 IMAGE_KEYS = ("rgb", "depth", "semantic")
 STRUCTURE_KEYS = ("room_size", "object_labels", "object_positions", "object_mask")
@@ -151,8 +151,13 @@ class RoomEnvBase(gym.Env):
         return self._sim
 
     # ------------------------------------------------------------------ observations
-    def _language_obs(self) -> dict:
-        record, obs = self.record, {}
+    def language_observation(self, index: int) -> dict:
+        """The non-image observation of episode ``index`` (no rendering): for training agents."""
+        obs = self._language_obs(self.records[index])
+        return {k: obs[k] for k in self.obs_keys if k in obs}
+
+    def _language_obs(self, record: RoomRecord | None = None) -> dict:
+        record, obs = record or self.record, {}
         names = record.object_labels[self.label_space][: self.max_objects]
         if "objects" in self.obs_keys:
             hot = np.zeros(len(self.object_vocabulary), dtype=np.int8)
@@ -200,42 +205,15 @@ class RoomEnvBase(gym.Env):
         return int(array)
 
     # ------------------------------------------------------------------ rendering
-    def _top_down(self, size: int, poses: list[Pose], current: Pose | None) -> np.ndarray:
-        image = np.full((size, size, 3), 235, dtype=np.uint8)
-        if self._free is None:
-            return image
-        grid = self._free
-        rows, cols = grid.shape
-        scale = size / max(rows, cols)
-        yy, xx = np.mgrid[0:size, 0:size]
-        r = np.clip(((size - 1 - yy) / scale).astype(int), 0, rows - 1)
-        c = np.clip((xx / scale).astype(int), 0, cols - 1)
-        inside = (yy >= size - rows * scale) & (xx < cols * scale)
-        colour = np.where(grid.free[r, c, None], [255, 255, 255],
-                          np.where(grid.occupied[r, c, None], [70, 70, 80], [160, 160, 160]))
-        image[inside] = colour[inside]
-
-        def mark(pose: Pose, rgb, radius):
-            px = (pose.x - grid.origin[0]) / grid.cell * scale
-            py = size - 1 - (pose.y - grid.origin[1]) / grid.cell * scale
-            disk = (xx - px) ** 2 + (yy - py) ** 2 <= radius ** 2
-            image[disk] = rgb
-            for t in np.linspace(0, radius * 3, 12):
-                x, y = int(px + t * np.cos(pose.yaw)), int(py - t * np.sin(pose.yaw))
-                if 0 <= x < size and 0 <= y < size:
-                    image[y, x] = rgb
-
-        for pose in poses:
-            mark(pose, (40, 120, 220), max(1, size // 120))
-        if current is not None:
-            mark(current, (220, 40, 40), max(2, size // 60))
-        return image
-
     def _render_frame(self, poses: list[Pose], current: Pose | None) -> np.ndarray:
         height = self.height
         view = self._view["rgb"] if self._view is not None and "rgb" in self._view else \
             np.zeros((height, self.width, 3), np.uint8)
-        return np.concatenate([view, self._top_down(height, poses, current)], axis=1)
+        if self._free is None:
+            top_down = np.full((height, height, 3), 235, dtype=np.uint8)
+        else:
+            top_down = draw_free_space(self._free, poses, current, height)
+        return np.concatenate([view, top_down], axis=1)
 
     def close(self):
         if self._sim is not None:

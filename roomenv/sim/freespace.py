@@ -135,3 +135,34 @@ def sample_camera_poses(grid: FreeSpaceGrid, rng: np.random.Generator, max_poses
     centers = grid.cell_center(rows[chosen], cols[chosen])
     z = grid.floor_z + camera_height
     return [Pose(float(x), float(y), float(z), float(yaw)) for (x, y), yaw in zip(centers, yaws)]
+
+
+def draw_free_space(grid: FreeSpaceGrid, poses: list[Pose], current: Pose | None = None,
+                    size: int = 256) -> np.ndarray:
+    """A top-down RGB map (north up): free white, occupied dark, other grey; poses as blue dots
+    with a heading tick, the current pose in red."""
+    image = np.full((size, size, 3), 235, dtype=np.uint8)
+    rows, cols = grid.shape
+    scale = size / max(rows, cols)
+    yy, xx = np.mgrid[0:size, 0:size]
+    r = np.clip(((size - 1 - yy) / scale).astype(int), 0, rows - 1)
+    c = np.clip((xx / scale).astype(int), 0, cols - 1)
+    inside = (yy >= size - rows * scale) & (xx < cols * scale)
+    colour = np.where(grid.free[r, c, None], [255, 255, 255],
+                      np.where(grid.occupied[r, c, None], [70, 70, 80], [160, 160, 160]))
+    image[inside] = colour[inside]
+
+    def mark(pose: Pose, rgb, radius):
+        px = (pose.x - grid.origin[0]) / grid.cell * scale
+        py = size - 1 - (pose.y - grid.origin[1]) / grid.cell * scale
+        image[(xx - px) ** 2 + (yy - py) ** 2 <= radius ** 2] = rgb
+        for t in np.linspace(0, radius * 3, 12):
+            x, y = int(px + t * np.cos(pose.yaw)), int(py - t * np.sin(pose.yaw))
+            if 0 <= x < size and 0 <= y < size:
+                image[y, x] = rgb
+
+    for pose in poses:
+        mark(pose, (40, 120, 220), max(1, size // 120))
+    if current is not None:
+        mark(current, (220, 40, 40), max(2, size // 60))
+    return image

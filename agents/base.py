@@ -1,0 +1,85 @@
+"""The agent interface: scores over the env's room labels for an observation.
+
+An agent reads only the observation (object labels, positions, images) and the env's label lists,
+never ``info``. ``scores`` returns log-probabilities (or logits) over ``room_labels``; eval sums
+them over a room's views for room-wise accuracy, as the paper does. Trained agents implement
+``fit(examples)`` with ``examples`` a list of ``(observation, label_index)`` pairs.
+"""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+
+import numpy as np
+
+
+class Agent:
+    name = "agent"
+    #: observation keys the agent reads
+    needs: tuple[str, ...] = ("objects",)
+    trainable = False
+
+    def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0):
+        self.room_labels = tuple(room_labels)
+        self.object_vocabulary = tuple(object_vocabulary)
+        self.label_space = label_space
+        self.seed = seed
+
+    @classmethod
+    def for_env(cls, env, **kwargs):
+        base = env.unwrapped
+        return cls(base.room_labels, base.object_vocabulary, base.label_space, **kwargs)
+
+    def reset(self):
+        """Called at the start of every episode (stateless agents ignore it)."""
+
+    def scores(self, obs: dict) -> np.ndarray:
+        raise NotImplementedError
+
+    def act(self, obs: dict) -> int:
+        return int(np.argmax(self.scores(obs)))
+
+    def fit(self, examples: list[tuple[dict, int]]):
+        """Train on (observation, room label index) pairs; untrained agents ignore it."""
+        return self
+
+    # -------------------------------------------------------------- helpers
+    def object_names(self, obs: dict) -> list[str]:
+        """Distinct object labels of an observation, sorted."""
+        if "objects" in obs:
+            return [self.object_vocabulary[i] for i in np.flatnonzero(obs["objects"])]
+        mask = np.asarray(obs["object_mask"]).astype(bool)
+        return sorted({self.object_vocabulary[i] for i in np.asarray(obs["object_labels"])[mask]})
+
+    def multi_hot(self, obs: dict) -> np.ndarray:
+        if "objects" in obs:
+            return np.asarray(obs["objects"], dtype=np.float32)
+        hot = np.zeros(len(self.object_vocabulary), dtype=np.float32)
+        hot[[self.object_vocabulary.index(n) for n in self.object_names(obs)]] = 1
+        return hot
+
+    def save(self, path: str | Path):
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb") as handle:
+            pickle.dump(self.__getstate__(), handle)
+
+    @classmethod
+    def load(cls, path: str | Path):
+        with open(path, "rb") as handle:
+            state = pickle.load(handle)
+        agent = cls.__new__(cls)
+        agent.__setstate__(state)
+        return agent
+
+    def __getstate__(self):
+        return dict(self.__dict__)
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+
+
+def log_softmax(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float64)
+    x = x - x.max()
+    return x - np.log(np.exp(x).sum())

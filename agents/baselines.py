@@ -1,0 +1,57 @@
+"""Simple baselines: the majority label, uniform random scores, and logistic regression on the
+multi-hot object set (the strong simple baseline every trained agent is compared with)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.base import Agent, log_softmax
+
+
+class MajorityAgent(Agent):
+    name = "majority"
+    needs = ()
+    trainable = True
+
+    def fit(self, examples):
+        counts = np.bincount([label for _, label in examples], minlength=len(self.room_labels)) + 1e-3
+        self.log_prior = np.log(counts / counts.sum())
+        return self
+
+    def scores(self, obs):
+        return self.log_prior
+
+
+class RandomAgent(Agent):
+    name = "random"
+    needs = ()
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.rng = np.random.default_rng(self.seed)
+
+    def scores(self, obs):
+        return log_softmax(self.rng.normal(size=len(self.room_labels)))
+
+
+class LogRegAgent(Agent):
+    name = "logreg"
+    trainable = True
+
+    def __init__(self, *args, C: float = 1.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.C = C
+
+    def fit(self, examples):
+        from sklearn.linear_model import LogisticRegression
+
+        x = np.stack([self.multi_hot(obs) for obs, _ in examples])
+        y = np.array([label for _, label in examples])
+        self.model = LogisticRegression(C=self.C, max_iter=2000, random_state=self.seed).fit(x, y)
+        return self
+
+    def scores(self, obs):
+        proba = self.model.predict_proba(self.multi_hot(obs)[None])[0]
+        full = np.full(len(self.room_labels), 1e-9)
+        full[self.model.classes_] = proba
+        return np.log(full)

@@ -1,0 +1,31 @@
+"""The paper's statistical baseline: p(r | O) proportional to the product of p(r | o) over the
+room's objects (all of them, or the k most informative), with Laplace-smoothed co-occurrence."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.base import Agent, log_softmax
+from agents.informativeness import Informativeness, cooccurrence
+
+
+class StatisticalAgent(Agent):
+    name = "statistical"
+    trainable = True
+
+    def __init__(self, *args, k: int | None = None, alpha: float = 1.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.k, self.alpha = k, alpha
+
+    def fit(self, examples):
+        pairs = [(self.object_names(obs), label) for obs, label in examples]
+        self.p = cooccurrence(pairs, self.object_vocabulary, len(self.room_labels), self.alpha)
+        self.informativeness = Informativeness.from_examples(pairs, self.object_vocabulary, len(self.room_labels))
+        self._index = {label: i for i, label in enumerate(self.object_vocabulary)}
+        return self
+
+    def scores(self, obs):
+        names = self.informativeness.select(self.object_names(obs), self.k)
+        if not names:
+            return np.full(len(self.room_labels), -np.log(len(self.room_labels)))
+        return log_softmax(np.log(self.p[[self._index[n] for n in names]]).sum(axis=0))

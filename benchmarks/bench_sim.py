@@ -1,0 +1,121 @@
+"""Simulator and environment throughput (prints a table; not a test).
+
+    python benchmarks/bench_sim.py [--frames 200] [--resolution 224]
+
+Measures frames/s and peak memory of: the moderngl renderer and the embree ray-caster on a built-in
+house; env.step for one RoomClassify-v0 env and for 2 async envs; the renderer on a ~1M-triangle
+mesh (a grid of built-in houses) with chunk culling on and off.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+
+
+def rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def poses_for(sim, scene, count, seed=0):
+    rng = np.random.default_rng(seed)
+    poses = []
+    rooms = scene.labelled_rooms()
+    while len(poses) < count:
+        room = rooms[len(poses) % len(rooms)]
+        poses.extend(sim.sample_poses(room.id, rng, 4))
+    return poses[:count]
+
+
+def timed(fn, items) -> float:
+    fn(items[0])
+    start = time.perf_counter()
+    for item in items:
+        fn(item)
+    return len(items) / (time.perf_counter() - start)
+
+
+def tiled_mesh(mesh, copies: int, spacing: float):
+    from roomenv.scene.mesh import MeshPart, SceneMesh
+
+    parts = []
+    side = int(np.ceil(np.sqrt(copies)))
+    for k in range(copies):
+        offset = np.array([(k % side) * spacing, (k // side) * spacing, 0.0], dtype=np.float32)
+        for part in mesh.parts:
+            parts.append(MeshPart(part.vertices + offset, part.faces, part.face_ids, part.colors, part.uv,
+                                  part.texture, part.name))
+    return SceneMesh(parts)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=200)
+    parser.add_argument("--resolution", type=int, default=224)
+    parser.add_argument("--house", type=int, default=32, help="built-in house seed (default: a test house)")
+    args = parser.parse_args()
+    res = args.resolution
+
+    import gymnasium as gym
+
+    import roomenv  # noqa: F401
+    from roomenv.scene.builtin import ensure_house
+    from roomenv.scene.mp3d import load_scene
+    from roomenv.sim import renderer as renderer_module
+    from roomenv.sim.renderer import Renderer
+    from roomenv.sim.simulator import Simulator
+
+    rows = []
+    scene = load_scene(ensure_house(args.house))
+    sim = Simulator(scene, res, res)
+    poses = poses_for(sim, scene, args.frames)
+    cameras = [sim.camera(p) for p in poses]
+    fps = timed(sim.renderer.render, cameras)
+    rows.append((f"renderer (moderngl/EGL) {res}x{res}, {sim.mesh.n_faces:,} triangles", fps, rss_mb()))
+    fps = timed(sim.raycaster.render, cameras[: max(20, args.frames // 5)])
+    rows.append((f"ray-caster (embree) {res}x{res}", fps, rss_mb()))
+
+    big = tiled_mesh(sim.mesh, int(np.ceil(1_000_000 / sim.mesh.n_faces)), spacing=25.0)
+    for culling, chunk in (("on", renderer_module.CHUNK_SIZE), ("off", 1e6)):
+        renderer_module.CHUNK_SIZE = chunk
+        r = Renderer(big, res, res, ctx=sim.renderer.ctx)
+        fps = timed(r.render, cameras[:50])
+        rows.append((f"renderer, {big.n_faces:,} triangles, culling {culling}", fps, rss_mb()))
+        r.close()
+    renderer_module.CHUNK_SIZE = 2.0
+    sim.close()
+
+    env = gym.make("RoomClassify-v0", split="test", resolution=res, views_per_room=8)
+    env.reset(seed=0)
+    steps, start = 0, time.perf_counter()
+    while steps < args.frames:
+        *_, terminated, truncated, _ = env.step(env.action_space.sample())
+        steps += 1
+        if terminated or truncated:
+            env.reset()
+    rows.append((f"RoomClassify-v0 env.step, 1 env ({res}x{res}, resets included)",
+                 steps / (time.perf_counter() - start), rss_mb()))
+    env.close()
+
+    envs = gym.make_vec("RoomClassify-v0", num_envs=2, vectorization_mode="async",
+                        vector_kwargs={"context": "spawn"}, split="test", resolution=res, views_per_room=8)
+    envs.reset(seed=0)
+    envs.step(envs.action_space.sample())
+    steps, start = 0, time.perf_counter()
+    while steps < args.frames:
+        envs.step(envs.action_space.sample())
+        steps += 2
+    rows.append(("RoomClassify-v0 env.step, 2 async envs (total steps/s)",
+                 steps / (time.perf_counter() - start), rss_mb()))
+    envs.close()
+
+    print(f"\n{'what':<64} {'per s':>9} {'peak RSS MB':>12}")
+    for name, rate, rss in rows:
+        print(f"{name:<64} {rate:>9.1f} {rss:>12.0f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,119 @@
+"""Run agents over a split's episodes and score them (image-wise and room-wise accuracy)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+import roomenv  # noqa: F401  (registers the envs)
+from agents import make_agent
+from agents.informativeness import Informativeness
+from eval.metrics import summarise
+
+DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
+
+
+@dataclass
+class BenchConfig:
+    source: str = "builtin"
+    train: str | None = None          # rooms-jsonl: training file; mp3d: dataset directory
+    eval: str | None = None           # rooms-jsonl: evaluation file; mp3d: dataset directory
+    train_split: str = "train"
+    eval_split: str = "test"
+    label_space: str = "nyuClass"
+    agents: tuple[str, ...] = ("majority", "logreg", "statistical")
+    views: int = 4
+    resolution: int = 224
+    seed: int = 0
+    holdout_objects: tuple[str, ...] = ()
+    holdout_k: int = 3
+    agent_options: dict = field(default_factory=dict)
+    progress: bool = True
+
+
+def make_env(config: BenchConfig, which: str):
+    path = config.train if which == "train" else config.eval
+    split = config.train_split if which == "train" else config.eval_split
+    kwargs = dict(source=config.source, split=split, label_space=config.label_space, progress=config.progress)
+    if config.source != "builtin":
+        kwargs["data_path"] = path
+    if config.source != "rooms-jsonl":
+        kwargs.update(resolution=config.resolution, views_per_room=config.views)
+    return gym.make("RoomClassify-v0", **kwargs)
+
+
+def training_examples(env) -> list[tuple[dict, int]]:
+    base = env.unwrapped
+    return [(base.language_observation(i), base.room_labels.index(r.label)) for i, r in enumerate(base.records)]
+
+
+def collect_episodes(env, need_images: bool, progress: bool) -> list[dict]:
+    """Every room of the split once: its label and the observation of each view."""
+    base = env.unwrapped
+    episodes = []
+    for index in tqdm(range(len(base.records)), desc="episodes", disable=not progress):
+        obs, info = env.reset(seed=None if index else 0, options={"episode_index": index})
+        views = [obs]
+        if need_images:
+            terminated = False
+            while not terminated:
+                obs, _, terminated, _, _ = env.step(0)
+                if not terminated:
+                    views.append(obs)
+        else:
+            views *= info["n_views"]   # language agents score every view the same
+        episodes.append({"label": info["label_index"], "scene_id": info["scene_id"],
+                         "room_id": info["room_id"], "views": views})
+    return episodes
+
+
+def holdout_filter(train, episodes, labels_to_hold, k, base):
+    """The paper's generalisation split: rooms whose k most informative objects include a held-out
+    label leave the training set; only such rooms are evaluated."""
+    names = lambda obs: [base.object_vocabulary[i] for i in np.flatnonzero(obs["objects"])]  # noqa: E731
+    info = Informativeness.from_examples([(names(o), y) for o, y in train], base.object_vocabulary,
+                                         len(base.room_labels))
+    held = set(labels_to_hold)
+    touches = lambda obs: bool(held & set(info.select(names(obs), k)))  # noqa: E731
+    return [(o, y) for o, y in train if not touches(o)], [e for e in episodes if touches(e["views"][0])]
+
+
+def run_benchmark(config: BenchConfig) -> dict:
+    train_env, eval_env = make_env(config, "train"), make_env(config, "eval")
+    base = eval_env.unwrapped
+    train = training_examples(train_env)
+    train_env.close()
+    agents = {name: make_agent(name, base.room_labels, base.object_vocabulary, base.label_space,
+                               seed=config.seed, **config.agent_options.get(name, {}))
+              for name in config.agents}
+    need_images = any(set(a.needs) & {"rgb", "depth", "semantic"} for a in agents.values())
+    episodes = collect_episodes(eval_env, need_images, config.progress)
+    eval_env.close()
+    if config.holdout_objects:
+        train, episodes = holdout_filter(train, episodes, config.holdout_objects, config.holdout_k, base)
+    results = {}
+    for name, agent in agents.items():
+        start = time.perf_counter()
+        if agent.trainable:
+            agent.fit(train)
+        fit_seconds = time.perf_counter() - start
+        rooms, seconds = [], 0.0
+        for episode in tqdm(episodes, desc=name, disable=not config.progress):
+            start = time.perf_counter()
+            agent.reset()
+            scores = np.stack([agent.scores(obs) for obs in episode["views"]])
+            seconds += time.perf_counter() - start
+            rooms.append({"label": episode["label"], "view_scores": scores})
+        summary = summarise(rooms, base.room_labels)
+        summary.update(seconds_per_room=seconds / max(1, len(rooms)), fit_seconds=fit_seconds,
+                       n_train_rooms=len(train))
+        results[name] = summary
+    return {"config": _config_dict(config), "room_labels": list(base.room_labels), "agents": results}
+
+
+def _config_dict(config: BenchConfig) -> dict:
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in config.__dict__.items()}
