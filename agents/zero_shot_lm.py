@@ -29,7 +29,7 @@ class ZeroShotLMAgent(Agent):
     trainable = True   # only to choose informative objects from co-occurrence (no LM training)
 
     def __init__(self, *args, model: str | None = None, k: int = 3, informativeness: str = "gt",
-                 calibrate: bool = True, **kwargs):
+                 calibrate: bool = False, **kwargs):
         super().__init__(*args, **kwargs)
         if informativeness not in ("gt", "proxy"):
             raise ValueError(f"informativeness must be 'gt' or 'proxy', got {informativeness!r}")

@@ -87,8 +87,12 @@ class Renderer:
     so a frame is a handful of draw calls over the visible chunks' index ranges.
     """
 
-    def __init__(self, mesh: SceneMesh, width: int = 224, height: int = 224, ctx=None):
+    def __init__(self, mesh: SceneMesh, width: int = 224, height: int = 224, ctx=None,
+                 cull_textured: bool | None = None):
         self.width, self.height = width, height
+        # back-face culling of textured parts: on for roomenv's own houses (closed boxes), off for
+        # other meshes (Matterport3D's are not closed)
+        self.cull_textured = bool(cull_textured) if cull_textured is not None else False
         self._own_ctx = ctx is None
         self.ctx = ctx or create_egl_context()
         ctx = self.ctx
@@ -140,8 +144,15 @@ class Renderer:
         chunk, records, corners = chunk[order], records[order].reshape(-1), corners[order]
         unique, index = np.unique(records.view(np.dtype((np.void, records.dtype.itemsize))),
                                   return_inverse=True)
-        vbo = self.ctx.buffer(unique.view(records.dtype).tobytes())
-        ibo = self.ctx.buffer(index.ravel().astype("i4").tobytes())
+        index = index.ravel()
+        # number vertices in order of first use, so each chunk's draw touches a compact vertex
+        # range (llvmpipe shades every vertex between a draw's smallest and largest index)
+        _, first_use = np.unique(index, return_index=True)
+        order = np.argsort(first_use, kind="stable")
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        vbo = self.ctx.buffer(unique[order].view(records.dtype).tobytes())
+        ibo = self.ctx.buffer(rank[index].astype("i4").tobytes())
         self.vao = self.ctx.vertex_array(
             self.program,
             [(vbo, "3f 2f 4f1 1f 1i", "in_position", "in_uv", "in_color", "in_layer", "in_id")],
@@ -190,6 +201,11 @@ class Renderer:
         drawn = 0
         for textured in (False, True):
             self.program["textured"].value = textured
+            # textured parts are closed, outward-facing architecture (boxes): back faces are hidden
+            if textured and self.cull_textured:
+                self.ctx.enable(moderngl.CULL_FACE)
+            else:
+                self.ctx.disable(moderngl.CULL_FACE)
             for first, last in _runs(self.chunk_ranges[visible & (self.chunk_textured == textured)]):
                 self.vao.render(moderngl.TRIANGLES, vertices=int(last - first) * 3, first=int(first) * 3)
                 drawn += int(last - first)

@@ -31,7 +31,8 @@ class Simulator:
         if backend == "opengl":
             from roomenv.sim.renderer import Renderer
 
-            self.renderer = Renderer(self.mesh, width, height, ctx=gl_context)
+            closed = self.scene.metadata.get("source") == "procedural"
+            self.renderer = Renderer(self.mesh, width, height, ctx=gl_context, cull_textured=closed)
         self._free: dict[int, FreeSpaceGrid] = {}
 
     def camera(self, pose: Pose, pitch: float = 0.0) -> Camera:

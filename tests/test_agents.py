@@ -1,0 +1,185 @@
+import numpy as np
+import pytest
+
+from agents import UnknownAgentError, make_agent
+from agents import language
+from agents.baselines import LogRegAgent, MajorityAgent
+from agents.embedding_mlp import bootstrap_queries
+from agents.informativeness import Informativeness
+from agents.statistical import StatisticalAgent
+from roomenv import labels
+
+ROOMS = labels.ROOM_LABELS
+VOCAB = labels.vocabulary("nyuClass")
+KITCHEN, BATHROOM, BEDROOM = (ROOMS.index(r) for r in ("kitchen", "bathroom", "bedroom"))
+
+
+def obs(*names):
+    hot = np.zeros(len(VOCAB), dtype=np.int8)
+    hot[[VOCAB.index(n) for n in names]] = 1
+    return {"objects": hot}
+
+
+TOY = ([(obs("stove", "refrigerator", "door", "sink"), KITCHEN)] * 20
+       + [(obs("toilet", "sink", "door", "towel"), BATHROOM)] * 20
+       + [(obs("bed", "lamp", "door", "pillow"), BEDROOM)] * 20
+       + [(obs("door", "picture"), ROOMS.index(r)) for r in ("hallway", "office", "lobby", "closet", "garage")
+          for _ in range(20)])
+
+
+@pytest.mark.parametrize("word,expected", [
+    ("chair", "chairs"), ("shelf", "shelves"), ("bench", "benches"), ("washing machine", "washing machines"),
+    ("stairs", "stairs"), ("clothes", "clothes"), ("shelves", "shelves"), ("gym equipment", "gym equipment"),
+    ("chest of drawers", "chest of drawers"), ("blinds", "blinds"),
+])
+def test_plurals(word, expected):
+    assert language.plural(word) == expected
+
+
+def test_articles_and_lists():
+    assert language.article("office") == "an office"
+    assert language.article("kitchen") == "a kitchen"
+    assert language.article("utility room") == "a utility room"
+    assert language.join(["a", "b", "c"]) == "a, b, and c"
+    assert language.join(["a", "b"]) == "a and b"
+
+
+def test_informativeness_prefers_room_specific_objects():
+    pairs = [(agent.object_names(o), y) for o, y in TOY for agent in [MajorityAgent(ROOMS, VOCAB)]]
+    info = Informativeness.from_examples(pairs, VOCAB, len(ROOMS))
+    assert info.select(["door", "stove", "unknown thing"], k=3) == ["stove", "door"]
+    assert info.select(["door", "stove", "toilet"], k=1) in (["stove"], ["toilet"])
+
+
+def test_bootstrap_queries_follow_the_paper():
+    queries = bootstrap_queries(["a", "b", "c", "d", "e"])
+    assert len(queries) == 2 + 6 + 24          # P(2,1) + P(3,2) + P(4,3)
+    assert ("b", "a") in queries and ("d", "c", "b") in queries and ("e",) not in queries
+
+
+@pytest.mark.parametrize("cls", [LogRegAgent, StatisticalAgent])
+def test_trained_agents_learn_the_toy_rooms(cls, tmp_path):
+    agent = cls(ROOMS, VOCAB, "nyuClass").fit(TOY)
+    assert agent.act(obs("stove", "door")) == KITCHEN
+    assert agent.act(obs("toilet")) == BATHROOM
+    assert agent.act(obs("bed", "pillow")) == BEDROOM
+    scores = agent.scores(obs("stove"))
+    assert scores.shape == (23,) and np.all(np.isfinite(scores))
+    assert np.exp(scores).sum() == pytest.approx(1.0, abs=1e-6)
+    agent.save(tmp_path / "agent.pkl")
+    again = cls.load(tmp_path / "agent.pkl")
+    np.testing.assert_allclose(again.scores(obs("stove")), scores)
+
+
+def test_majority_and_unknown_agents():
+    agent = MajorityAgent(ROOMS, VOCAB).fit(TOY[:30])
+    assert agent.act(obs("bed")) == KITCHEN
+    with pytest.raises(UnknownAgentError, match="unknown agent 'gpt9'"):
+        make_agent("gpt9", ROOMS, VOCAB, "nyuClass")
+
+
+def test_statistical_with_k_informative_objects():
+    agent = StatisticalAgent(ROOMS, VOCAB, k=1).fit(TOY)
+    assert agent.act(obs("door", "stove")) == KITCHEN
+
+
+@pytest.fixture(scope="module")
+def tiny_lm(tmp_path_factory):
+    """A tiny random causal LM with the MiniLM word-piece tokenizer, saved like a user's model."""
+    import torch
+    from transformers import AutoTokenizer, LlamaConfig, LlamaForCausalLM
+
+    from agents.models import minilm_path
+
+    path = tmp_path_factory.mktemp("tiny-lm")
+    tokenizer = AutoTokenizer.from_pretrained(minilm_path())
+    torch.manual_seed(0)
+    config = LlamaConfig(vocab_size=tokenizer.vocab_size, hidden_size=32, intermediate_size=64,
+                         num_hidden_layers=2, num_attention_heads=4, num_key_value_heads=2,
+                         max_position_embeddings=128, pad_token_id=tokenizer.pad_token_id)
+    LlamaForCausalLM(config).save_pretrained(path)
+    tokenizer.save_pretrained(path)
+    return str(path)
+
+
+def brute_force_scores(agent, prefix):
+    """log P(" a(n) label" | prefix) by scoring each full sentence separately."""
+    import torch
+
+    tokenizer, model = agent.lm()
+    result = []
+    for label in ROOMS:
+        ids = tokenizer(prefix, return_tensors="pt")["input_ids"]
+        cont = tokenizer(" " + language.article(label), add_special_tokens=False)["input_ids"]
+        full = torch.cat([ids, torch.tensor([cont])], dim=1)
+        with torch.no_grad():
+            logp = torch.log_softmax(model(full).logits[0], dim=-1)
+        result.append(sum(float(logp[ids.shape[1] + i - 1, t]) for i, t in enumerate(cont)))
+    return np.array(result)
+
+
+def test_zero_shot_lm_kv_cache_matches_full_scoring(tiny_lm):
+    from agents.zero_shot_lm import ZeroShotLMAgent
+
+    agent = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm).fit(TOY)
+    prefix = agent.prompt(["stoves", "sinks", "doors"])
+    np.testing.assert_allclose(agent.label_scores(prefix), brute_force_scores(agent, prefix), atol=1e-4)
+    scores = agent.scores(obs("stove", "refrigerator", "door", "sink"))
+    assert scores.shape == (23,) and np.all(np.isfinite(scores))
+    chosen = agent.chosen_objects(obs("stove", "refrigerator", "door", "sink"))
+    assert len(chosen) == 3 and "door" not in chosen      # the least informative object is left out
+
+
+def test_zero_shot_lm_proxy_informativeness(tiny_lm):
+    from agents.zero_shot_lm import ZeroShotLMAgent
+
+    agent = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm, informativeness="proxy", calibrate=True)
+    chosen = agent.chosen_objects(obs("stove", "door", "bed", "lamp"))
+    assert len(chosen) == 3 and set(chosen) <= {"stove", "door", "bed", "lamp"}
+    assert np.all(np.isfinite(agent.scores(obs("stove", "door"))))
+
+
+def test_zero_shot_lm_needs_fit_for_ground_truth_objects(tiny_lm):
+    from agents.zero_shot_lm import ZeroShotLMAgent
+
+    with pytest.raises(RuntimeError, match="needs fit"):
+        ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm).scores(obs("stove"))
+    with pytest.raises(ValueError, match="informativeness must be"):
+        ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", informativeness="oracle")
+
+
+def test_missing_model_path_is_a_clear_error(tmp_path):
+    from agents.models import ModelNotAvailableError, load_causal_lm
+
+    with pytest.raises(ModelNotAvailableError, match="cannot load causal LM"):
+        load_causal_lm(str(tmp_path / "no-model"))
+
+
+@pytest.mark.slow
+def test_embedding_mlp_learns_toy_rooms(tmp_path):
+    from agents.embedding_mlp import EmbeddingMLPAgent
+
+    agent = EmbeddingMLPAgent(ROOMS, VOCAB, "nyuClass", epochs=40).fit(TOY)
+    assert agent.act(obs("stove", "refrigerator")) == KITCHEN
+    assert agent.act(obs("toilet", "towel")) == BATHROOM
+    assert agent.sentence(("stove", "sink")) == "This room contains stove and sink."
+    agent.save(tmp_path / "mlp.pkl")
+    again = EmbeddingMLPAgent.load(tmp_path / "mlp.pkl")
+    np.testing.assert_allclose(again.scores(obs("bed")), agent.scores(obs("bed")), atol=1e-6)
+
+
+@pytest.mark.slow
+def test_smollm2_zero_shot_on_real_rooms(room_objects):
+    """The default offline LM (SmolLM2-135M) well above chance on held-out Matterport3D rooms."""
+    import json
+
+    from agents.zero_shot_lm import ZeroShotLMAgent
+
+    def load(name):
+        rows = [json.loads(line) for line in (room_objects / name).read_text().splitlines()]
+        return [(obs(*r["objects"]), ROOMS.index(r["room"])) for r in rows]
+
+    agent = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass").fit(load("nyuClass_train.jsonl"))
+    val = load("nyuClass_val.jsonl")[:40]
+    accuracy = np.mean([agent.act(o) == y for o, y in val])
+    assert accuracy >= 0.35
