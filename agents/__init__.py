@@ -13,6 +13,11 @@ REGISTRY = {
     "zero-shot-lm": "agents.zero_shot_lm:ZeroShotLMAgent",
     "embedding-mlp": "agents.embedding_mlp:EmbeddingMLPAgent",
 }
+#: named variants: agent name -> (registered agent, default options)
+VARIANTS = {
+    "zero-shot-lm-proxy": ("zero-shot-lm", {"informativeness": "proxy"}),
+    "statistical-k3": ("statistical", {"k": 3}),
+}
 
 
 class UnknownAgentError(ValueError):
@@ -20,11 +25,15 @@ class UnknownAgentError(ValueError):
 
 
 def agent_class(name: str):
+    name = VARIANTS.get(name, (name, {}))[0]
     if name not in REGISTRY:
-        raise UnknownAgentError(f"unknown agent {name!r}; available: {', '.join(REGISTRY)}")
+        raise UnknownAgentError(f"unknown agent {name!r}; available: {', '.join([*REGISTRY, *VARIANTS])}")
     module, cls = REGISTRY[name].split(":")
     return getattr(importlib.import_module(module), cls)
 
 
 def make_agent(name: str, room_labels, object_vocabulary, label_space: str, **options):
-    return agent_class(name)(room_labels, object_vocabulary, label_space, **options)
+    defaults = VARIANTS.get(name, (name, {}))[1]
+    agent = agent_class(name)(room_labels, object_vocabulary, label_space, **{**defaults, **options})
+    agent.name = name
+    return agent

@@ -1,0 +1,90 @@
+import json
+
+import numpy as np
+import pytest
+
+from eval.cli import main
+from eval.metrics import confusion_matrix, macro_f1, room_prediction, summarise
+
+ROWS = ([{"room": "kitchen", "objects": ["stove", "refrigerator", "sink", "door"]}] * 12
+        + [{"room": "bathroom", "objects": ["toilet", "sink", "towel", "door"]}] * 12
+        + [{"room": "bedroom", "objects": ["bed", "pillow", "lamp", "door"]}] * 12
+        + [{"room": "bedroom", "objects": ["bed", "chair", "door"]}] * 3)
+
+
+@pytest.fixture
+def jsonl_pair(tmp_path):
+    train, evaluation = tmp_path / "train.jsonl", tmp_path / "eval.jsonl"
+    train.write_text("".join(json.dumps(r) + "\n" for r in ROWS))
+    evaluation.write_text("".join(json.dumps(r) + "\n" for r in ROWS[::3]))
+    return train, evaluation
+
+
+def test_room_wise_sums_scores_not_votes():
+    # two views weakly prefer label 0, one view strongly prefers label 1: the sum picks 1
+    scores = np.log(np.array([[0.55, 0.45], [0.55, 0.45], [0.05, 0.95]]))
+    assert room_prediction(scores) == 1
+    summary = summarise([{"label": 1, "view_scores": scores}], ["a", "b"])
+    assert summary["accuracy"] == 1.0 and summary["image_accuracy"] == pytest.approx(1 / 3)
+
+
+def test_macro_f1_and_confusion():
+    matrix = confusion_matrix([0, 0, 1, 1], [0, 1, 1, 1], 3)
+    assert matrix.tolist() == [[1, 1, 0], [0, 2, 0], [0, 0, 0]]
+    assert macro_f1(matrix) == pytest.approx((2 / 3 + 0.8) / 2)
+
+
+def test_bench_contract_on_room_object_files(jsonl_pair, tmp_path, capsys):
+    train, evaluation = jsonl_pair
+    out = tmp_path / "bench"
+    code = main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--label-space", "nyuClass", "--agents", "majority,logreg,statistical", "--out", str(out),
+                 "--quiet"])
+    assert code == 0
+    results = json.loads((out / "results.json").read_text())
+    for name in ("majority", "logreg", "statistical"):
+        row = results["agents"][name]
+        assert set(row) >= {"accuracy", "image_accuracy", "macro_f1", "n_rooms", "seconds_per_room", "per_class"}
+        assert row["n_rooms"] == 13
+    assert results["agents"]["logreg"]["accuracy"] == 1.0
+    assert results["agents"]["majority"]["accuracy"] < 0.6
+    assert (out / "results.csv").read_text().startswith("agent,accuracy,image_accuracy")
+    assert "| logreg | **100.0%** |" in (out / "results.md").read_text()
+    assert (out / "confusion_logreg.png").is_file() and (out / "per_class_accuracy.png").is_file()
+    assert "| method |" in capsys.readouterr().out
+
+
+def test_bench_holdout_generalisation(jsonl_pair, tmp_path):
+    train, evaluation = jsonl_pair
+    out = tmp_path / "holdout"
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg", "--holdout-objects", "bed", "--out", str(out), "--quiet"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    row = results["agents"]["logreg"]
+    assert row["n_rooms"] == 5                 # only bedrooms (whose informative objects include bed)
+    assert row["n_train_rooms"] == 24          # bedrooms left the training set
+    assert row["accuracy"] == 0.0              # never saw a bedroom: the paper's hard setting
+
+
+def test_bench_errors(jsonl_pair, tmp_path, capsys):
+    train, evaluation = jsonl_pair
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg,oracle", "--out", str(tmp_path)]) == 1
+    assert "unknown agent 'oracle'" in capsys.readouterr().err
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--out", str(tmp_path)]) == 1
+    assert "needs --train TRAIN.jsonl and --eval EVAL.jsonl" in capsys.readouterr().err
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(tmp_path / "x.jsonl"),
+                 "--agents", "majority", "--out", str(tmp_path)]) == 1
+    assert "room-object file not found" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_bench_on_rendered_builtin_episodes(tmp_path):
+    out = tmp_path / "builtin"
+    assert main(["bench", "--source", "builtin", "--train-split", "val", "--eval-split", "test",
+                 "--agents", "majority,logreg", "--views", "2", "--resolution", "32", "--out", str(out),
+                 "--quiet"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    row = results["agents"]["logreg"]
+    assert row["n_rooms"] > 30 and row["accuracy"] > results["agents"]["majority"]["accuracy"]
+    assert json.loads((out / "results.json").read_text())["config"]["source"] == "builtin"
