@@ -12,6 +12,7 @@ REGISTRY = {
     "statistical": "agents.statistical:StatisticalAgent",
     "zero-shot-lm": "agents.zero_shot_lm:ZeroShotLMAgent",
     "embedding-mlp": "agents.embedding_mlp:EmbeddingMLPAgent",
+    "graphsage": "agents.graphsage:GraphSageAgent",
 }
 #: named variants: agent name -> (registered agent, default options)
 VARIANTS = {

@@ -183,3 +183,23 @@ def test_smollm2_zero_shot_on_real_rooms(room_objects):
     val = load("nyuClass_val.jsonl")[:40]
     accuracy = np.mean([agent.act(o) == y for o, y in val])
     assert accuracy >= 0.35
+
+
+def test_graphsage_learns_toy_rooms_with_and_without_positions():
+    from agents.graphsage import GraphSageAgent
+
+    def structured(o, far=False):
+        names = [VOCAB[i] for i in np.flatnonzero(o["objects"])]
+        labels_ = np.full(8, -1)
+        labels_[: len(names)] = [VOCAB.index(n) for n in names]
+        mask = (labels_ >= 0).astype(np.int8)
+        positions = np.zeros((8, 3), np.float32)
+        positions[: len(names), 0] = np.arange(len(names)) * (3.0 if far else 0.5)
+        return {"object_labels": labels_, "object_mask": mask, "object_positions": positions}
+
+    examples = [(structured(o), y) for o, y in TOY]
+    agent = GraphSageAgent(ROOMS, VOCAB, "nyuClass", epochs=150, max_objects=8).fit(examples)
+    assert agent.act(structured(obs("stove", "refrigerator", "door"))) == KITCHEN
+    assert agent.act(structured(obs("toilet", "towel", "door"), far=True)) == BATHROOM
+    plain = GraphSageAgent(ROOMS, VOCAB, "nyuClass", epochs=150).fit(TOY)   # multi-hot only: star graph
+    assert plain.act(obs("bed", "pillow")) == BEDROOM
