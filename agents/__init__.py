@@ -13,11 +13,15 @@ REGISTRY = {
     "zero-shot-lm": "agents.zero_shot_lm:ZeroShotLMAgent",
     "embedding-mlp": "agents.embedding_mlp:EmbeddingMLPAgent",
     "graphsage": "agents.graphsage:GraphSageAgent",
+    "structured-lm": "agents.structured_lm:StructuredLMAgent",
 }
 #: named variants: agent name -> (registered agent, default options)
 VARIANTS = {
     "zero-shot-lm-proxy": ("zero-shot-lm", {"informativeness": "proxy"}),
     "statistical-k3": ("statistical", {"k": 3}),
+    "structured-lm-no-positions": ("structured-lm", {"positions": False}),
+    "structured-lm-no-size": ("structured-lm", {"room_size": False}),
+    "structured-lm-language-only": ("structured-lm", {"positions": False, "room_size": False}),
 }
 
 

@@ -3,7 +3,7 @@
 For the k most informative objects of a room the agent scores, for every room label r,
 "A room containing o1, o2, and o3 is called a(n) r." by the LM's log-probability of the label
 continuation, and answers the best r: scoring, not generation, keeps answers in the label set.
-The shared prefix is run once (KV cache), then all label continuations in one batch.
+The prefix is run once (KV cache), then all label continuations in one batch.
 ``calibrate`` subtracts each label's score after a content-free prefix ("A room is called"),
 removing the LM's prior preference for some labels.
 
@@ -19,6 +19,7 @@ import numpy as np
 from agents import language
 from agents.base import Agent, log_softmax
 from agents.informativeness import Informativeness
+from agents.lm_scoring import continuation_logprobs
 
 PREFIX = "A room containing {objects} is called"
 EMPTY_PREFIX = "A room is called"
@@ -46,13 +47,8 @@ class ZeroShotLMAgent(Agent):
 
             self._lm = load_causal_lm(self.model_name)
             tokenizer, _ = self._lm
-            # " a kitchen" / " an office": labels grouped by article, so the article is run once
-            self._groups = {}
-            for index, label in enumerate(self.room_labels):
-                word = language.article(label).split(" ", 1)[0]
-                tokens = tokenizer(" " + label, add_special_tokens=False)["input_ids"]
-                self._groups.setdefault(word, []).append((index, tokens))
-            self._article_ids = {w: tokenizer(" " + w, add_special_tokens=False)["input_ids"] for w in self._groups}
+            self._continuations = [tokenizer(" " + language.article(label), add_special_tokens=False)["input_ids"]
+                                   for label in self.room_labels]
         return self._lm
 
     def __getstate__(self):
@@ -61,45 +57,10 @@ class ZeroShotLMAgent(Agent):
         return state
 
     def label_scores(self, prefix: str) -> np.ndarray:
-        """log P(" a(n) <label>" | prefix) for every label: the prefix runs once (KV cache), then
-        each article once, then that article's labels as one batch."""
-        import copy
-
-        import torch
-
+        """log P(" a(n) <label>" | prefix) for every label (prefix KV-cached, labels batched)."""
         tokenizer, model = self.lm()
         ids = tokenizer(prefix, return_tensors="pt")["input_ids"]
-        result = np.zeros(len(self.room_labels))
-        with torch.inference_mode():
-            out = model(ids, use_cache=True, logits_to_keep=1)
-            prefix_logp = torch.log_softmax(out.logits[0, -1], dim=-1)
-            for word, members in self._groups.items():
-                art = torch.tensor([self._article_ids[word]])
-                cache = copy.deepcopy(out.past_key_values)
-                step = model(art, past_key_values=cache, use_cache=True, logits_to_keep=1)
-                art_score = prefix_logp[art[0]].sum() if art.shape[1] == 1 else None
-                if art_score is None:  # multi-token article: score it in full
-                    art_score = prefix_logp[art[0, 0]]
-                first_logp = torch.log_softmax(step.logits[0, -1], dim=-1)
-                width = max(len(t) for _, t in members)
-                batch = torch.zeros((len(members), width), dtype=torch.long)
-                mask = torch.zeros((len(members), width))
-                for row, (_, tokens) in enumerate(members):
-                    batch[row, : len(tokens)] = torch.tensor(tokens)
-                    mask[row, : len(tokens)] = 1
-                total = art_score + first_logp[batch[:, 0]]
-                if width > 1:
-                    cache = step.past_key_values
-                    cache.batch_repeat_interleave(len(members))
-                    context = ids.shape[1] + art.shape[1]
-                    attention = torch.cat([torch.ones((len(members), context)), mask], dim=1).long()
-                    logits = model(batch[:, :-1], past_key_values=cache, attention_mask=attention[:, :-1],
-                                   use_cache=True).logits
-                    rest = torch.log_softmax(logits, dim=-1).gather(2, batch[:, 1:, None])[..., 0]
-                    total = total + (rest * mask[:, 1:]).sum(dim=1)
-                for row, (index, _) in enumerate(members):
-                    result[index] = float(total[row])
-        return result
+        return continuation_logprobs(model, ids, self._continuations)
 
     def prompt(self, objects: list[str]) -> str:
         return PREFIX.format(objects=language.join([language.plural(o) for o in objects]))

@@ -203,3 +203,78 @@ def test_graphsage_learns_toy_rooms_with_and_without_positions():
     assert agent.act(structured(obs("toilet", "towel", "door"), far=True)) == BATHROOM
     plain = GraphSageAgent(ROOMS, VOCAB, "nyuClass", epochs=150).fit(TOY)   # multi-hot only: star graph
     assert plain.act(obs("bed", "pillow")) == BEDROOM
+
+
+def structured_obs(names, positions=None, size=(4.0, 3.0, 2.5)):
+    labels_ = np.full(8, -1)
+    labels_[: len(names)] = [VOCAB.index(n) for n in names]
+    pos = np.zeros((8, 3), np.float32)
+    if positions is not None:
+        pos[: len(names)] = positions
+    return {"object_labels": labels_, "object_mask": (labels_ >= 0).astype(np.int8),
+            "object_positions": pos, "room_size": np.array(size, np.float32)}
+
+
+STRUCTURED_TOY = ([(structured_obs(["stove", "refrigerator", "door"]), KITCHEN),
+                   (structured_obs(["toilet", "towel", "door"]), BATHROOM),
+                   (structured_obs(["bed", "pillow", "door"]), BEDROOM)] * 6
+                  + [(structured_obs(["door", "picture"]), ROOMS.index(r))
+                     for r in ("hallway", "office", "lobby", "closet", "garage", "gym") for _ in range(6)])
+
+
+def test_structured_lm_serialisation_and_ablations(tiny_lm):
+    from agents.structured_lm import StructuredLMAgent
+
+    agent = StructuredLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm, epochs=1).fit(STRUCTURED_TOY)
+    entropy = np.ones(len(VOCAB))
+    entropy[VOCAB.index("stove")] = 0.1                  # stove says more than door: listed first
+    agent.informativeness = Informativeness(VOCAB, entropy, "test")
+    room = structured_obs(["door", "stove"], positions=[[1.23456, -0.5, 0.0], [0.1, 0.2, 0.3]])
+    text = agent.serialise(room)
+    assert text == ("Room size: 4.000 x 3.000 x 2.500. Objects: stove at (0.100, 0.200, 0.300), "
+                    "door at (1.235, -0.500, 0.000). Room type:")
+    assert agent.variant(room) == "size, positions"
+    agent.use_size, agent.use_positions = False, False
+    assert agent.serialise(room) == "Objects: stove, door. Room type:"
+    language_only = {k: room[k] for k in ("object_labels", "object_mask")}
+    agent.use_size, agent.use_positions = True, True
+    assert agent.variant(language_only) == "no size, no positions"
+    scores = agent.scores(room)
+    assert scores.shape == (23,) and np.exp(scores).sum() == pytest.approx(1.0)
+
+
+def test_structured_lm_fine_tuning_learns(tiny_lm, tmp_path):
+    from agents.structured_lm import StructuredLMAgent
+
+    agent = StructuredLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm, epochs=12, lr=1e-2, train_layers=None)
+    agent.fit(STRUCTURED_TOY)
+    probes = [(["stove", "refrigerator", "door"], KITCHEN), (["toilet", "towel", "door"], BATHROOM),
+              (["bed", "pillow", "door"], BEDROOM)]
+    assert sum(agent.act(structured_obs(names)) == y for names, y in probes) >= 2
+    agent.save(tmp_path / "structured.pkl")
+    again = StructuredLMAgent.load(tmp_path / "structured.pkl")
+    room = structured_obs(["toilet", "towel", "door"])
+    np.testing.assert_allclose(again.scores(room), agent.scores(room), atol=1e-5)
+
+
+def test_structured_lm_with_a_tiny_t5(tmp_path_factory):
+    import torch
+    from transformers import AutoTokenizer, T5Config, T5ForConditionalGeneration
+
+    from agents.models import minilm_path
+    from agents.structured_lm import StructuredLMAgent
+
+    path = tmp_path_factory.mktemp("tiny-t5")
+    tokenizer = AutoTokenizer.from_pretrained(minilm_path())
+    torch.manual_seed(0)
+    config = T5Config(vocab_size=tokenizer.vocab_size, d_model=32, d_kv=8, d_ff=64, num_layers=1,
+                      num_decoder_layers=1, num_heads=2, pad_token_id=tokenizer.pad_token_id,
+                      decoder_start_token_id=tokenizer.pad_token_id, eos_token_id=tokenizer.sep_token_id)
+    T5ForConditionalGeneration(config).save_pretrained(path)
+    tokenizer.save_pretrained(path)
+    kitchen = structured_obs(["stove", "refrigerator", "door"])
+    agent = StructuredLMAgent(ROOMS, VOCAB, "nyuClass", model=str(path), epochs=0, train_layers=1)
+    before = agent.fit(STRUCTURED_TOY).scores(kitchen)[KITCHEN]
+    agent = StructuredLMAgent(ROOMS, VOCAB, "nyuClass", model=str(path), epochs=8, lr=1e-2, train_layers=1)
+    after = agent.fit(STRUCTURED_TOY).scores(kitchen)
+    assert np.all(np.isfinite(after)) and after[KITCHEN] > before + 0.5   # fine-tuning moved towards kitchen
