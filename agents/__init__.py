@@ -14,6 +14,8 @@ REGISTRY = {
     "embedding-mlp": "agents.embedding_mlp:EmbeddingMLPAgent",
     "graphsage": "agents.graphsage:GraphSageAgent",
     "structured-lm": "agents.structured_lm:StructuredLMAgent",
+    "zero-shot-embedding": "agents.zero_shot_embedding:ZeroShotEmbeddingAgent",
+    "zero-shot-ensemble": "agents.zero_shot_embedding:ZeroShotEnsembleAgent",
 }
 #: named variants: agent name -> (registered agent, default options)
 VARIANTS = {

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from eval.benchmark import DEFAULT_HOLDOUT
+
 
 def add_parser(sub):
     parser = sub.add_parser("bench", help="benchmark agents (results.json/csv/md + plots)")
@@ -19,7 +21,7 @@ def add_parser(sub):
     parser.add_argument("--views", type=int, default=4, help="views per room (rendered sources)")
     parser.add_argument("--resolution", type=int, default=224)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--holdout-objects", nargs="?", const="chair,sink,toilet,bed,washing machine",
+    parser.add_argument("--holdout-objects", nargs="?", const=",".join(DEFAULT_HOLDOUT),
                         default="", help="generalisation split: hold out rooms whose informative objects "
                         "include these labels (default list when given without a value)")
     parser.add_argument("--agent-options", default="{}",

@@ -14,6 +14,7 @@ from agents import make_agent
 from agents.informativeness import Informativeness
 from eval.metrics import summarise
 
+IMAGE_KEYS = {"rgb", "depth", "semantic"}
 DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
 
 
@@ -90,7 +91,7 @@ def run_benchmark(config: BenchConfig) -> dict:
     agents = {name: make_agent(name, base.room_labels, base.object_vocabulary, base.label_space,
                                seed=config.seed, **config.agent_options.get(name, {}))
               for name in config.agents}
-    need_images = any(set(a.needs) & {"rgb", "depth", "semantic"} for a in agents.values())
+    need_images = any(set(a.needs) & IMAGE_KEYS for a in agents.values())
     episodes = collect_episodes(eval_env, need_images, config.progress)
     eval_env.close()
     if config.holdout_objects:
@@ -105,7 +106,10 @@ def run_benchmark(config: BenchConfig) -> dict:
         for episode in tqdm(episodes, desc=name, disable=not config.progress):
             start = time.perf_counter()
             agent.reset()
-            scores = np.stack([agent.scores(obs) for obs in episode["views"]])
+            if set(agent.needs) & IMAGE_KEYS:
+                scores = np.stack([agent.scores(obs) for obs in episode["views"]])
+            else:   # a language agent sees the same objects in every view of a room
+                scores = np.tile(agent.scores(episode["views"][0]), (len(episode["views"]), 1))
             seconds += time.perf_counter() - start
             rooms.append({"label": episode["label"], "view_scores": scores})
         summary = summarise(rooms, base.room_labels)

@@ -278,3 +278,15 @@ def test_structured_lm_with_a_tiny_t5(tmp_path_factory):
     agent = StructuredLMAgent(ROOMS, VOCAB, "nyuClass", model=str(path), epochs=8, lr=1e-2, train_layers=1)
     after = agent.fit(STRUCTURED_TOY).scores(kitchen)
     assert np.all(np.isfinite(after)) and after[KITCHEN] > before + 0.5   # fine-tuning moved towards kitchen
+
+
+@pytest.mark.slow
+def test_zero_shot_embedding_and_ensemble(tiny_lm):
+    from agents import make_agent
+
+    agent = make_agent("zero-shot-embedding", ROOMS, VOCAB, "nyuClass").fit(TOY)
+    assert agent.act(obs("toilet", "towel", "sink")) == BATHROOM
+    assert agent.act(obs("stove", "refrigerator")) == KITCHEN
+    ensemble = make_agent("zero-shot-ensemble", ROOMS, VOCAB, "nyuClass", model=tiny_lm).fit(TOY)
+    scores = ensemble.scores(obs("toilet", "towel", "sink"))
+    assert scores.shape == (23,) and np.exp(scores).sum() == pytest.approx(1.0)
