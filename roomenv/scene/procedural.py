@@ -25,7 +25,7 @@ from roomenv.scene import materials
 from roomenv.scene.furniture import CatalogueEntry, FurnitureLibrary, primitive_mesh, primitive_size
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
-GENERATOR_VERSION = "2"
+GENERATOR_VERSION = "3"
 WALL = 0.06          # half-thickness of a wall, inside each room
 DOOR_WIDTH, DOOR_HEIGHT = 0.9, 2.1
 WINDOW_SILL, WINDOW_TOP = 0.9, 2.1
@@ -353,9 +353,12 @@ class HouseGenerator:
             if state.accept(placement, kind):
                 self.placements.append(placement)
                 return True
-        if kind in ("around", "surface", "soft"):  # nothing to stand around / on: use the floor
+        if kind in ("around", "surface"):  # nothing to stand around / on: use the floor (not pillows)
             for _ in range(20):
-                center, yaw, z = self._try_free(label, size, room, state)
+                candidate = self._try_free(label, size, room, state)
+                if candidate is None:
+                    continue
+                center, yaw, z = candidate
                 placement = Placement(label, room.index, center, size, yaw, z, entry)
                 if state.accept(placement, "free"):
                     self.placements.append(placement)
