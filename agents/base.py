@@ -19,6 +19,8 @@ class Agent:
     #: observation keys the agent reads
     needs: tuple[str, ...] = ("objects",)
     trainable = False
+    #: attributes rebuilt on demand and never pickled (loaded models, caches)
+    transient: tuple[str, ...] = ()
 
     def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0):
         self.room_labels = tuple(room_labels)
@@ -72,8 +74,15 @@ class Agent:
         agent.__setstate__(state)
         return agent
 
+    def informativeness_from(self, examples):
+        """Entropy of ground-truth p(room | object) over training examples (see informativeness.py)."""
+        from agents.informativeness import Informativeness
+
+        pairs = [(self.object_names(obs), label) for obs, label in examples]
+        return Informativeness.from_examples(pairs, self.object_vocabulary, len(self.room_labels))
+
     def __getstate__(self):
-        return dict(self.__dict__)
+        return {k: (None if k in self.transient else v) for k, v in self.__dict__.items()}
 
     def __setstate__(self, state):
         self.__dict__.update(state)

@@ -17,7 +17,6 @@ import numpy as np
 
 from agents import language
 from agents.base import Agent
-from agents.informativeness import Informativeness
 from roomenv.cache import cache_dir
 
 BOOTSTRAP = ((1, 2), (2, 3), (3, 4))
@@ -73,6 +72,7 @@ class EmbeddingCache:
 class EmbeddingMLPAgent(Agent):
     name = "embedding-mlp"
     trainable = True
+    transient = ("_cache",)
 
     def __init__(self, *args, model: str | None = None, k: int = 3, hidden: int = 256, epochs: int = 60,
                  lr: float = 1e-3, weight_decay: float = 1e-3, batch_size: int = 512, **kwargs):
@@ -85,22 +85,17 @@ class EmbeddingMLPAgent(Agent):
         return TEMPLATE.format(objects=language.join(list(objects)) if objects else "nothing")
 
     def _embeddings(self, sentences):
-        if not hasattr(self, "_cache") or self._cache is None:
+        if getattr(self, "_cache", None) is None:
             self._cache = EmbeddingCache(self.model_name)
         return self._cache.embed(sentences)
-
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state["_cache"] = None
-        return state
 
     def fit(self, examples):
         import torch
 
-        pairs = [(self.object_names(obs), label) for obs, label in examples]
-        self.informativeness = Informativeness.from_examples(pairs, self.object_vocabulary, len(self.room_labels))
+        self.informativeness = self.informativeness_from(examples)
         sentences, targets = [], []
-        for names, label in pairs:
+        for obs, label in examples:
+            names = self.object_names(obs)
             ranked = self.informativeness.select(names, None)
             for query in bootstrap_queries(ranked):
                 sentences.append(self.sentence(query))

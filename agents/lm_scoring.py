@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def _padded(continuations: list[list[int]], pad: int):
+def pad_batch(continuations: list[list[int]], pad: int):
     import torch
 
     width = max(len(c) for c in continuations)
@@ -25,7 +25,7 @@ def causal_continuation_logprobs(model, prompt_ids, continuations: list[list[int
     """sum_t log P(continuation_t | prompt, continuation_<t) for each continuation."""
     import torch
 
-    batch, mask = _padded(continuations, 0)
+    batch, mask = pad_batch(continuations, 0)
     with torch.inference_mode():
         out = model(prompt_ids, use_cache=True, logits_to_keep=1)
         first = torch.log_softmax(out.logits[0, -1], dim=-1)[batch[:, 0]]
@@ -46,7 +46,7 @@ def seq2seq_continuation_logprobs(model, prompt_ids, continuations: list[list[in
     import torch
     from transformers.modeling_outputs import BaseModelOutput
 
-    batch, mask = _padded(continuations, 0)
+    batch, mask = pad_batch(continuations, 0)
     labels = batch.masked_fill(mask == 0, -100)
     with torch.inference_mode():
         encoded = model.get_encoder()(input_ids=prompt_ids).last_hidden_state

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.base import Agent, log_softmax
-from agents.informativeness import Informativeness, cooccurrence
+from agents.informativeness import cooccurrence
 
 
 class StatisticalAgent(Agent):
@@ -20,7 +20,7 @@ class StatisticalAgent(Agent):
     def fit(self, examples):
         pairs = [(self.object_names(obs), label) for obs, label in examples]
         self.p = cooccurrence(pairs, self.object_vocabulary, len(self.room_labels), self.alpha)
-        self.informativeness = Informativeness.from_examples(pairs, self.object_vocabulary, len(self.room_labels))
+        self.informativeness = self.informativeness_from(examples)
         self._index = {label: i for i, label in enumerate(self.object_vocabulary)}
         return self
 

@@ -20,8 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.base import Agent, log_softmax
-from agents.informativeness import Informativeness
-from agents.lm_scoring import continuation_logprobs
+from agents.lm_scoring import pad_batch, continuation_logprobs
 
 PROMPT_END = " Room type:"
 
@@ -30,6 +29,7 @@ class StructuredLMAgent(Agent):
     name = "structured-lm"
     needs = ("object_labels", "object_mask")
     trainable = True
+    transient = ("_model",)
 
     def __init__(self, *args, model: str | None = None, room_size: bool = True, positions: bool = True,
                  max_objects: int = 12, epochs: int = 2, lr: float = 2e-4, batch_size: int = 8,
@@ -105,8 +105,7 @@ class StructuredLMAgent(Agent):
 
         names = [[self.object_vocabulary[i] for i in np.asarray(o["object_labels"])[np.asarray(o["object_mask"]).astype(bool)]]
                  for o, _ in examples]
-        self.informativeness = Informativeness.from_examples(
-            [(n, y) for n, (_, y) in zip(names, examples)], self.object_vocabulary, len(self.room_labels))
+        self.informativeness = self.informativeness_from(examples)
         tokenizer, model = self._load()
         seq2seq = model.config.is_encoder_decoder
         data = [(self.serialise(o), y) for (o, y), n in zip(examples, names) if len(n) <= 100]
@@ -128,11 +127,6 @@ class StructuredLMAgent(Agent):
         self.trained_state = {n: p.detach().clone() for n, p in model.state_dict().items() if n in trainable}
         self.n_training_rooms = len(data)
         return self
-
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state["_model"] = None
-        return state
 
     def scores(self, obs):
         if self.trained_state is None:
@@ -160,24 +154,12 @@ def _loss(tokenizer, model, batch, targets, seq2seq: bool):
 
     if seq2seq:
         enc = tokenizer([text for text, _ in batch], return_tensors="pt", padding=True)
-        labels, _ = _pad([targets[y] for _, y in batch], -100)
+        labels, _ = pad_batch([targets[y] for _, y in batch], -100)
         return model(**enc, labels=labels).loss
     rows = [tokenizer(text)["input_ids"] + targets[y] for text, y in batch]
-    ids, mask = _pad(rows, tokenizer.pad_token_id if tokenizer.pad_token_id is not None else 0)
+    ids, mask = pad_batch(rows, tokenizer.pad_token_id if tokenizer.pad_token_id is not None else 0)
     labels = torch.full_like(ids, -100)
     for row, (text, y) in enumerate(batch):
         n = len(rows[row])
         labels[row, n - len(targets[y]):n] = ids[row, n - len(targets[y]):n]
     return model(input_ids=ids, attention_mask=mask, labels=labels).loss
-
-
-def _pad(rows, pad):
-    import torch
-
-    width = max(len(r) for r in rows)
-    ids = torch.full((len(rows), width), pad, dtype=torch.long)
-    mask = torch.zeros((len(rows), width), dtype=torch.long)
-    for i, r in enumerate(rows):
-        ids[i, : len(r)] = torch.tensor(r)
-        mask[i, : len(r)] = 1
-    return ids, mask

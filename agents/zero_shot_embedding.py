@@ -14,7 +14,6 @@ import numpy as np
 from agents import language
 from agents.base import Agent, log_softmax
 from agents.embedding_mlp import EmbeddingCache
-from agents.informativeness import Informativeness
 from agents.zero_shot_lm import ZeroShotLMAgent
 
 QUERY = "This room contains {objects}."
@@ -24,6 +23,7 @@ LABEL = "This room is {label}."
 class ZeroShotEmbeddingAgent(Agent):
     name = "zero-shot-embedding"
     trainable = True   # only to choose informative objects (no training on room labels)
+    transient = ("_cache",)
 
     def __init__(self, *args, model: str | None = None, k: int = 3, temperature: float = 0.05, **kwargs):
         super().__init__(*args, **kwargs)
@@ -35,14 +35,8 @@ class ZeroShotEmbeddingAgent(Agent):
             self._cache = EmbeddingCache(self.model_name)
         return self._cache.embed(sentences)
 
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state["_cache"] = None
-        return state
-
     def fit(self, examples):
-        pairs = [(self.object_names(obs), label) for obs, label in examples]
-        self.informativeness = Informativeness.from_examples(pairs, self.object_vocabulary, len(self.room_labels))
+        self.informativeness = self.informativeness_from(examples)
         return self
 
     def scores(self, obs):

@@ -27,6 +27,7 @@ EMPTY_PREFIX = "A room is called"
 
 class ZeroShotLMAgent(Agent):
     name = "zero-shot-lm"
+    transient = ("_lm",)
     trainable = True   # only to choose informative objects from co-occurrence (no LM training)
 
     def __init__(self, *args, model: str | None = None, k: int = 3, informativeness: str = "gt",
@@ -51,11 +52,6 @@ class ZeroShotLMAgent(Agent):
                                    for label in self.room_labels]
         return self._lm
 
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state["_lm"] = None
-        return state
-
     def label_scores(self, prefix: str) -> np.ndarray:
         """log P(" a(n) <label>" | prefix) for every label (prefix KV-cached, labels batched)."""
         tokenizer, model = self.lm()
@@ -68,8 +64,7 @@ class ZeroShotLMAgent(Agent):
     # -------------------------------------------------------------- informativeness
     def fit(self, examples):
         if self.informativeness_source == "gt":
-            pairs = [(self.object_names(obs), label) for obs, label in examples]
-            self.informativeness = Informativeness.from_examples(pairs, self.object_vocabulary, len(self.room_labels))
+            self.informativeness = self.informativeness_from(examples)
         return self
 
     def _ensure_informativeness(self, names: list[str]):
