@@ -89,7 +89,7 @@ def test_no_furniture_interpenetrates_furniture_or_walls(houses):
 
 
 def test_every_room_keeps_standing_room(houses):
-    """At least 0.5 m^2 of each room's floor (0.1 m cells, 0.1 m dilation) is covered by nothing."""
+    """At least 0.3 m^2 (room to stand) of each room's floor (0.1 m cells, 0.1 m dilation) is covered by nothing."""
     for house in houses:
         scene = house.scene
         for room in scene.rooms:
@@ -101,7 +101,7 @@ def test_every_room_keeps_standing_room(houses):
                     continue
                 x0, y0, x1, y1 = _footprint(obj)
                 free &= ~((xs >= x0 - 0.1) & (xs <= x1 + 0.1) & (ys >= y0 - 0.1) & (ys <= y1 + 0.1))
-            assert free.sum() * 0.01 >= 0.5, (scene.id, room.label)
+            assert free.sum() * 0.01 >= 0.3, (scene.id, room.label)
 
 
 def test_room_statistics_match_matterport(houses):

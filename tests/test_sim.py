@@ -115,3 +115,31 @@ def test_camera_validates_its_parameters():
         Camera((0, 0, 0), hfov_deg=200)
     with pytest.raises(ValueError, match="unknown render backend"):
         Simulator.__init__(object.__new__(Simulator), "x", backend="vulkan")
+
+
+@pytest.mark.parametrize("seed", [3, 12, 21, 36])
+def test_free_paths_join_the_doors_of_every_room(seed):
+    """In each room, the free cells in front of its doors lie in one connected free region."""
+    from scipy import ndimage
+
+    from roomenv.scene.builtin import ensure_house
+
+    scene = load_scene(ensure_house(seed))
+    simulator = Simulator(scene, 32, 32, backend="raycast")
+    for room in scene.rooms:
+        grid = simulator.free_space(room.id)
+        regions, _ = ndimage.label(grid.free)
+        reached = set()
+        for portal in scene.portals:
+            if room.id not in (portal.room0, portal.room1) or portal.label != "door":
+                continue
+            # free cells within 0.6 m of the doorway's centre, inside this room
+            cx, cy = portal.box.center[:2]
+            rows, cols = np.nonzero(grid.free)
+            centres = grid.cell_center(rows, cols)
+            near = np.hypot(centres[:, 0] - cx, centres[:, 1] - cy) <= 0.6
+            assert near.any(), (room.label, "no free cell in front of a door")
+            reached.add(frozenset(regions[rows[near], cols[near]].tolist()))
+        if len(reached) > 1:
+            common = frozenset.intersection(*reached)
+            assert common, (room.label, "doors not joined by free space")

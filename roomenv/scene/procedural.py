@@ -25,12 +25,13 @@ from roomenv.scene import materials
 from roomenv.scene.furniture import CatalogueEntry, FurnitureLibrary, primitive_mesh, primitive_size
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
-GENERATOR_VERSION = "3"
+GENERATOR_VERSION = "4"
 WALL = 0.06          # half-thickness of a wall, inside each room
 DOOR_WIDTH, DOOR_HEIGHT = 0.9, 2.1
 WINDOW_SILL, WINDOW_TOP = 0.9, 2.1
 DOOR_CLEARANCE = 1.0
 MAX_FLOOR_COVER = 0.45
+CORRIDOR = 0.8       # width kept free along a hallway
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres
 ROOM_SIZES = {
@@ -309,6 +310,9 @@ class HouseGenerator:
         for opening in self.openings:
             if room.index in opening.rooms:
                 state.add_opening(opening)
+        if room.label == "hallway":   # a free corridor along the hallway joins all its doors
+            cy = (y0 + y1) / 2
+            state.keepout.append((x0, cy - CORRIDOR / 2, x1, cy + CORRIDOR / 2))
         self._structural_objects(room, state)
         if room.label == "staircase":
             self._furnish_staircase(room, state)
