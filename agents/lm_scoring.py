@@ -21,6 +21,18 @@ def pad_batch(continuations: list[list[int]], pad: int):
     return batch, mask
 
 
+def _cache_kwarg(model) -> str:
+    """transformers >= 5.x names the KV cache argument ``cache`` (``past_key_values`` before)."""
+    import inspect
+
+    return "cache" if "cache" in inspect.signature(model.forward).parameters else "past_key_values"
+
+
+def _returned_cache(output):
+    cache = getattr(output, "cache", None)
+    return cache if cache is not None else output.past_key_values
+
+
 def causal_continuation_logprobs(model, prompt_ids, continuations: list[list[int]]) -> np.ndarray:
     """sum_t log P(continuation_t | prompt, continuation_<t) for each continuation."""
     import torch
@@ -31,11 +43,12 @@ def causal_continuation_logprobs(model, prompt_ids, continuations: list[list[int
         first = torch.log_softmax(out.logits[0, -1], dim=-1)[batch[:, 0]]
         total = first
         if batch.shape[1] > 1:
-            cache = out.past_key_values
+            cache = _returned_cache(out)
             cache.batch_repeat_interleave(len(continuations))
             context = torch.ones((len(continuations), prompt_ids.shape[1]), dtype=torch.long)
             attention = torch.cat([context, mask[:, :-1]], dim=1)
-            logits = model(batch[:, :-1], past_key_values=cache, attention_mask=attention, use_cache=True).logits
+            logits = model(batch[:, :-1], attention_mask=attention, use_cache=True,
+                           **{_cache_kwarg(model): cache}).logits
             rest = torch.log_softmax(logits, dim=-1).gather(2, batch[:, 1:, None])[..., 0]
             total = total + (rest * mask[:, 1:]).sum(dim=1)
     return total.double().numpy()
