@@ -695,7 +695,7 @@ class _RoomState:
             if self._wall_conflict(p, z0, z1):
                 return False
             cover = sum(_area(f) for f in self.floor) + _area(fp)
-            if cover > MAX_FLOOR_COVER * _area(self.inner) and p.label not in ("stairs",):
+            if cover > MAX_FLOOR_COVER * _area(self.inner):
                 return False
             self.floor.append(fp)
             self._record_wall(p, z0, z1)
@@ -703,8 +703,9 @@ class _RoomState:
         return True
 
     def _floor_tops(self):
-        return [(p.footprint(), p.z + p.size[2]) for p in self.placed
-                if p.footprint() in self.floor]
+        """(footprint, top height) of the floor-standing things placed so far."""
+        standing = set(self.floor)
+        return [(fp, p.z + p.size[2]) for p in self.placed if (fp := p.footprint()) in standing]
 
     def _record_wall(self, p: Placement, z0: float, z1: float):
         wall = self._wall_of(p)
