@@ -18,6 +18,9 @@ def add_parser(sub):
     parser.add_argument("--label-space", default="nyuClass", choices=["nyuClass", "mpcat40"])
     parser.add_argument("--agents", default="majority,logreg,statistical,embedding-mlp,zero-shot-lm",
                         help="comma-separated agent names")
+    parser.add_argument("--train-label-space", choices=["nyuClass", "mpcat40"],
+                        help="object label space of the training rooms (default: --label-space); "
+                        "e.g. mpcat40 with --label-space nyuClass is the paper's transfer experiment")
     parser.add_argument("--views", type=int, default=4, help="views per room (rendered sources)")
     parser.add_argument("--resolution", type=int, default=224)
     parser.add_argument("--seed", type=int, default=0)
@@ -52,7 +55,8 @@ def run(args):
             raise ValueError("--source mp3d needs --data DIR (or --train/--eval)")
     config = BenchConfig(
         source=args.source, train=train, eval=evaluation, train_split=args.train_split,
-        eval_split=args.eval_split, label_space=args.label_space, agents=names, views=args.views,
+        eval_split=args.eval_split, label_space=args.label_space,
+        train_label_space=args.train_label_space, agents=names, views=args.views,
         resolution=args.resolution, seed=args.seed,
         holdout_objects=tuple(o.strip() for o in args.holdout_objects.split(",") if o.strip()),
         agent_options=options, progress=not args.quiet)

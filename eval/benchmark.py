@@ -26,6 +26,7 @@ class BenchConfig:
     train_split: str = "train"
     eval_split: str = "test"
     label_space: str = "nyuClass"
+    train_label_space: str | None = None   # the paper's mpcat40 -> nyuClass transfer: train here
     agents: tuple[str, ...] = ("majority", "logreg", "statistical")
     views: int = 4
     resolution: int = 224
@@ -39,7 +40,8 @@ class BenchConfig:
 def make_env(config: BenchConfig, which: str):
     path = config.train if which == "train" else config.eval
     split = config.train_split if which == "train" else config.eval_split
-    kwargs = dict(source=config.source, split=split, label_space=config.label_space, progress=config.progress)
+    space = (config.train_label_space or config.label_space) if which == "train" else config.label_space
+    kwargs = dict(source=config.source, split=split, label_space=space, progress=config.progress)
     if config.source != "builtin":
         kwargs["data_path"] = path
     if config.source != "rooms-jsonl":
@@ -72,12 +74,31 @@ def collect_episodes(env, need_images: bool, progress: bool) -> list[dict]:
     return episodes
 
 
-def holdout_filter(train, episodes, labels_to_hold, k, base):
+def joint_vocabulary(eval_vocabulary, train_vocabulary) -> tuple[str, ...]:
+    """The evaluation labels, then training-only labels: agents see one vocabulary for both."""
+    known = set(eval_vocabulary)
+    return tuple(eval_vocabulary) + tuple(n for n in train_vocabulary if n not in known)
+
+
+def translate_observation(obs: dict, vocabulary, joint: tuple[str, ...]) -> dict:
+    """Re-index an observation's object labels from ``vocabulary`` into ``joint`` (same names)."""
+    index = {name: i for i, name in enumerate(joint)}
+    mapping = np.array([index[name] for name in vocabulary] + [-1])   # -1 (padding) stays -1
+    obs = dict(obs)
+    if "objects" in obs:
+        hot = np.zeros(len(joint), dtype=np.asarray(obs["objects"]).dtype)
+        hot[mapping[np.flatnonzero(obs["objects"])]] = 1
+        obs["objects"] = hot
+    if "object_labels" in obs:
+        obs["object_labels"] = mapping[np.asarray(obs["object_labels"])]
+    return obs
+
+
+def holdout_filter(train, episodes, labels_to_hold, k, vocabulary, n_rooms: int):
     """The paper's generalisation split: rooms whose k most informative objects include a held-out
     label leave the training set; only such rooms are evaluated."""
-    names = lambda obs: [base.object_vocabulary[i] for i in np.flatnonzero(obs["objects"])]  # noqa: E731
-    info = Informativeness.from_examples([(names(o), y) for o, y in train], base.object_vocabulary,
-                                         len(base.room_labels))
+    names = lambda obs: [vocabulary[i] for i in np.flatnonzero(obs["objects"])]  # noqa: E731
+    info = Informativeness.from_examples([(names(o), y) for o, y in train], vocabulary, n_rooms)
     held = set(labels_to_hold)
     touches = lambda obs: bool(held & set(info.select(names(obs), k)))  # noqa: E731
     return [(o, y) for o, y in train if not touches(o)], [e for e in episodes if touches(e["views"][0])]
@@ -87,15 +108,26 @@ def run_benchmark(config: BenchConfig) -> dict:
     train_env, eval_env = make_env(config, "train"), make_env(config, "eval")
     base = eval_env.unwrapped
     train = training_examples(train_env)
+    vocabulary = base.object_vocabulary
+    transfer = train_env.unwrapped.label_space != base.label_space
+    if transfer:   # e.g. trained on mpcat40 objects, tested on nyuClass objects
+        vocabulary = joint_vocabulary(base.object_vocabulary, train_env.unwrapped.object_vocabulary)
+        train = [(translate_observation(o, train_env.unwrapped.object_vocabulary, vocabulary), y)
+                 for o, y in train]
     train_env.close()
-    agents = {name: make_agent(name, base.room_labels, base.object_vocabulary, base.label_space,
+    agents = {name: make_agent(name, base.room_labels, vocabulary, base.label_space,
                                seed=config.seed, **config.agent_options.get(name, {}))
               for name in config.agents}
     need_images = any(set(a.needs) & IMAGE_KEYS for a in agents.values())
     episodes = collect_episodes(eval_env, need_images, config.progress)
     eval_env.close()
+    if transfer:
+        for episode in episodes:
+            episode["views"] = [translate_observation(v, base.object_vocabulary, vocabulary)
+                                for v in episode["views"]]
     if config.holdout_objects:
-        train, episodes = holdout_filter(train, episodes, config.holdout_objects, config.holdout_k, base)
+        train, episodes = holdout_filter(train, episodes, config.holdout_objects, config.holdout_k,
+                                         vocabulary, len(base.room_labels))
     results = {}
     for name, agent in agents.items():
         start = time.perf_counter()

@@ -88,3 +88,38 @@ def test_bench_on_rendered_builtin_episodes(tmp_path):
     row = results["agents"]["logreg"]
     assert row["n_rooms"] > 30 and row["accuracy"] > results["agents"]["majority"]["accuracy"]
     assert json.loads((out / "results.json").read_text())["config"]["source"] == "builtin"
+
+
+MPCAT40_ROWS = ([{"room": "kitchen", "objects": ["appliance", "sink", "cabinet"]}] * 10
+                + [{"room": "bathroom", "objects": ["toilet", "sink", "towel", "shower"]}] * 10
+                + [{"room": "bedroom", "objects": ["bed", "cushion", "lighting"]}] * 10)
+
+
+def test_translate_observation_keeps_names():
+    from eval.benchmark import joint_vocabulary, translate_observation
+
+    joint = joint_vocabulary(("bed", "lamp", "toilet"), ("toilet", "cushion", "bed"))
+    assert joint == ("bed", "lamp", "toilet", "cushion")
+    obs = {"objects": np.array([1, 1, 0], np.int8), "object_labels": np.array([1, 0, -1]),
+           "object_mask": np.array([1, 1, 0])}
+    out = translate_observation(obs, ("toilet", "cushion", "bed"), joint)
+    assert [joint[i] for i in np.flatnonzero(out["objects"])] == ["toilet", "cushion"]
+    assert out["object_labels"].tolist() == [3, 2, -1] and out["objects"].dtype == np.int8
+
+
+def test_bench_trains_on_mpcat40_and_tests_on_nyuclass(jsonl_pair, tmp_path):
+    _, evaluation = jsonl_pair                       # nyuClass rooms
+    train = tmp_path / "mpcat40_train.jsonl"
+    train.write_text("".join(json.dumps(r) + "\n" for r in MPCAT40_ROWS))
+    out = tmp_path / "transfer"
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--train-label-space", "mpcat40", "--label-space", "nyuClass",
+                 "--agents", "logreg,statistical", "--out", str(out), "--quiet"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["config"]["train_label_space"] == "mpcat40"
+    per_class = results["agents"]["logreg"]["per_class"]
+    # names shared by both spaces (sink, toilet, towel, bed) carry over
+    assert per_class["bathroom"] == 1.0 and per_class["bedroom"] == 1.0
+    # without the flag the mpcat40 file is rejected as nyuClass data: a clear error, not silent mixing
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg", "--out", str(out), "--quiet"]) == 1
