@@ -1,6 +1,6 @@
 """Log-probabilities of label continuations under a language model, with the prompt run once.
 
-Causal LMs: the prompt runs once and its KV cache is repeated for a batch of all continuations.
+Causal LMs: one forward pass over the prompt and the continuations' shared token tree.
 Encoder-decoder LMs (T5): the encoder runs once; the decoder scores every label as its target.
 """
 
@@ -21,37 +21,50 @@ def pad_batch(continuations: list[list[int]], pad: int):
     return batch, mask
 
 
-def _cache_kwarg(model) -> str:
-    """transformers >= 5.x names the KV cache argument ``cache`` (``past_key_values`` before)."""
-    import inspect
+def token_tree(continuations: list[list[int]]) -> dict[tuple[int, ...], int]:
+    """Every proper prefix of every continuation, once, numbered so ancestors come first.
 
-    return "cache" if "cache" in inspect.signature(model.forward).parameters else "past_key_values"
-
-
-def _returned_cache(output):
-    cache = getattr(output, "cache", None)
-    return cache if cache is not None else output.past_key_values
+    These are the tokens the LM must read after the prompt: continuations that share words
+    (" a", " an", " living" ...) share them, and a continuation's last token is never read.
+    """
+    nodes: dict[tuple[int, ...], int] = {}
+    for tokens in continuations:
+        for end in range(1, len(tokens)):
+            nodes.setdefault(tuple(tokens[:end]), len(nodes))
+    return nodes
 
 
 def causal_continuation_logprobs(model, prompt_ids, continuations: list[list[int]]) -> np.ndarray:
-    """sum_t log P(continuation_t | prompt, continuation_<t) for each continuation."""
+    """sum_t log P(continuation_t | prompt, continuation_<t) for each continuation.
+
+    One forward pass reads the prompt followed by the continuations' shared token tree: a 4D mask
+    lets the prompt attend causally and each tree token attend to the prompt and its own
+    ancestors. On a CPU a pass costs about as much as reading the weights once, so one pass over
+    ~25 tokens beats a prompt pass plus a batched continuation pass.
+    """
     import torch
 
-    batch, mask = pad_batch(continuations, 0)
+    nodes = token_tree(continuations)
+    keys = list(nodes)
+    n_prompt, n = prompt_ids.shape[1], prompt_ids.shape[1] + len(keys)
+    dtype = next(model.parameters()).dtype
+    allowed = torch.zeros((n, n), dtype=torch.bool)
+    allowed[:, :n_prompt] = torch.tril(torch.ones((n, n_prompt), dtype=torch.bool))
+    for row, key in enumerate(keys):
+        for end in range(1, len(key) + 1):
+            allowed[n_prompt + row, n_prompt + nodes[key[:end]]] = True
+    mask = torch.zeros((1, 1, n, n), dtype=dtype).masked_fill(~allowed, torch.finfo(dtype).min)
+    positions = torch.tensor([list(range(n_prompt)) + [n_prompt + len(key) - 1 for key in keys]])
+    tokens = torch.cat([prompt_ids, torch.tensor([[key[-1] for key in keys]], dtype=prompt_ids.dtype)], dim=1)
     with torch.inference_mode():
-        out = model(prompt_ids, use_cache=True, logits_to_keep=1)
-        first = torch.log_softmax(out.logits[0, -1], dim=-1)[batch[:, 0]]
-        total = first
-        if batch.shape[1] > 1:
-            cache = _returned_cache(out)
-            cache.batch_repeat_interleave(len(continuations))
-            context = torch.ones((len(continuations), prompt_ids.shape[1]), dtype=torch.long)
-            attention = torch.cat([context, mask[:, :-1]], dim=1)
-            logits = model(batch[:, :-1], attention_mask=attention, use_cache=True,
-                           **{_cache_kwarg(model): cache}).logits
-            rest = torch.log_softmax(logits, dim=-1).gather(2, batch[:, 1:, None])[..., 0]
-            total = total + (rest * mask[:, 1:]).sum(dim=1)
-    return total.double().numpy()
+        logits = model(tokens, attention_mask=mask, position_ids=positions, use_cache=False,
+                       logits_to_keep=len(keys) + 1).logits[0]
+    logp = torch.log_softmax(logits.double(), dim=-1)   # row 0: after the prompt; row 1 + i: node i
+    total = logp[0, [tokens[0] for tokens in continuations]].clone()
+    for row, tokens in enumerate(continuations):
+        for t in range(1, len(tokens)):
+            total[row] += logp[1 + nodes[tuple(tokens[:t])], tokens[t]]
+    return total.numpy()
 
 
 def seq2seq_continuation_logprobs(model, prompt_ids, continuations: list[list[int]]) -> np.ndarray:

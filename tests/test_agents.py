@@ -130,6 +130,14 @@ def test_zero_shot_lm_kv_cache_matches_full_scoring(tiny_lm):
     assert len(chosen) == 3 and "door" not in chosen      # the least informative object is left out
 
 
+def test_token_tree_reads_shared_words_once():
+    from agents.lm_scoring import token_tree
+
+    # " a living room", " a laundry room", " an office": the LM reads " a", " a living",
+    # " a laundry" and " an" once each, never a continuation's last token
+    assert token_tree([[1, 2, 3], [1, 4, 3], [5, 6], [7]]) == {(1,): 0, (1, 2): 1, (1, 4): 2, (5,): 3}
+
+
 def test_zero_shot_lm_proxy_informativeness(tiny_lm):
     from agents.zero_shot_lm import ZeroShotLMAgent
 
