@@ -295,6 +295,18 @@ def test_zero_shot_embedding_and_ensemble(tiny_lm):
     agent = make_agent("zero-shot-embedding", ROOMS, VOCAB, "nyuClass").fit(TOY)
     assert agent.act(obs("toilet", "towel", "sink")) == BATHROOM
     assert agent.act(obs("stove", "refrigerator")) == KITCHEN
+    # one wording, k = 1: the scores are the cosine of the most informative object's name and
+    # each label's name, over the temperature, as log-probabilities
+    single = make_agent("zero-shot-embedding", ROOMS, VOCAB, "nyuClass", ks=[1], queries=["{objects}"],
+                        labels=["{name}"], temperature=0.1).fit(TOY)
+    best = single.informativeness.select(["stove", "door"], 1)
+    assert best == ["stove"]
+    vectors = single._embed(["stove", *ROOMS])
+    cosine = vectors[1:] @ vectors[0] / 0.1
+    np.testing.assert_allclose(single.scores(obs("stove", "door")), cosine - np.log(np.exp(cosine).sum()),
+                               atol=1e-5)
+    with pytest.raises(ValueError, match="at least one k"):
+        make_agent("zero-shot-embedding", ROOMS, VOCAB, "nyuClass", ks=[])
     ensemble = make_agent("zero-shot-ensemble", ROOMS, VOCAB, "nyuClass", model=tiny_lm).fit(TOY)
     scores = ensemble.scores(obs("toilet", "towel", "sink"))
     assert scores.shape == (23,) and np.exp(scores).sum() == pytest.approx(1.0)
