@@ -16,11 +16,13 @@ REGISTRY = {
     "structured-lm": "agents.structured_lm:StructuredLMAgent",
     "zero-shot-embedding": "agents.zero_shot_embedding:ZeroShotEmbeddingAgent",
     "zero-shot-ensemble": "agents.zero_shot_embedding:ZeroShotEnsembleAgent",
+    "ensemble": "agents.ensemble:EnsembleAgent",
 }
 #: named variants: agent name -> (registered agent, default options)
 VARIANTS = {
     "zero-shot-lm-proxy": ("zero-shot-lm", {"informativeness": "proxy"}),
     "statistical-k3": ("statistical", {"k": 3}),
+    "ensemble-graph": ("ensemble", {"members": ["logreg", "embedding-mlp", "graphsage"]}),
     "structured-lm-no-positions": ("structured-lm", {"positions": False}),
     "structured-lm-no-size": ("structured-lm", {"room_size": False}),
     "structured-lm-language-only": ("structured-lm", {"positions": False, "room_size": False}),

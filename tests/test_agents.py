@@ -310,3 +310,21 @@ def test_zero_shot_embedding_and_ensemble(tiny_lm):
     ensemble = make_agent("zero-shot-ensemble", ROOMS, VOCAB, "nyuClass", model=tiny_lm).fit(TOY)
     scores = ensemble.scores(obs("toilet", "towel", "sink"))
     assert scores.shape == (23,) and np.exp(scores).sum() == pytest.approx(1.0)
+
+
+def test_ensemble_is_the_weighted_mean_of_its_members(tmp_path):
+    from agents.base import log_softmax
+    from agents.ensemble import EnsembleAgent
+
+    agent = make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg", "statistical"],
+                       weights=[3, 1]).fit(TOY)
+    room = obs("stove", "sink", "door")
+    logreg, statistical = (m.scores(room) for m in agent.members)
+    np.testing.assert_allclose(agent.scores(room), log_softmax(0.75 * logreg + 0.25 * statistical))
+    assert agent.act(room) == KITCHEN
+    agent.save(tmp_path / "ensemble.pkl")
+    np.testing.assert_allclose(EnsembleAgent.load(tmp_path / "ensemble.pkl").scores(room), agent.scores(room))
+    with pytest.raises(ValueError, match="one weight each"):
+        make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg"], weights=[1, 2])
+    with pytest.raises(UnknownAgentError, match="oracle"):
+        make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg", "oracle"])

@@ -1,0 +1,48 @@
+"""An ensemble of trained agents: the weighted mean of their log-probabilities over room labels.
+
+The default members are the multi-hot logistic regression and the paper's embedding MLP: one
+learns which exact labels go with a room, the other what their names mean, so together they
+also handle labels the training rooms never showed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.base import Agent, log_softmax
+
+DEFAULT_MEMBERS = ("logreg", "embedding-mlp")
+
+
+class EnsembleAgent(Agent):
+    name = "ensemble"
+    trainable = True
+
+    def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0,
+                 members=DEFAULT_MEMBERS, weights=None, member_options: dict | None = None):
+        from agents import make_agent
+
+        super().__init__(room_labels, object_vocabulary, label_space, seed)
+        members = tuple(members)
+        weights = tuple(float(w) for w in (weights or [1.0] * len(members)))
+        if not members or len(weights) != len(members) or "ensemble" in members:
+            raise ValueError(f"ensemble needs member agents (not itself) and one weight each, got "
+                             f"members={list(members)} weights={list(weights)}")
+        options = member_options or {}
+        self.members = [make_agent(m, room_labels, object_vocabulary, label_space, seed=seed, **options.get(m, {}))
+                        for m in members]
+        self.weights = np.array(weights) / sum(weights)
+        self.needs = tuple(sorted({key for m in self.members for key in m.needs}))
+
+    def fit(self, examples):
+        for member in self.members:
+            if member.trainable:
+                member.fit(examples)
+        return self
+
+    def reset(self):
+        for member in self.members:
+            member.reset()
+
+    def scores(self, obs):
+        return log_softmax(sum(w * m.scores(obs) for w, m in zip(self.weights, self.members)))
