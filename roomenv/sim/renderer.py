@@ -18,7 +18,6 @@ CHUNK_SIZE = 2.0
 VERTEX_SHADER = """
 #version 330
 uniform mat4 mvp;
-uniform mat4 view;
 in vec3 in_position;
 in vec2 in_uv;
 in vec4 in_color;
@@ -27,7 +26,6 @@ in int in_id;
 out vec3 v_world;
 out vec2 v_uv;
 out vec4 v_color;
-out float v_depth;
 flat out float v_layer;
 flat out int v_id;
 void main() {
@@ -35,7 +33,6 @@ void main() {
     v_world = in_position;
     v_uv = in_uv;
     v_color = in_color;
-    v_depth = -(view * vec4(in_position, 1.0)).z;
     v_layer = in_layer;
     v_id = in_id;
 }
@@ -48,19 +45,17 @@ uniform bool textured;  // a uniform, not a per-vertex test: llvmpipe then skips
 in vec3 v_world;
 in vec2 v_uv;
 in vec4 v_color;
-in float v_depth;
 flat in float v_layer;
 flat in int v_id;
 layout(location = 0) out vec4 out_color;
-layout(location = 1) out float out_depth;
-layout(location = 2) out float out_id;
+layout(location = 1) out vec2 out_depth_id;
 void main() {
     vec3 normal = normalize(cross(dFdx(v_world), dFdy(v_world)));
     float shade = 0.6 + 0.25 * abs(normal.z) + 0.15 * abs(dot(normal, normalize(vec3(0.4, 0.7, 0.2))));
     vec3 base = textured ? texture(tex, vec3(v_uv, v_layer)).rgb : v_color.rgb;
     out_color = vec4(base * shade, 1.0);
-    out_depth = v_depth;
-    out_id = float(v_id + 1);
+    // perspective: clip w = distance along the view axis, and gl_FragCoord.w = 1 / w
+    out_depth_id = vec2(1.0 / gl_FragCoord.w, float(v_id + 1));
 }
 """
 
@@ -108,11 +103,11 @@ class Renderer:
         self._resources = [self.program]
         self._upload(mesh)
         self.color = ctx.renderbuffer((width, height), 4)
-        self.depth_out = ctx.renderbuffer((width, height), 1, dtype="f4")
-        self.ids = ctx.renderbuffer((width, height), 1, dtype="f4")   # object id + 1, exact below 2^24
+        # linear depth and object id + 1 (exact below 2^24) side by side: one read for both
+        self.depth_ids = ctx.renderbuffer((width, height), 2, dtype="f4")
         self.zbuffer = ctx.depth_renderbuffer((width, height))
-        self.fbo = ctx.framebuffer([self.color, self.depth_out, self.ids], self.zbuffer)
-        self._resources += [self.color, self.depth_out, self.ids, self.zbuffer, self.fbo]
+        self.fbo = ctx.framebuffer([self.color, self.depth_ids], self.zbuffer)
+        self._resources += [self.color, self.depth_ids, self.zbuffer, self.fbo]
 
     def _upload(self, mesh: SceneMesh):
         """One indexed mesh, faces sorted by 2 m chunk, equal corners shared as one vertex."""
@@ -193,7 +188,6 @@ class Renderer:
         self.ctx.disable(moderngl.CULL_FACE)
         self.fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)  # depth target 0 and id target 0 = no hit
         self.program["mvp"].write(mvp.T.astype("f4").tobytes())
-        self.program["view"].write(view.T.astype("f4").tobytes())
         if self.textures is not None:
             self.textures.use(0)
             self.program["tex"].value = 0
@@ -212,10 +206,10 @@ class Renderer:
         self.last_drawn = drawn
         shape = (self.height, self.width)
         rgb = np.frombuffer(self.fbo.read(components=3, attachment=0), np.uint8).reshape(*shape, 3)
-        depth = np.frombuffer(self.fbo.read(components=1, attachment=1, dtype="f4"), np.float32).reshape(shape)
-        ids = np.frombuffer(self.fbo.read(components=1, attachment=2, dtype="f4"), np.float32).reshape(shape)
-        ids = np.rint(ids).astype(np.int32) - 1
-        return {"rgb": rgb[::-1].copy(), "depth": depth[::-1].copy(), "semantic": ids[::-1].copy()}
+        depth_ids = np.frombuffer(self.fbo.read(components=2, attachment=1, dtype="f4"), np.float32)
+        depth_ids = depth_ids.reshape(*shape, 2)[::-1]
+        ids = np.rint(depth_ids[..., 1]).astype(np.int32) - 1
+        return {"rgb": rgb[::-1].copy(), "depth": depth_ids[..., 0].copy(), "semantic": ids}
 
     def close(self):
         if self.closed:
