@@ -58,15 +58,21 @@ def resolve_causal_lm(model: str | None) -> str:
 
 
 @functools.lru_cache(maxsize=4)
-def load_causal_lm(model: str | None = None):
-    """(tokenizer, model) of a causal LM: the default SmolLM2, a local directory or a hub id."""
+def load_causal_lm(model: str | None = None, dtype: str = "float32"):
+    """(tokenizer, model) of a causal LM: the default SmolLM2, a local directory or a hub id.
+
+    ``dtype`` "bfloat16" halves the weights a forward pass reads: faster on CPUs with bf16
+    matrix units (AVX512-BF16/AMX), slower on others.
+    """
     import torch
     from transformers import AutoModelForCausalLM, AutoTokenizer
 
+    if dtype not in ("float32", "bfloat16"):
+        raise ValueError(f"dtype must be 'float32' or 'bfloat16', got {dtype!r}")
     path = resolve_causal_lm(model)
     try:
         tokenizer = AutoTokenizer.from_pretrained(path)
-        lm = AutoModelForCausalLM.from_pretrained(path, dtype=torch.float32)
+        lm = AutoModelForCausalLM.from_pretrained(path, dtype=getattr(torch, dtype))
     except OSError as error:
         raise ModelNotAvailableError(f"cannot load causal LM {path!r}: {error}") from error
     lm.eval()

@@ -3,7 +3,7 @@
 For the k most informative objects of a room the agent scores, for every room label r,
 "A room containing o1, o2, and o3 is called a(n) r." by the LM's log-probability of the label
 continuation, and answers the best r: scoring, not generation, keeps answers in the label set.
-The prefix is run once (KV cache), then all label continuations in one batch.
+One forward pass reads the prefix and all label continuations (their shared tokens once).
 ``calibrate`` subtracts each label's score after a content-free prefix ("A room is called"),
 removing the LM's prior preference for some labels.
 
@@ -31,11 +31,12 @@ class ZeroShotLMAgent(Agent):
     trainable = True   # only to choose informative objects from co-occurrence (no LM training)
 
     def __init__(self, *args, model: str | None = None, k: int = 3, informativeness: str = "gt",
-                 calibrate: bool = False, **kwargs):
+                 calibrate: bool = False, dtype: str = "float32", **kwargs):
         super().__init__(*args, **kwargs)
         if informativeness not in ("gt", "proxy"):
             raise ValueError(f"informativeness must be 'gt' or 'proxy', got {informativeness!r}")
         self.model_name, self.k, self.informativeness_source, self.calibrate = model, k, informativeness, calibrate
+        self.dtype = dtype
         self._lm = None
         self.informativeness = None
         self._prior = None
@@ -46,14 +47,14 @@ class ZeroShotLMAgent(Agent):
         if self._lm is None:
             from agents.models import load_causal_lm
 
-            self._lm = load_causal_lm(self.model_name)
+            self._lm = load_causal_lm(self.model_name, getattr(self, "dtype", "float32"))
             tokenizer, _ = self._lm
             self._continuations = [tokenizer(" " + language.article(label), add_special_tokens=False)["input_ids"]
                                    for label in self.room_labels]
         return self._lm
 
     def label_scores(self, prefix: str) -> np.ndarray:
-        """log P(" a(n) <label>" | prefix) for every label (prefix KV-cached, labels batched)."""
+        """log P(" a(n) <label>" | prefix) for every label, in one forward pass."""
         tokenizer, model = self.lm()
         ids = tokenizer(prefix, return_tensors="pt")["input_ids"]
         return continuation_logprobs(model, ids, self._continuations)

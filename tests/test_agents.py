@@ -118,7 +118,7 @@ def brute_force_scores(agent, prefix):
     return np.array(result)
 
 
-def test_zero_shot_lm_kv_cache_matches_full_scoring(tiny_lm):
+def test_zero_shot_lm_one_pass_scoring_matches_full_scoring(tiny_lm):
     from agents.zero_shot_lm import ZeroShotLMAgent
 
     agent = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm).fit(TOY)
@@ -128,6 +128,8 @@ def test_zero_shot_lm_kv_cache_matches_full_scoring(tiny_lm):
     assert scores.shape == (23,) and np.all(np.isfinite(scores))
     chosen = agent.chosen_objects(obs("stove", "refrigerator", "door", "sink"))
     assert len(chosen) == 3 and "door" not in chosen      # the least informative object is left out
+    half = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm, dtype="bfloat16").fit(TOY)
+    np.testing.assert_allclose(half.label_scores(prefix), agent.label_scores(prefix), atol=0.1)
 
 
 def test_token_tree_reads_shared_words_once():
