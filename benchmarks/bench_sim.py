@@ -30,12 +30,18 @@ def poses_for(sim, scene, count, seed=0):
     return poses[:count]
 
 
-def timed(fn, items) -> float:
-    fn(items[0])
-    start = time.perf_counter()
-    for item in items:
+def timed(fn, items, passes: int = 3) -> float:
+    """Items per second: the median of ``passes`` passes after a warm-up (shader variants compile
+    on first use; the machine's other load comes and goes)."""
+    for item in items[:10]:
         fn(item)
-    return len(items) / (time.perf_counter() - start)
+    rates = []
+    for _ in range(passes):
+        start = time.perf_counter()
+        for item in items:
+            fn(item)
+        rates.append(len(items) / (time.perf_counter() - start))
+    return float(np.median(rates))
 
 
 def tiled_mesh(mesh, copies: int, spacing: float):
