@@ -55,12 +55,12 @@ def causal_continuation_logprobs(model, prompt_ids, continuations: list[list[int
             allowed[n_prompt + row, n_prompt + nodes[key[:end]]] = True
     mask = torch.zeros((1, 1, n, n), dtype=dtype).masked_fill(~allowed, torch.finfo(dtype).min)
     positions = torch.tensor([list(range(n_prompt)) + [n_prompt + len(key) - 1 for key in keys]])
-    tokens = torch.cat([prompt_ids, torch.tensor([[key[-1] for key in keys]], dtype=prompt_ids.dtype)], dim=1)
+    sequence = torch.cat([prompt_ids, torch.tensor([[key[-1] for key in keys]], dtype=prompt_ids.dtype)], dim=1)
     with torch.inference_mode():
-        logits = model(tokens, attention_mask=mask, position_ids=positions, use_cache=False,
+        logits = model(sequence, attention_mask=mask, position_ids=positions, use_cache=False,
                        logits_to_keep=len(keys) + 1).logits[0]
     logp = torch.log_softmax(logits.double(), dim=-1)   # row 0: after the prompt; row 1 + i: node i
-    total = logp[0, [tokens[0] for tokens in continuations]].clone()
+    total = logp[0, [c[0] for c in continuations]].clone()
     for row, tokens in enumerate(continuations):
         for t in range(1, len(tokens)):
             total[row] += logp[1 + nodes[tuple(tokens[:t])], tokens[t]]

@@ -6,8 +6,9 @@
 it ensembles prompts, as CLIP does: the room vector is the mean embedding of 6 wordings of the
 object list for each of the k = 1..6 most informative objects, the label vector the mean of 5
 wordings. On Matterport3D rooms (nyuClass) this lifts accuracy from 50.0% to 53.4% (train rooms) /
-45.3% to 55.4% (val) over the single wording with k = 3; the wordings were chosen on train rooms. ``zero-shot-ensemble`` adds these log-probabilities to the
-causal-LM sentence scores of ``zero-shot-lm``. Neither is ever trained on rooms; like the paper's GT
+45.3% to 55.4% (val) over the single wording with k = 3; the wordings were chosen on train rooms.
+``zero-shot-ensemble`` adds these log-probabilities to the causal-LM sentence scores of
+``zero-shot-lm`` (no gain on Matterport3D rooms, see docs/results.md). Neither is ever trained on rooms; like the paper's GT
 variant, the objects are the k lowest-entropy ones by co-occurrence on training rooms.
 """
 

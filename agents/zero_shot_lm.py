@@ -35,6 +35,8 @@ class ZeroShotLMAgent(Agent):
         super().__init__(*args, **kwargs)
         if informativeness not in ("gt", "proxy"):
             raise ValueError(f"informativeness must be 'gt' or 'proxy', got {informativeness!r}")
+        if dtype not in ("float32", "bfloat16"):
+            raise ValueError(f"dtype must be 'float32' or 'bfloat16', got {dtype!r}")
         self.model_name, self.k, self.informativeness_source, self.calibrate = model, k, informativeness, calibrate
         self.dtype = dtype
         self._lm = None
@@ -47,7 +49,7 @@ class ZeroShotLMAgent(Agent):
         if self._lm is None:
             from agents.models import load_causal_lm
 
-            self._lm = load_causal_lm(self.model_name, getattr(self, "dtype", "float32"))
+            self._lm = load_causal_lm(self.model_name, self.dtype)
             tokenizer, _ = self._lm
             self._continuations = [tokenizer(" " + language.article(label), add_special_tokens=False)["input_ids"]
                                    for label in self.room_labels]

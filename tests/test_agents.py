@@ -156,6 +156,8 @@ def test_zero_shot_lm_needs_fit_for_ground_truth_objects(tiny_lm):
         ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm).scores(obs("stove"))
     with pytest.raises(ValueError, match="informativeness must be"):
         ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", informativeness="oracle")
+    with pytest.raises(ValueError, match="dtype must be"):
+        ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", dtype="int8")
 
 
 def test_missing_model_path_is_a_clear_error(tmp_path):
