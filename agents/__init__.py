@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import inspect
 
 #: agent name -> "module:Class"
 REGISTRY = {
@@ -41,8 +42,21 @@ def agent_class(name: str):
     return getattr(importlib.import_module(module), cls)
 
 
+def check_options(name: str, options: dict):
+    """A clear error for an option the agent (or a class it builds on) does not take."""
+    cls = agent_class(name)
+    accepted = {n for c in cls.__mro__ if "__init__" in c.__dict__
+                for n in inspect.signature(c.__init__).parameters} - {"self", "args", "kwargs"}
+    unknown = sorted(set(options) - accepted)
+    if unknown:
+        raise ValueError(f"agent {name!r} has no option(s) {unknown}; its options: "
+                         f"{sorted(accepted - {'room_labels', 'object_vocabulary', 'label_space'})}")
+
+
 def make_agent(name: str, room_labels, object_vocabulary, label_space: str, **options):
     defaults = VARIANTS.get(name, (name, {}))[1]
-    agent = agent_class(name)(room_labels, object_vocabulary, label_space, **{**defaults, **options})
+    cls = agent_class(name)
+    check_options(name, options)
+    agent = cls(room_labels, object_vocabulary, label_space, **{**defaults, **options})
     agent.name = name
     return agent

@@ -25,8 +25,8 @@ class EnsembleAgent(Agent):
         super().__init__(room_labels, object_vocabulary, label_space, seed)
         members = tuple(members)
         weights = tuple(float(w) for w in (weights or [1.0] * len(members)))
-        if not members or len(weights) != len(members) or "ensemble" in members:
-            raise ValueError(f"ensemble needs member agents (not itself) and one weight each, got "
+        if not members or len(weights) != len(members) or "ensemble" in members or min(weights) <= 0:
+            raise ValueError(f"ensemble needs member agents (not itself) and one positive weight each, got "
                              f"members={list(members)} weights={list(weights)}")
         options = member_options or {}
         self.members = [make_agent(m, room_labels, object_vocabulary, label_space, seed=seed, **options.get(m, {}))

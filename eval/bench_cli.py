@@ -35,17 +35,19 @@ def add_parser(sub):
 
 
 def run(args):
-    from agents import agent_class
+    from agents import check_options
     from eval.benchmark import BenchConfig, run_benchmark
     from eval.reports import markdown_table, write_all
 
     names = tuple(a.strip() for a in args.agents.split(",") if a.strip())
-    for name in names:
-        agent_class(name)   # unknown names fail before any work
     try:
         options = json.loads(args.agent_options)
     except json.JSONDecodeError as error:
         raise ValueError(f"--agent-options is not valid JSON: {error.msg}") from None
+    if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
+        raise ValueError('--agent-options must be a JSON object of objects, e.g. \'{"logreg": {"C": 0.5}}\'')
+    for name in names:   # unknown names and options fail before any work
+        check_options(name, options.get(name, {}))
     if args.source == "rooms-jsonl" and not (args.train and args.eval):
         raise ValueError("--source rooms-jsonl needs --train TRAIN.jsonl and --eval EVAL.jsonl")
     train, evaluation = args.train, args.eval

@@ -328,7 +328,15 @@ def test_ensemble_is_the_weighted_mean_of_its_members(tmp_path):
     assert agent.act(room) == KITCHEN
     agent.save(tmp_path / "ensemble.pkl")
     np.testing.assert_allclose(EnsembleAgent.load(tmp_path / "ensemble.pkl").scores(room), agent.scores(room))
-    with pytest.raises(ValueError, match="one weight each"):
+    with pytest.raises(ValueError, match="one positive weight each"):
         make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg"], weights=[1, 2])
+    with pytest.raises(ValueError, match="one positive weight each"):
+        make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg", "statistical"], weights=[1, -1])
     with pytest.raises(UnknownAgentError, match="oracle"):
         make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg", "oracle"])
+
+
+def test_unknown_agent_option_names_the_option():
+    with pytest.raises(ValueError, match=r"agent 'logreg' has no option\(s\) \['CC'\]; its options: \['C', 'seed'\]"):
+        make_agent("logreg", ROOMS, VOCAB, "nyuClass", CC=1)
+    assert make_agent("statistical-k3", ROOMS, VOCAB, "nyuClass", seed=3).seed == 3

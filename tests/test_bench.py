@@ -71,6 +71,12 @@ def test_bench_errors(jsonl_pair, tmp_path, capsys):
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
                  "--agents", "logreg,oracle", "--out", str(tmp_path)]) == 1
     assert "unknown agent 'oracle'" in capsys.readouterr().err
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg", "--agent-options", '{"logreg": {"CC": 1}}', "--out", str(tmp_path)]) == 1
+    assert "agent 'logreg' has no option(s) ['CC']" in capsys.readouterr().err
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg", "--agent-options", '[1]', "--out", str(tmp_path)]) == 1
+    assert "must be a JSON object of objects" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--out", str(tmp_path)]) == 1
     assert "needs --train TRAIN.jsonl and --eval EVAL.jsonl" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(tmp_path / "x.jsonl"),

@@ -1,13 +1,11 @@
 import collections
-import math
-import warnings
 
 import numpy as np
 import pytest
 
 from roomenv import labels
 from roomenv.scene import furniture
-from roomenv.scene.house_file import read_house, write_house
+from roomenv.scene.house_file import write_house
 from roomenv.scene.mp3d import load_mesh, load_scene, write_generated
 from roomenv.scene.procedural import WALL, generate_house, room_statistics
 
