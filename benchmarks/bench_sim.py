@@ -4,7 +4,7 @@
 
 Measures frames/s and peak memory of: the moderngl renderer and the embree ray-caster on a built-in
 house; env.step for one RoomClassify-v0 env and for 2 async envs; the renderer on a ~1M-triangle
-mesh (a grid of built-in houses) with chunk culling on and off.
+mesh (a grid of built-in houses) with frustum + occlusion culling, frustum culling only, and none.
 """
 
 from __future__ import annotations
@@ -44,7 +44,9 @@ def timed(fn, items, passes: int = 3) -> float:
     return float(np.median(rates))
 
 
-def tiled_mesh(mesh, copies: int, spacing: float):
+def tiled_mesh(mesh, copies: int, spacing: float, textured: bool = True):
+    """``copies`` copies of ``mesh`` on a grid; untextured, it is one vertex-coloured mesh with no
+    textured architecture, as a Matterport3D semantic mesh is."""
     from roomenv.scene.mesh import MeshPart, SceneMesh
 
     parts = []
@@ -52,8 +54,11 @@ def tiled_mesh(mesh, copies: int, spacing: float):
     for k in range(copies):
         offset = np.array([(k % side) * spacing, (k // side) * spacing, 0.0], dtype=np.float32)
         for part in mesh.parts:
-            parts.append(MeshPart(part.vertices + offset, part.faces, part.face_ids, part.colors, part.uv,
-                                  part.texture, part.name))
+            if textured:
+                parts.append(MeshPart(part.vertices + offset, part.faces, part.face_ids, part.colors, part.uv,
+                                      part.texture, part.name))
+            else:
+                parts.append(MeshPart(part.vertices + offset, part.faces, part.face_ids, part.colors))
     return SceneMesh(parts)
 
 
@@ -85,13 +90,21 @@ def main():
     rows.append((f"ray-caster (embree) {res}x{res}", fps, rss_mb()))
 
     big = tiled_mesh(sim.mesh, int(np.ceil(1_000_000 / sim.mesh.n_faces)), spacing=25.0)
-    for culling, chunk in (("on", renderer_module.CHUNK_SIZE), ("off", 1e6)):
+    chunk_size = renderer_module.CHUNK_SIZE
+    for culling, chunk, occlusion in (("frustum + occlusion", chunk_size, True),
+                                      ("frustum only", chunk_size, False), ("off", 1e6, False)):
         renderer_module.CHUNK_SIZE = chunk
-        r = Renderer(big, res, res, ctx=sim.renderer.ctx)
+        r = Renderer(big, res, res, ctx=sim.renderer.ctx, cull_textured=True, occlusion_culling=occlusion)
         fps = timed(r.render, cameras[:50])
         rows.append((f"renderer, {big.n_faces:,} triangles, culling {culling}", fps, rss_mb()))
         r.close()
-    renderer_module.CHUNK_SIZE = 2.0
+    renderer_module.CHUNK_SIZE = chunk_size
+    plain = tiled_mesh(sim.mesh, int(np.ceil(1_000_000 / sim.mesh.n_faces)), spacing=25.0, textured=False)
+    for culling, occlusion in (("frustum + occlusion", True), ("frustum only", False)):
+        r = Renderer(plain, res, res, ctx=sim.renderer.ctx, occlusion_culling=occlusion)
+        fps = timed(r.render, cameras[:50])
+        rows.append((f"  same, untextured as a Matterport3D mesh, culling {culling}", fps, rss_mb()))
+        r.close()
     sim.close()
 
     env = gym.make("RoomClassify-v0", split="test", resolution=res, views_per_room=8)
@@ -118,9 +131,9 @@ def main():
                  steps / (time.perf_counter() - start), rss_mb()))
     envs.close()
 
-    print(f"\n{'what':<64} {'per s':>9} {'peak RSS MB':>12}")
+    print(f"\n{'what':<72} {'per s':>9} {'peak RSS MB':>12}")
     for name, rate, rss in rows:
-        print(f"{name:<64} {rate:>9.1f} {rss:>12.0f}")
+        print(f"{name:<72} {rate:>9.1f} {rss:>12.0f}")
 
 
 if __name__ == "__main__":

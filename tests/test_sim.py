@@ -41,6 +41,64 @@ def test_renderer_agrees_with_raycaster(scene, simulator):
     assert min(depth_errors) >= 0.99   # within 1 cm on 99% of pixels both hit (edges differ)
 
 
+def test_occlusion_culling_changes_no_pixel(scene, simulator):
+    renderer = simulator.renderer
+    drawn = {True: [], False: []}
+    try:
+        for room in scene.rooms:
+            for pose in simulator.sample_poses(room.id, np.random.default_rng(room.id), 3):
+                camera = simulator.camera(pose)
+                images = {}
+                for culling in (False, True):
+                    renderer.occlusion_culling = culling
+                    images[culling] = renderer.render(camera)
+                    drawn[culling].append(renderer.last_drawn)
+                for key in ("rgb", "depth", "semantic"):
+                    np.testing.assert_array_equal(images[True][key], images[False][key])
+    finally:
+        renderer.occlusion_culling = True
+    # furniture behind walls is skipped: well under the frustum-culled triangle count
+    assert np.mean(drawn[True]) < 0.8 * np.mean(drawn[False])
+
+
+def test_occlusion_test_hides_only_boxes_wholly_behind_the_depth():
+    from roomenv.sim.renderer import _CORNER_SIGNS, _behind
+
+    camera = Camera((0.0, 0.0, 1.5), yaw=0.0, width=64, height=64)   # looks along +x
+    mvp = camera.projection_matrix() @ camera.view_matrix()
+
+    def clip(lo, hi):
+        corners = np.where(_CORNER_SIGNS == 1, np.array(hi, float), np.array(lo, float))
+        return (np.c_[corners, np.ones(8)] @ mvp.T)[None]
+
+    wall = np.full((64, 64), 2.0, dtype=np.float32)          # a wall 2 m ahead fills the view
+    far_box, near_box = clip((4, -0.5, 1), (5, 0.5, 2)), clip((1, -0.5, 1), (1.5, 0.5, 2))
+    straddling = clip((-1, -0.5, 1), (5, 0.5, 2))            # reaches behind the camera
+    across_wall = clip((1.9, -0.5, 1), (5, 0.5, 2))          # starts in front of the wall
+    assert _behind(far_box, wall).tolist() == [True]
+    assert _behind(near_box, wall).tolist() == [False]
+    assert _behind(straddling, wall).tolist() == [False]
+    assert _behind(across_wall, wall).tolist() == [False]
+    doorway = wall.copy()
+    doorway[30:34, 31:33] = 0.0                               # nothing drawn there: a hole
+    assert _behind(far_box, doorway).tolist() == [False]
+    off_centre = wall.copy()
+    off_centre[:, :4] = 0.0                                   # a hole the far box does not cover
+    assert _behind(far_box, off_centre).tolist() == [True]
+
+
+def test_range_max_matches_brute_force():
+    from roomenv.sim.renderer import _range_max, _range_max_table
+
+    rng = np.random.default_rng(0)
+    values = rng.random((13, 22)).astype(np.float32)
+    table = _range_max_table(values)
+    y0, x0 = rng.integers(0, 13, 200), rng.integers(0, 22, 200)
+    y1, x1 = np.maximum(y0, rng.integers(0, 13, 200)), np.maximum(x0, rng.integers(0, 22, 200))
+    expected = [values[a:b + 1, c:d + 1].max() for a, b, c, d in zip(y0, y1, x0, x1)]
+    np.testing.assert_array_equal(_range_max(table, y0, y1, x0, x1), expected)
+
+
 def test_depth_is_linear_distance_along_the_optical_axis(scene, simulator):
     room = scene.rooms[1]
     pose = simulator.sample_poses(room.id, np.random.default_rng(0), 1)[0]

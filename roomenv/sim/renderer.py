@@ -1,8 +1,12 @@
 """Headless OpenGL renderer (moderngl on EGL): RGB, linear depth and object ids in one pass.
 
 Runs on Mesa's llvmpipe on a CPU-only machine and on an NVIDIA GPU where its EGL driver is present.
-Triangles are grouped into 2 m spatial chunks and each frame draws only the chunks inside the view
-frustum, so million-triangle Matterport3D meshes stay usable.
+Triangles are grouped into spatial chunks and each frame draws only the chunks inside the view
+frustum, so million-triangle Matterport3D meshes stay usable. A frame first draws the occluders -
+the textured parts (a generated house's walls, floors and ceilings) and the chunks within 3 m of the
+camera - reads their depth back, and skips every other chunk whose bounding box lies wholly behind
+that depth (occlusion culling: furniture and rooms behind walls). Both cullings only skip triangles that could not pass the depth test,
+so the image is the same as drawing everything.
 """
 
 from __future__ import annotations
@@ -13,7 +17,11 @@ from roomenv.scene.mesh import SceneMesh
 from roomenv.sim.camera import Camera
 
 EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1"
-CHUNK_SIZE = 2.0
+CHUNK_SIZE = 1.0
+OCCLUDER_RADIUS = 3.0     # metres: colour chunks this near the camera are drawn in the occluder pass
+OCCLUSION_TILE = 4        # pixels per side of the occluder depth tiles
+OCCLUSION_MARGIN = 1e-3   # a box is hidden when farther than the occluders' depth by this fraction
+_CORNER_SIGNS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 
 VERTEX_SHADER = """
 #version 330
@@ -83,8 +91,9 @@ class Renderer:
     """
 
     def __init__(self, mesh: SceneMesh, width: int = 224, height: int = 224, ctx=None,
-                 cull_textured: bool | None = None):
+                 cull_textured: bool | None = None, occlusion_culling: bool = True):
         self.width, self.height = width, height
+        self.occlusion_culling = occlusion_culling
         # back-face culling of textured parts: on for roomenv's own houses (closed boxes), off for
         # other meshes (Matterport3D's are not closed)
         self.cull_textured = bool(cull_textured) if cull_textured is not None else False
@@ -168,6 +177,10 @@ class Renderer:
             np.stack([corners[a:b].reshape(-1, 3).min(0), corners[a:b].reshape(-1, 3).max(0)])
             for a, b in zip(starts, ends)])
         self.chunk_ranges = np.stack([starts, ends], axis=1)
+        # each chunk box's 8 corners in homogeneous coordinates, for the per-frame culling tests
+        lo, hi = self.chunk_boxes[:, 0], self.chunk_boxes[:, 1]
+        corners = np.where(_CORNER_SIGNS[None] == 1, hi[:, None, :], lo[:, None, :])
+        self.chunk_corners = np.concatenate([corners, np.ones((*corners.shape[:2], 1))], axis=-1)
 
     def render(self, camera: Camera) -> dict[str, np.ndarray]:
         """rgb (H, W, 3) uint8, depth (H, W) float32 metres (0: nothing), semantic (H, W) int32 (-1)."""
@@ -191,25 +204,43 @@ class Renderer:
         if self.textures is not None:
             self.textures.use(0)
             self.program["tex"].value = 0
-        visible = _in_frustum(self.chunk_boxes, mvp)
-        drawn = 0
-        for textured in (False, True):
-            self.program["textured"].value = textured
-            # textured parts are closed, outward-facing architecture (boxes): back faces are hidden
-            if textured and self.cull_textured:
-                self.ctx.enable(moderngl.CULL_FACE)
-            else:
-                self.ctx.disable(moderngl.CULL_FACE)
-            for first, last in _runs(self.chunk_ranges[visible & (self.chunk_textured == textured)]):
-                self.vao.render(moderngl.TRIANGLES, vertices=int(last - first) * 3, first=int(first) * 3)
-                drawn += int(last - first)
-        self.last_drawn = drawn
+        clip = self.chunk_corners @ mvp.T                # (chunks, 8, 4) clip coordinates
+        visible = _in_frustum(clip)
+        # first pass, the occluders: textured parts (the architecture: closed, outward-facing
+        # boxes, whose back faces are hidden) and the colour chunks near the camera
+        self.program["textured"].value = True
+        if self.cull_textured:
+            self.ctx.enable(moderngl.CULL_FACE)
+        drawn = self._draw(visible & self.chunk_textured)
+        self.ctx.disable(moderngl.CULL_FACE)
+        self.program["textured"].value = False
+        colour = visible & ~self.chunk_textured
+        gap = np.maximum(self.chunk_boxes[:, 0] - camera.position, camera.position - self.chunk_boxes[:, 1])
+        near = colour & (np.linalg.norm(np.maximum(gap, 0.0), axis=1) <= OCCLUDER_RADIUS)
+        drawn += self._draw(near)
+        # second pass: the other colour chunks, less those wholly behind the first pass's depth
+        rest = colour & ~near
+        if self.occlusion_culling and drawn and rest.any():
+            occluder = np.frombuffer(self.fbo.read(components=1, attachment=1, dtype="f4"), np.float32)
+            candidates = np.flatnonzero(rest)
+            rest[candidates[_behind(clip[candidates], occluder.reshape(self.height, self.width))]] = False
+        self.last_drawn = drawn + self._draw(rest)
         shape = (self.height, self.width)
         rgb = np.frombuffer(self.fbo.read(components=3, attachment=0), np.uint8).reshape(*shape, 3)
         depth_ids = np.frombuffer(self.fbo.read(components=2, attachment=1, dtype="f4"), np.float32)
         depth_ids = depth_ids.reshape(*shape, 2)[::-1]
         ids = np.rint(depth_ids[..., 1]).astype(np.int32) - 1
         return {"rgb": rgb[::-1].copy(), "depth": depth_ids[..., 0].copy(), "semantic": ids}
+
+    def _draw(self, chunks: np.ndarray) -> int:
+        """Draw the chosen chunks (a boolean mask), merged into contiguous runs; triangles drawn."""
+        import moderngl
+
+        drawn = 0
+        for first, last in _runs(self.chunk_ranges[chunks]):
+            self.vao.render(moderngl.TRIANGLES, vertices=int(last - first) * 3, first=int(first) * 3)
+            drawn += int(last - first)
+        return drawn
 
     def close(self):
         if self.closed:
@@ -239,16 +270,76 @@ def _runs(ranges: np.ndarray):
     return list(zip(ranges[starts, 0], ranges[ends, 1]))
 
 
-def _in_frustum(boxes: np.ndarray, mvp: np.ndarray) -> np.ndarray:
-    """Which axis-aligned boxes (K, 2, 3) intersect the clip volume (conservative)."""
-    lo, hi = boxes[:, 0], boxes[:, 1]
-    signs = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
-    corners = np.where(signs[None, :, :] == 1, hi[:, None, :], lo[:, None, :])   # (K, 8, 3)
-    clip = corners @ mvp[:3, :3].T + mvp[:3, 3]
-    w = corners @ mvp[3, :3] + mvp[3, 3]
-    clip = np.concatenate([clip, w[..., None]], axis=-1)
-    outside = np.zeros(len(boxes), dtype=bool)
+def _in_frustum(clip: np.ndarray) -> np.ndarray:
+    """Which boxes, given as their corners' clip coordinates (K, 8, 4), intersect the clip volume
+    (conservative: a box is out only when all its corners are beyond one plane)."""
+    outside = np.zeros(len(clip), dtype=bool)
+    w = clip[..., 3]
     for axis in range(3):
-        outside |= np.all(clip[..., axis] > clip[..., 3], axis=1)
-        outside |= np.all(clip[..., axis] < -clip[..., 3], axis=1)
+        outside |= np.all(clip[..., axis] > w, axis=1)
+        outside |= np.all(clip[..., axis] < -w, axis=1)
     return ~outside
+
+
+def _behind(clip: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """Which boxes, given as their corners' clip coordinates (K, 8, 4), lie wholly behind the linear
+    depth image ``depth`` (H, W; rows bottom up; 0 = nothing drawn): every pixel the box's screen
+    rectangle can cover holds a surface nearer than the box's nearest point. Conservative: a box
+    reaching behind the camera is never hidden."""
+    height, width = depth.shape
+    tile = OCCLUSION_TILE
+    rows, cols = -(-height // tile), -(-width // tile)
+    padded = np.full((rows * tile, cols * tile), np.inf, dtype=np.float32)
+    padded[:height, :width] = depth
+    padded[padded == 0] = np.inf                     # nothing drawn there: hides nothing
+    table = _range_max_table(_tile_max(padded, tile))
+    w = clip[..., 3]                                 # distance along the view axis
+    in_front = np.all(w > 1e-4, axis=1)
+    w_safe = np.where(in_front[:, None], w, 1.0)
+    # the pixels whose centres the projected box can cover, one pixel wider on each side, in tiles
+    px = (clip[..., 0] / w_safe + 1) * (0.5 * width)
+    py = (clip[..., 1] / w_safe + 1) * (0.5 * height)
+    x0 = np.clip((px.min(1) - 1) // tile, 0, cols - 1).astype(np.int64)
+    x1 = np.clip((px.max(1) + 1) // tile, 0, cols - 1).astype(np.int64)
+    y0 = np.clip((py.min(1) - 1) // tile, 0, rows - 1).astype(np.int64)
+    y1 = np.clip((py.max(1) + 1) // tile, 0, rows - 1).astype(np.int64)
+    x1, y1 = np.maximum(x1, x0), np.maximum(y1, y0)
+    farthest_occluder = _range_max(table, y0, y1, x0, x1)
+    return in_front & (w.min(axis=1) > farthest_occluder * (1 + OCCLUSION_MARGIN))
+
+
+def _tile_max(values: np.ndarray, tile: int) -> np.ndarray:
+    """Max over each tile x tile block (strided maxima: much faster than reshape + max here)."""
+    columns = values[:, 0::tile].copy()
+    for offset in range(1, tile):
+        np.maximum(columns, values[:, offset::tile], out=columns)
+    blocks = columns[0::tile].copy()
+    for offset in range(1, tile):
+        np.maximum(blocks, columns[offset::tile], out=blocks)
+    return blocks
+
+
+def _range_max_table(values: np.ndarray) -> np.ndarray:
+    """table[a, b, y, x] = max of values[y : y + 2**a, x : x + 2**b] (a 2D sparse table)."""
+    rows, cols = values.shape
+    levels_y, levels_x = rows.bit_length(), cols.bit_length()
+    table = np.empty((levels_y, levels_x, rows, cols), dtype=values.dtype)
+    table[0, 0] = values
+    for b in range(1, levels_x):
+        step = 1 << (b - 1)
+        table[0, b] = table[0, b - 1]
+        np.maximum(table[0, b - 1, :, :-step], table[0, b - 1, :, step:], out=table[0, b, :, :-step])
+    for a in range(1, levels_y):
+        step = 1 << (a - 1)
+        table[a] = table[a - 1]
+        np.maximum(table[a - 1, :, :-step], table[a - 1, :, step:], out=table[a, :, :-step])
+    return table
+
+
+def _range_max(table: np.ndarray, y0, y1, x0, x1) -> np.ndarray:
+    """Max over the inclusive tile ranges [y0, y1] x [x0, x1], one per box, from four lookups."""
+    a = np.log2(y1 - y0 + 1).astype(np.int64)
+    b = np.log2(x1 - x0 + 1).astype(np.int64)
+    ya, xb = y1 - (1 << a) + 1, x1 - (1 << b) + 1
+    return np.maximum(np.maximum(table[a, b, y0, x0], table[a, b, ya, x0]),
+                      np.maximum(table[a, b, y0, xb], table[a, b, ya, xb]))
