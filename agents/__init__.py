@@ -10,6 +10,7 @@ REGISTRY = {
     "majority": "agents.baselines:MajorityAgent",
     "random": "agents.baselines:RandomAgent",
     "logreg": "agents.baselines:LogRegAgent",
+    "subset-logreg": "agents.subset_logreg:SubsetLogRegAgent",
     "statistical": "agents.statistical:StatisticalAgent",
     "zero-shot-lm": "agents.zero_shot_lm:ZeroShotLMAgent",
     "embedding-mlp": "agents.embedding_mlp:EmbeddingMLPAgent",

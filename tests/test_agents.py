@@ -7,6 +7,7 @@ from agents.baselines import LogRegAgent, MajorityAgent
 from agents.embedding_mlp import bootstrap_queries
 from agents.informativeness import Informativeness
 from agents.statistical import StatisticalAgent
+from agents.subset_logreg import SubsetLogRegAgent
 from roomenv import labels
 
 ROOMS = labels.ROOM_LABELS
@@ -57,7 +58,7 @@ def test_bootstrap_queries_follow_the_paper():
     assert ("b", "a") in queries and ("d", "c", "b") in queries and ("e",) not in queries
 
 
-@pytest.mark.parametrize("cls", [LogRegAgent, StatisticalAgent])
+@pytest.mark.parametrize("cls", [LogRegAgent, StatisticalAgent, SubsetLogRegAgent])
 def test_trained_agents_learn_the_toy_rooms(cls, tmp_path):
     agent = cls(ROOMS, VOCAB, "nyuClass").fit(TOY)
     assert agent.act(obs("stove", "door")) == KITCHEN
@@ -69,6 +70,57 @@ def test_trained_agents_learn_the_toy_rooms(cls, tmp_path):
     agent.save(tmp_path / "agent.pkl")
     again = cls.load(tmp_path / "agent.pkl")
     np.testing.assert_allclose(again.scores(obs("stove")), scores)
+
+
+def test_subset_logreg_trains_on_small_subsets_and_routes_by_size():
+    agent = SubsetLogRegAgent(ROOMS, VOCAB, "nyuClass", max_small=3, subsets_per_size=4)
+    five = obs("stove", "refrigerator", "door", "sink", "chair")["objects"].astype(np.float32)
+    rows, labels_, weights = agent.small_rooms(five[None], np.array([KITCHEN]))
+    assert len(rows) == 4 + 4 + 4          # sizes 1, 2, 3: C(5,1)=5, C(5,2)=10, C(5,3)=10, 4 drawn each
+    assert sorted(rows.sum(axis=1).tolist()) == [1] * 4 + [2] * 4 + [3] * 4
+    assert np.all(rows <= five) and set(labels_) == {KITCHEN}
+    assert weights.sum() == pytest.approx(1.0)
+    again = SubsetLogRegAgent(ROOMS, VOCAB, "nyuClass", max_small=3, subsets_per_size=4)
+    np.testing.assert_array_equal(again.small_rooms(five[None], np.array([KITCHEN]))[0], rows)
+    two = SubsetLogRegAgent(ROOMS, VOCAB, "nyuClass").small_rooms(
+        obs("toilet", "sink")["objects"].astype(np.float32)[None], np.array([BATHROOM]))[0]
+    assert len(two) == 3                    # a room already small counts as itself (and its parts)
+
+    agent.fit(TOY)
+    small, large = obs("stove", "door"), obs("stove", "refrigerator", "door", "sink")
+    np.testing.assert_allclose(np.exp(agent.scores(small))[agent.small_model.classes_],
+                               agent.small_model.predict_proba(small["objects"][None])[0], atol=1e-6)
+    np.testing.assert_allclose(np.exp(agent.scores(large))[agent.model.classes_],
+                               agent.model.predict_proba(large["objects"][None])[0], atol=1e-6)
+    with pytest.raises(ValueError, match="max_small must be at least 1, got 0"):
+        SubsetLogRegAgent(ROOMS, VOCAB, max_small=0)
+
+
+def test_subset_logreg_beats_logreg_on_small_real_rooms(room_objects):
+    """Val rooms cut to 1-3 random objects (Matterport3D test rooms can be that small)."""
+    import json
+
+    vocab = labels.vocabulary("mpcat40")
+
+    def load(name):
+        rows = [json.loads(line) for line in (room_objects / name).read_text().splitlines()]
+        return [(r["objects"], ROOMS.index(r["room"])) for r in rows]
+
+    def hot(names):
+        h = np.zeros(len(vocab), dtype=np.int8)
+        h[[vocab.index(n) for n in names]] = 1
+        return {"objects": h}
+
+    train = [(hot(o), y) for o, y in load("mpcat40_train.jsonl")]
+    rng = np.random.default_rng(0)
+    val = load("mpcat40_val.jsonl")
+    small = [(hot(rng.choice(o, size=min(len(o), int(rng.integers(1, 4))), replace=False)), y) for o, y in val]
+    plain = LogRegAgent(ROOMS, vocab, "mpcat40").fit(train)
+    subset = SubsetLogRegAgent(ROOMS, vocab, "mpcat40", subsets_per_size=10).fit(train)
+    accuracy = lambda agent, rooms: np.mean([agent.act(o) == y for o, y in rooms])  # noqa: E731
+    assert accuracy(subset, small) >= accuracy(plain, small) + 0.05
+    full = [(hot(o), y) for o, y in val]
+    assert [subset.act(o) for o, _ in full] == [plain.act(o) for o, _ in full]   # same whole-room model
 
 
 def test_majority_and_unknown_agents():
