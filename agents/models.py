@@ -57,18 +57,40 @@ def resolve_causal_lm(model: str | None) -> str:
     return str(model)
 
 
+DTYPES = ("auto", "float32", "bfloat16")
+
+
+def cpu_has_bf16_units(cpuinfo: str | None = None) -> bool:
+    """Whether the CPU multiplies bfloat16 in hardware (AVX512-BF16 or AMX), from /proc/cpuinfo."""
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return False
+    flags = set(cpuinfo.split())
+    return bool(flags & {"avx512_bf16", "amx_bf16"})
+
+
+def resolve_dtype(dtype: str) -> str:
+    """"auto": bfloat16 where the CPU has bf16 units (about 2x faster scoring there), else float32."""
+    if dtype not in DTYPES:
+        raise ValueError(f"dtype must be one of {list(DTYPES)}, got {dtype!r}")
+    if dtype == "auto":
+        return "bfloat16" if cpu_has_bf16_units() else "float32"
+    return dtype
+
+
 @functools.lru_cache(maxsize=4)
 def load_causal_lm(model: str | None = None, dtype: str = "float32"):
     """(tokenizer, model) of a causal LM: the default SmolLM2, a local directory or a hub id.
 
     ``dtype`` "bfloat16" halves the weights a forward pass reads: faster on CPUs with bf16
-    matrix units (AVX512-BF16/AMX), slower on others.
+    matrix units (AVX512-BF16/AMX), slower on others; "auto" picks it on such CPUs.
     """
     import torch
     from transformers import AutoModelForCausalLM, AutoTokenizer
 
-    if dtype not in ("float32", "bfloat16"):
-        raise ValueError(f"dtype must be 'float32' or 'bfloat16', got {dtype!r}")
+    dtype = resolve_dtype(dtype)
     path = resolve_causal_lm(model)
     try:
         tokenizer = AutoTokenizer.from_pretrained(path)

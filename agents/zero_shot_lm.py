@@ -20,6 +20,7 @@ from agents import language
 from agents.base import Agent, log_softmax
 from agents.informativeness import Informativeness
 from agents.lm_scoring import continuation_logprobs
+from agents.models import resolve_dtype
 
 PREFIX = "A room containing {objects} is called"
 EMPTY_PREFIX = "A room is called"
@@ -31,12 +32,11 @@ class ZeroShotLMAgent(Agent):
     trainable = True   # only to choose informative objects from co-occurrence (no LM training)
 
     def __init__(self, *args, model: str | None = None, k: int = 3, informativeness: str = "gt",
-                 calibrate: bool = False, dtype: str = "float32", **kwargs):
+                 calibrate: bool = False, dtype: str = "auto", **kwargs):
         super().__init__(*args, **kwargs)
         if informativeness not in ("gt", "proxy"):
             raise ValueError(f"informativeness must be 'gt' or 'proxy', got {informativeness!r}")
-        if dtype not in ("float32", "bfloat16"):
-            raise ValueError(f"dtype must be 'float32' or 'bfloat16', got {dtype!r}")
+        resolve_dtype(dtype)   # a bad value fails here, not at the first room
         self.model_name, self.k, self.informativeness_source, self.calibrate = model, k, informativeness, calibrate
         self.dtype = dtype
         self._lm = None

@@ -27,6 +27,9 @@ def add_parser(sub):
     parser.add_argument("--holdout-objects", nargs="?", const=",".join(DEFAULT_HOLDOUT),
                         default="", help="generalisation split: hold out rooms whose informative objects "
                         "include these labels (default list when given without a value)")
+    parser.add_argument("--few-objects", type=int, default=0, metavar="N",
+                        help="evaluate each room on a seeded random 1..N of its object labels (small "
+                        "rooms: Matterport3D test rooms can have 1-3 objects)")
     parser.add_argument("--agent-options", default="{}",
                         help='JSON per agent, e.g. \'{"zero-shot-lm": {"model": "/path/to/lm"}}\'')
     parser.add_argument("--out", required=True)
@@ -48,6 +51,8 @@ def run(args):
         raise ValueError('--agent-options must be a JSON object of objects, e.g. \'{"logreg": {"C": 0.5}}\'')
     for name in names:   # unknown names and options fail before any work
         check_options(name, options.get(name, {}))
+    if args.few_objects < 0:
+        raise ValueError(f"--few-objects must be 0 (off) or positive, got {args.few_objects}")
     if args.source == "rooms-jsonl" and not (args.train and args.eval):
         raise ValueError("--source rooms-jsonl needs --train TRAIN.jsonl and --eval EVAL.jsonl")
     train, evaluation = args.train, args.eval
@@ -61,6 +66,7 @@ def run(args):
         train_label_space=args.train_label_space, agents=names, views=args.views,
         resolution=args.resolution, seed=args.seed,
         holdout_objects=tuple(o.strip() for o in args.holdout_objects.split(",") if o.strip()),
+        few_objects=args.few_objects,
         agent_options=options, progress=not args.quiet)
     results = run_benchmark(config)
     paths = write_all(results, args.out)

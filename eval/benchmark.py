@@ -33,6 +33,7 @@ class BenchConfig:
     seed: int = 0
     holdout_objects: tuple[str, ...] = ()
     holdout_k: int = 3
+    few_objects: int = 0               # > 0: evaluate each room on a random 1..N of its object labels
     agent_options: dict = field(default_factory=dict)
     progress: bool = True
 
@@ -104,6 +105,35 @@ def holdout_filter(train, episodes, labels_to_hold, k, vocabulary, n_rooms: int)
     return [(o, y) for o, y in train if not touches(o)], [e for e in episodes if touches(e["views"][0])]
 
 
+def few_objects(episodes, max_objects: int, seed: int):
+    """Each room keeps a seeded random 1..``max_objects`` of its distinct object labels, the same in
+    all its views (object lists only; images are unchanged). Matterport3D test rooms can have one to
+    three objects while the shared train/val lists hold only rooms with at least four."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for episode in episodes:
+        first = episode["views"][0]
+        if "objects" in first:
+            present = np.flatnonzero(first["objects"])
+        else:
+            present = np.unique(np.asarray(first["object_labels"])[np.asarray(first["object_mask"]).astype(bool)])
+        size = min(len(present), int(rng.integers(1, max_objects + 1)))
+        kept = rng.choice(present, size=size, replace=False) if size else present
+        views = []
+        for obs in episode["views"]:
+            obs = dict(obs)
+            if "objects" in obs:
+                hot = np.zeros_like(obs["objects"])
+                hot[kept] = 1
+                obs["objects"] = hot
+            if "object_mask" in obs:
+                mask = np.asarray(obs["object_mask"]).astype(bool) & np.isin(obs["object_labels"], kept)
+                obs["object_mask"] = mask.astype(np.asarray(obs["object_mask"]).dtype)
+            views.append(obs)
+        out.append({**episode, "views": views})
+    return out
+
+
 def run_benchmark(config: BenchConfig) -> dict:
     train_env, eval_env = make_env(config, "train"), make_env(config, "eval")
     base = eval_env.unwrapped
@@ -128,6 +158,8 @@ def run_benchmark(config: BenchConfig) -> dict:
     if config.holdout_objects:
         train, episodes = holdout_filter(train, episodes, config.holdout_objects, config.holdout_k,
                                          vocabulary, len(base.room_labels))
+    if config.few_objects:
+        episodes = few_objects(episodes, config.few_objects, config.seed)
     results = {}
     for name, agent in agents.items():
         start = time.perf_counter()

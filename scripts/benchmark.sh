@@ -6,5 +6,5 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 .venv/bin/roomenv houses builtin --split all
 exec .venv/bin/roomenv bench --source builtin --train-split train --eval-split test \
-  --agents majority,logreg,statistical,graphsage,embedding-mlp,zero-shot-lm,zero-shot-embedding,structured-lm --views 4 \
+  --agents majority,logreg,subset-logreg,statistical,graphsage,embedding-mlp,zero-shot-lm,zero-shot-embedding,structured-lm --views 4 \
   --out out/benchmark "$@"

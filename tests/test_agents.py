@@ -173,7 +173,7 @@ def brute_force_scores(agent, prefix):
 def test_zero_shot_lm_one_pass_scoring_matches_full_scoring(tiny_lm):
     from agents.zero_shot_lm import ZeroShotLMAgent
 
-    agent = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm).fit(TOY)
+    agent = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm, dtype="float32").fit(TOY)
     prefix = agent.prompt(["stoves", "sinks", "doors"])
     np.testing.assert_allclose(agent.label_scores(prefix), brute_force_scores(agent, prefix), atol=1e-4)
     scores = agent.scores(obs("stove", "refrigerator", "door", "sink"))
@@ -208,8 +208,21 @@ def test_zero_shot_lm_needs_fit_for_ground_truth_objects(tiny_lm):
         ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", model=tiny_lm).scores(obs("stove"))
     with pytest.raises(ValueError, match="informativeness must be"):
         ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", informativeness="oracle")
-    with pytest.raises(ValueError, match="dtype must be"):
+    with pytest.raises(ValueError, match=r"dtype must be one of \['auto', 'float32', 'bfloat16'\], got 'int8'"):
         ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", dtype="int8")
+
+
+def test_auto_dtype_picks_bfloat16_only_on_cpus_with_bf16_units(monkeypatch):
+    from agents import models
+
+    assert models.cpu_has_bf16_units("flags : fpu avx2 avx512f avx512_bf16 amx_tile") is True
+    assert models.cpu_has_bf16_units("flags : fpu avx2 amx_bf16") is True
+    assert models.cpu_has_bf16_units("flags : fpu avx2 avx512f") is False
+    monkeypatch.setattr(models, "cpu_has_bf16_units", lambda: True)
+    assert models.resolve_dtype("auto") == "bfloat16"
+    monkeypatch.setattr(models, "cpu_has_bf16_units", lambda: False)
+    assert models.resolve_dtype("auto") == "float32"
+    assert models.resolve_dtype("bfloat16") == "bfloat16"
 
 
 def test_missing_model_path_is_a_clear_error(tmp_path):

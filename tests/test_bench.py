@@ -66,6 +66,34 @@ def test_bench_holdout_generalisation(jsonl_pair, tmp_path):
     assert row["accuracy"] == 0.0              # never saw a bedroom: the paper's hard setting
 
 
+def test_bench_few_objects_keeps_one_to_n_labels_per_room(jsonl_pair, tmp_path):
+    from eval.benchmark import few_objects
+
+    hot = np.zeros(10, dtype=np.int8)
+    hot[[1, 3, 5, 7]] = 1
+    structure = {"objects": hot, "object_labels": np.array([1, 3, 3, 5, 7, 0]),
+                 "object_mask": np.array([1, 1, 1, 1, 1, 0], dtype=np.int8)}
+    episodes = [{"label": 0, "views": [structure, structure]} for _ in range(50)]
+    cut = few_objects(episodes, 2, seed=0)
+    sizes = [int(e["views"][0]["objects"].sum()) for e in cut]
+    assert set(sizes) == {1, 2}
+    for episode in cut:
+        first, second = episode["views"]
+        kept = set(np.flatnonzero(first["objects"]))
+        assert kept <= {1, 3, 5, 7} and np.array_equal(first["objects"], second["objects"])
+        assert set(first["object_labels"][first["object_mask"] == 1]) == kept
+    assert [e["views"][0]["objects"].tolist() for e in few_objects(episodes, 2, seed=0)] == \
+        [e["views"][0]["objects"].tolist() for e in cut]
+    assert hot.sum() == 4                      # the input is not changed
+    train, evaluation = jsonl_pair
+    out = tmp_path / "few"
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg", "--few-objects", "1", "--out", str(out), "--quiet"]) == 0
+    row = json.loads((out / "results.json").read_text())["agents"]["logreg"]
+    assert row["n_rooms"] == 13 and row["accuracy"] < 1.0     # "door" or "sink" alone is ambiguous
+    assert json.loads((out / "results.json").read_text())["config"]["few_objects"] == 1
+
+
 def test_bench_errors(jsonl_pair, tmp_path, capsys):
     train, evaluation = jsonl_pair
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
@@ -77,6 +105,9 @@ def test_bench_errors(jsonl_pair, tmp_path, capsys):
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
                  "--agents", "logreg", "--agent-options", '[1]', "--out", str(tmp_path)]) == 1
     assert "must be a JSON object of objects" in capsys.readouterr().err
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg", "--few-objects", "-1", "--out", str(tmp_path)]) == 1
+    assert "--few-objects must be 0 (off) or positive, got -1" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--out", str(tmp_path)]) == 1
     assert "needs --train TRAIN.jsonl and --eval EVAL.jsonl" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(tmp_path / "x.jsonl"),
