@@ -82,7 +82,10 @@ def joint_vocabulary(eval_vocabulary, train_vocabulary) -> tuple[str, ...]:
 
 
 def translate_observation(obs: dict, vocabulary, joint: tuple[str, ...]) -> dict:
-    """Re-index an observation's object labels from ``vocabulary`` into ``joint`` (same names)."""
+    """Re-index an observation's object labels from ``vocabulary`` into ``joint`` (same names);
+    the observation itself when the two are the same."""
+    if tuple(vocabulary) == tuple(joint):
+        return obs
     index = {name: i for i, name in enumerate(joint)}
     mapping = np.array([index[name] for name in vocabulary] + [-1])   # -1 (padding) stays -1
     obs = dict(obs)
@@ -138,12 +141,9 @@ def run_benchmark(config: BenchConfig) -> dict:
     train_env, eval_env = make_env(config, "train"), make_env(config, "eval")
     base = eval_env.unwrapped
     train = training_examples(train_env)
-    vocabulary = base.object_vocabulary
-    transfer = train_env.unwrapped.label_space != base.label_space
-    if transfer:   # e.g. trained on mpcat40 objects, tested on nyuClass objects
-        vocabulary = joint_vocabulary(base.object_vocabulary, train_env.unwrapped.object_vocabulary)
-        train = [(translate_observation(o, train_env.unwrapped.object_vocabulary, vocabulary), y)
-                 for o, y in train]
+    train_vocabulary = train_env.unwrapped.object_vocabulary
+    vocabulary = joint_vocabulary(base.object_vocabulary, train_vocabulary)
+    train = [(translate_observation(o, train_vocabulary, vocabulary), y) for o, y in train]
     train_env.close()
     agents = {name: make_agent(name, base.room_labels, vocabulary, base.label_space,
                                seed=config.seed, **config.agent_options.get(name, {}))
@@ -151,10 +151,8 @@ def run_benchmark(config: BenchConfig) -> dict:
     need_images = any(set(a.needs) & IMAGE_KEYS for a in agents.values())
     episodes = collect_episodes(eval_env, need_images, config.progress)
     eval_env.close()
-    if transfer:
-        for episode in episodes:
-            episode["views"] = [translate_observation(v, base.object_vocabulary, vocabulary)
-                                for v in episode["views"]]
+    for episode in episodes:
+        episode["views"] = [translate_observation(v, base.object_vocabulary, vocabulary) for v in episode["views"]]
     if config.holdout_objects:
         train, episodes = holdout_filter(train, episodes, config.holdout_objects, config.holdout_k,
                                          vocabulary, len(base.room_labels))
