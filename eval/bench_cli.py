@@ -21,6 +21,12 @@ def add_parser(sub):
     parser.add_argument("--train-label-space", choices=["nyuClass", "mpcat40"],
                         help="object label space of the training rooms (default: --label-space); "
                         "e.g. mpcat40 with --label-space nyuClass is the paper's transfer experiment")
+    parser.add_argument("--extra-train", metavar="FILE",
+                        help="a room->object JSONL file of more training rooms (rooms already in the "
+                        "training set are skipped), e.g. nyuClass_train.jsonl when training on mpcat40")
+    parser.add_argument("--extra-train-label-space", choices=["nyuClass", "mpcat40"],
+                        help="object label space of --extra-train (default: the training one); "
+                        "nyuClass rooms become mpcat40 rooms through Matterport's category mapping")
     parser.add_argument("--views", type=int, default=4, help="views per room (rendered sources)")
     parser.add_argument("--resolution", type=int, default=224)
     parser.add_argument("--seed", type=int, default=0)
@@ -53,6 +59,11 @@ def run(args):
         check_options(name, options.get(name, {}))
     if args.few_objects < 0:
         raise ValueError(f"--few-objects must be 0 (off) or positive, got {args.few_objects}")
+    if args.extra_train:
+        from roomenv.labels import label_conversion
+
+        label_conversion(args.extra_train_label_space or args.train_label_space or args.label_space,
+                         args.train_label_space or args.label_space)
     if args.source == "rooms-jsonl" and not (args.train and args.eval):
         raise ValueError("--source rooms-jsonl needs --train TRAIN.jsonl and --eval EVAL.jsonl")
     train, evaluation = args.train, args.eval
@@ -66,7 +77,8 @@ def run(args):
         train_label_space=args.train_label_space, agents=names, views=args.views,
         resolution=args.resolution, seed=args.seed,
         holdout_objects=tuple(o.strip() for o in args.holdout_objects.split(",") if o.strip()),
-        few_objects=args.few_objects,
+        few_objects=args.few_objects, extra_train=args.extra_train,
+        extra_train_label_space=args.extra_train_label_space,
         agent_options=options, progress=not args.quiet)
     results = run_benchmark(config)
     paths = write_all(results, args.out)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -12,6 +13,7 @@ from tqdm.auto import tqdm
 import roomenv  # noqa: F401  (registers the envs)
 from agents import make_agent
 from agents.informativeness import Informativeness
+from roomenv import labels
 from eval.metrics import summarise
 
 IMAGE_KEYS = {"rgb", "depth", "semantic"}
@@ -33,6 +35,8 @@ class BenchConfig:
     seed: int = 0
     holdout_objects: tuple[str, ...] = ()
     holdout_k: int = 3
+    extra_train: str | None = None     # a room->object JSONL file of more training rooms
+    extra_train_label_space: str | None = None   # its object label space (default: the training one)
     few_objects: int = 0               # > 0: evaluate each room on a random 1..N of its object labels
     agent_options: dict = field(default_factory=dict)
     progress: bool = True
@@ -81,21 +85,53 @@ def joint_vocabulary(eval_vocabulary, train_vocabulary) -> tuple[str, ...]:
     return tuple(eval_vocabulary) + tuple(n for n in train_vocabulary if n not in known)
 
 
-def translate_observation(obs: dict, vocabulary, joint: tuple[str, ...]) -> dict:
-    """Re-index an observation's object labels from ``vocabulary`` into ``joint`` (same names);
-    the observation itself when the two are the same."""
-    if tuple(vocabulary) == tuple(joint):
+def translate_observation(obs: dict, vocabulary, joint: tuple[str, ...],
+                          rename: dict[str, str | None] | None = None) -> dict:
+    """Re-index an observation's object labels from ``vocabulary`` into ``joint`` by name, after
+    ``rename`` (name -> name, or None to drop) where given; names ``joint`` lacks are dropped.
+    The observation itself when nothing changes."""
+    if rename is None and tuple(vocabulary) == tuple(joint):
         return obs
     index = {name: i for i, name in enumerate(joint)}
-    mapping = np.array([index[name] for name in vocabulary] + [-1])   # -1 (padding) stays -1
+    names = [rename.get(n) for n in vocabulary] if rename is not None else list(vocabulary)
+    mapping = np.array([index.get(n, -1) if n is not None else -1 for n in names] + [-1])  # -1: padding
     obs = dict(obs)
     if "objects" in obs:
         hot = np.zeros(len(joint), dtype=np.asarray(obs["objects"]).dtype)
-        hot[mapping[np.flatnonzero(obs["objects"])]] = 1
+        targets = mapping[np.flatnonzero(obs["objects"])]
+        hot[targets[targets >= 0]] = 1
         obs["objects"] = hot
     if "object_labels" in obs:
         obs["object_labels"] = mapping[np.asarray(obs["object_labels"])]
+        if "object_mask" in obs:
+            mask = np.asarray(obs["object_mask"])
+            obs["object_mask"] = np.where(obs["object_labels"] >= 0, mask, 0).astype(mask.dtype)
     return obs
+
+
+def extra_training_examples(config: "BenchConfig", train_space: str, vocabulary, existing) -> list:
+    """Rooms of ``config.extra_train`` (a room->object JSONL file) as training examples in the
+    training label space (nyuClass rooms become mpcat40 rooms through Matterport's category
+    mapping). A room equal to one already in training (same label, same object set: the same
+    Matterport3D region listed in both label spaces) is skipped, as is a room left with no object."""
+    space = config.extra_train_label_space or train_space
+    rename = labels.label_conversion(space, train_space)
+    env = gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=config.extra_train, label_space=space,
+                   progress=config.progress)
+    extra_vocabulary = env.unwrapped.object_vocabulary
+    examples = [(translate_observation(o, extra_vocabulary, vocabulary, rename), y) for o, y in training_examples(env)]
+    env.close()
+    key = lambda obs, y: (y, tuple(np.flatnonzero(obs["objects"])))  # noqa: E731
+    unmatched = Counter(key(o, y) for o, y in existing)
+    kept = []
+    for obs, y in examples:
+        if not obs["objects"].any():
+            continue
+        if unmatched[key(obs, y)] > 0:   # most likely the same region, listed in both files
+            unmatched[key(obs, y)] -= 1
+            continue
+        kept.append((obs, y))
+    return kept
 
 
 def holdout_filter(train, episodes, labels_to_hold, k, vocabulary, n_rooms: int):
@@ -145,6 +181,9 @@ def run_benchmark(config: BenchConfig) -> dict:
     vocabulary = joint_vocabulary(base.object_vocabulary, train_vocabulary)
     train = [(translate_observation(o, train_vocabulary, vocabulary), y) for o, y in train]
     train_env.close()
+    if config.extra_train:
+        train_space = config.train_label_space or config.label_space
+        train += extra_training_examples(config, train_space, vocabulary, train)
     agents = {name: make_agent(name, base.room_labels, vocabulary, base.label_space,
                                seed=config.seed, **config.agent_options.get(name, {}))
               for name in config.agents}

@@ -170,6 +170,19 @@ def nyu_to_mpcat40() -> dict[str, str | None]:
     return table
 
 
+def label_conversion(from_space: str, to_space: str) -> dict[str, str | None] | None:
+    """How one label space's object labels become another's: None when they are the same space;
+    nyuClass -> mpcat40 through Matterport's category mapping (None: no kept mpcat40 category).
+    mpcat40 -> nyuClass is refused: one mpcat40 category covers many nyuClass labels."""
+    check_label_space(from_space), check_label_space(to_space)
+    if from_space == to_space:
+        return None
+    if (from_space, to_space) == ("nyuClass", "mpcat40"):
+        return nyu_to_mpcat40()
+    raise ValueError(f"cannot convert {from_space} object labels to {to_space}: its categories are "
+                     "coarser (only nyuClass -> mpcat40 is defined)")
+
+
 @functools.cache
 def mpcat40_vocabulary() -> tuple[str, ...]:
     """The 35 kept mpcat40 labels, in mpcat40 index order."""

@@ -94,6 +94,40 @@ def test_bench_few_objects_keeps_one_to_n_labels_per_room(jsonl_pair, tmp_path):
     assert json.loads((out / "results.json").read_text())["config"]["few_objects"] == 1
 
 
+def test_translate_observation_renames_and_drops_labels():
+    from eval.benchmark import translate_observation
+
+    vocabulary, target = ("pillow", "stove", "vase", "refrigerator"), ("appliance", "cushion")
+    rename = {"pillow": "cushion", "stove": "appliance", "vase": None, "refrigerator": "appliance"}
+    hot = np.array([1, 1, 1, 1], dtype=np.int8)
+    obs = {"objects": hot, "object_labels": np.array([0, 1, 2, 3, -1]),
+           "object_mask": np.array([1, 1, 1, 1, 0], dtype=np.int8)}
+    out = translate_observation(obs, vocabulary, target, rename)
+    assert out["objects"].tolist() == [1, 1]
+    assert out["object_labels"].tolist() == [1, 0, -1, 0, -1]
+    assert out["object_mask"].tolist() == [1, 1, 0, 1, 0]   # the vase has no mpcat40 category
+    assert translate_observation(obs, vocabulary, vocabulary) is obs
+
+
+def test_bench_extra_training_rooms_from_nyuclass(tmp_path):
+    nyu = [{"room": "kitchen", "objects": ["stove", "refrigerator", "sink", "door"]}] * 4 \
+        + [{"room": "bedroom", "objects": ["bed", "pillow", "lamp", "door"]}] * 4 \
+        + [{"room": "bathroom", "objects": ["vase"]}]                       # nothing left in mpcat40
+    mp = [{"room": "kitchen", "objects": ["appliance", "sink", "door"]},   # = the converted kitchens
+          {"room": "bathroom", "objects": ["toilet", "sink", "towel", "door"]}]
+    files = {}
+    for name, rows in (("nyu", nyu), ("mp", mp)):
+        files[name] = tmp_path / f"{name}.jsonl"
+        files[name].write_text("".join(json.dumps(r) + "\n" for r in rows))
+    out = tmp_path / "extra"
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(files["mp"]), "--eval", str(files["mp"]),
+                 "--label-space", "mpcat40", "--extra-train", str(files["nyu"]),
+                 "--extra-train-label-space", "nyuClass", "--agents", "logreg", "--out", str(out), "--quiet"]) == 0
+    row = json.loads((out / "results.json").read_text())["agents"]["logreg"]
+    # 2 mpcat40 rooms + 3 of the 4 kitchens (one is the mpcat40 kitchen) + 4 bedrooms; no vase room
+    assert row["n_train_rooms"] == 9
+
+
 def test_bench_errors(jsonl_pair, tmp_path, capsys):
     train, evaluation = jsonl_pair
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
@@ -108,6 +142,10 @@ def test_bench_errors(jsonl_pair, tmp_path, capsys):
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
                  "--agents", "logreg", "--few-objects", "-1", "--out", str(tmp_path)]) == 1
     assert "--few-objects must be 0 (off) or positive, got -1" in capsys.readouterr().err
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg", "--extra-train", str(train), "--extra-train-label-space", "mpcat40",
+                 "--out", str(tmp_path)]) == 1
+    assert "cannot convert mpcat40 object labels to nyuClass" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--out", str(tmp_path)]) == 1
     assert "needs --train TRAIN.jsonl and --eval EVAL.jsonl" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(tmp_path / "x.jsonl"),

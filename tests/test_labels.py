@@ -78,3 +78,15 @@ def test_shared_room_object_labels_are_in_the_vocabularies(room_objects):
                 row = json.loads(line)
                 assert row["room"] in labels.ROOM_LABELS
                 assert set(row["objects"]) <= vocab, set(row["objects"]) - vocab
+
+
+def test_label_conversion_from_nyuclass_to_mpcat40_only():
+    assert labels.label_conversion("mpcat40", "mpcat40") is None
+    table = labels.label_conversion("nyuClass", "mpcat40")
+    assert table["refrigerator"] == "appliance" and table["pillow"] == "cushion" and table["chair"] == "chair"
+    assert table["vase"] is None                                  # no kept mpcat40 category
+    assert set(v for v in table.values() if v) <= set(labels.mpcat40_vocabulary())
+    with pytest.raises(ValueError, match="cannot convert mpcat40 object labels to nyuClass"):
+        labels.label_conversion("mpcat40", "nyuClass")
+    with pytest.raises(labels.UnknownLabelError, match="unknown label space 'nyu'"):
+        labels.label_conversion("nyu", "mpcat40")
