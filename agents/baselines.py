@@ -51,7 +51,12 @@ class LogRegAgent(Agent):
         return self
 
     def scores(self, obs):
-        proba = self.model.predict_proba(self.multi_hot(obs)[None])[0]
-        full = np.full(len(self.room_labels), 1e-9)
-        full[self.model.classes_] = proba
-        return np.log(full)
+        return class_log_probs(self.model, self.multi_hot(obs), len(self.room_labels))
+
+
+def class_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:
+    """log P(label | x) over all ``n_labels`` from a fitted sklearn classifier (labels it never
+    saw in training get probability 1e-9)."""
+    full = np.full(n_labels, 1e-9)
+    full[model.classes_] = model.predict_proba(x[None])[0]
+    return np.log(full)

@@ -15,28 +15,26 @@ import itertools
 
 import numpy as np
 
-from agents.base import Agent
+from agents.baselines import LogRegAgent, class_log_probs
 
 
-class SubsetLogRegAgent(Agent):
+class SubsetLogRegAgent(LogRegAgent):
     name = "subset-logreg"
-    trainable = True
 
-    def __init__(self, *args, C: float = 1.0, small_C: float = 10.0, max_small: int = 3,
-                 subsets_per_size: int = 60, **kwargs):
+    def __init__(self, *args, small_C: float = 10.0, max_small: int = 3, subsets_per_size: int = 60, **kwargs):
         super().__init__(*args, **kwargs)
         if max_small < 1:
             raise ValueError(f"max_small must be at least 1, got {max_small}")
         if subsets_per_size < 1:
             raise ValueError(f"subsets_per_size must be at least 1, got {subsets_per_size}")
-        self.C, self.small_C, self.max_small, self.subsets_per_size = C, small_C, max_small, subsets_per_size
+        self.small_C, self.max_small, self.subsets_per_size = small_C, max_small, subsets_per_size
 
     def fit(self, examples):
         from sklearn.linear_model import LogisticRegression
 
+        super().fit(examples)   # the whole-room model
         x = np.stack([self.multi_hot(obs) for obs, _ in examples])
         y = np.array([label for _, label in examples])
-        self.model = LogisticRegression(C=self.C, max_iter=2000, random_state=self.seed).fit(x, y)
         xs, ys, weights = self.small_rooms(x, y)
         self.small_model = LogisticRegression(C=self.small_C, max_iter=3000, random_state=self.seed)
         self.small_model.fit(xs, ys, sample_weight=weights)
@@ -67,7 +65,4 @@ class SubsetLogRegAgent(Agent):
     def scores(self, obs):
         hot = self.multi_hot(obs)
         model = self.small_model if 0 < hot.sum() <= self.max_small else self.model
-        proba = model.predict_proba(hot[None])[0]
-        full = np.full(len(self.room_labels), 1e-9)
-        full[model.classes_] = proba
-        return np.log(full)
+        return class_log_probs(model, hot, len(self.room_labels))
