@@ -22,8 +22,8 @@ def add_parser(sub):
                         help="object label space of the training rooms (default: --label-space); "
                         "e.g. mpcat40 with --label-space nyuClass is the paper's transfer experiment")
     parser.add_argument("--extra-train", metavar="FILE",
-                        help="a room->object JSONL file of more training rooms (rooms already in the "
-                        "training set are skipped), e.g. nyuClass_train.jsonl when training on mpcat40")
+                        help="a room->object JSONL file of more training rooms (each training room absorbs "
+                        "one identical extra room), e.g. nyuClass_train.jsonl when training on mpcat40")
     parser.add_argument("--extra-train-label-space", choices=["nyuClass", "mpcat40"],
                         help="object label space of --extra-train (default: the training one); "
                         "nyuClass rooms become mpcat40 rooms through Matterport's category mapping")

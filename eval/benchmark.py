@@ -112,8 +112,9 @@ def translate_observation(obs: dict, vocabulary, joint: tuple[str, ...],
 def extra_training_examples(config: "BenchConfig", train_space: str, vocabulary, existing) -> list:
     """Rooms of ``config.extra_train`` (a room->object JSONL file) as training examples in the
     training label space (nyuClass rooms become mpcat40 rooms through Matterport's category
-    mapping). A room equal to one already in training (same label, same object set: the same
-    Matterport3D region listed in both label spaces) is skipped, as is a room left with no object."""
+    mapping). Each training room absorbs one equal extra room (same label, same object set: most
+    likely the same Matterport3D region listed in both label spaces); extra rooms left with no
+    object are skipped."""
     space = config.extra_train_label_space or train_space
     rename = labels.label_conversion(space, train_space)
     env = gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=config.extra_train, label_space=space,

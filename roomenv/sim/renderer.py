@@ -5,8 +5,8 @@ Triangles are grouped into spatial chunks and each frame draws only the chunks i
 frustum, so million-triangle Matterport3D meshes stay usable. A frame first draws the occluders -
 the textured parts (a generated house's walls, floors and ceilings) and the chunks within 3 m of the
 camera - reads their depth back, and skips every other chunk whose bounding box lies wholly behind
-that depth (occlusion culling: furniture and rooms behind walls). Both cullings only skip triangles that could not pass the depth test,
-so the image is the same as drawing everything.
+that depth (occlusion culling: furniture and rooms behind walls). Both cullings skip only
+triangles that could not pass the depth test, so the image is the same as drawing everything.
 """
 
 from __future__ import annotations
