@@ -43,12 +43,17 @@ class LogRegAgent(Agent):
         self.C = C
 
     def fit(self, examples):
+        self.fit_arrays(*self.arrays(examples))
+        return self
+
+    def arrays(self, examples) -> tuple[np.ndarray, np.ndarray]:
+        """Multi-hot rows and label indices of training examples."""
+        return np.stack([self.multi_hot(obs) for obs, _ in examples]), np.array([label for _, label in examples])
+
+    def fit_arrays(self, x: np.ndarray, y: np.ndarray):
         from sklearn.linear_model import LogisticRegression
 
-        x = np.stack([self.multi_hot(obs) for obs, _ in examples])
-        y = np.array([label for _, label in examples])
         self.model = LogisticRegression(C=self.C, max_iter=2000, random_state=self.seed).fit(x, y)
-        return self
 
     def scores(self, obs):
         return class_log_probs(self.model, self.multi_hot(obs), len(self.room_labels))

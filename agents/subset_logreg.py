@@ -32,9 +32,8 @@ class SubsetLogRegAgent(LogRegAgent):
     def fit(self, examples):
         from sklearn.linear_model import LogisticRegression
 
-        super().fit(examples)   # the whole-room model
-        x = np.stack([self.multi_hot(obs) for obs, _ in examples])
-        y = np.array([label for _, label in examples])
+        x, y = self.arrays(examples)
+        self.fit_arrays(x, y)   # the whole-room model
         xs, ys, weights = self.small_rooms(x, y)
         self.small_model = LogisticRegression(C=self.small_C, max_iter=3000, random_state=self.seed)
         self.small_model.fit(xs, ys, sample_weight=weights)
