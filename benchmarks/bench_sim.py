@@ -75,8 +75,7 @@ def main():
     import roomenv  # noqa: F401
     from roomenv.scene.builtin import ensure_house
     from roomenv.scene.mp3d import load_scene
-    from roomenv.sim import renderer as renderer_module
-    from roomenv.sim.renderer import Renderer
+    from roomenv.sim.renderer import CHUNK_SIZE, Renderer
     from roomenv.sim.simulator import Simulator
 
     rows = []
@@ -90,15 +89,13 @@ def main():
     rows.append((f"ray-caster (embree) {res}x{res}", fps, rss_mb()))
 
     big = tiled_mesh(sim.mesh, int(np.ceil(1_000_000 / sim.mesh.n_faces)), spacing=25.0)
-    chunk_size = renderer_module.CHUNK_SIZE
-    for culling, chunk, occlusion in (("frustum + occlusion", chunk_size, True),
-                                      ("frustum only", chunk_size, False), ("off", 1e6, False)):
-        renderer_module.CHUNK_SIZE = chunk
-        r = Renderer(big, res, res, ctx=sim.renderer.ctx, cull_textured=True, occlusion_culling=occlusion)
+    for culling, chunk, occlusion in (("frustum + occlusion", CHUNK_SIZE, True),
+                                      ("frustum only", CHUNK_SIZE, False), ("off", 1e6, False)):
+        r = Renderer(big, res, res, ctx=sim.renderer.ctx, cull_textured=True, occlusion_culling=occlusion,
+                     chunk_size=chunk)
         fps = timed(r.render, cameras[:50])
         rows.append((f"renderer, {big.n_faces:,} triangles, culling {culling}", fps, rss_mb()))
         r.close()
-    renderer_module.CHUNK_SIZE = chunk_size
     plain = tiled_mesh(sim.mesh, int(np.ceil(1_000_000 / sim.mesh.n_faces)), spacing=25.0, textured=False)
     for culling, occlusion in (("frustum + occlusion", True), ("frustum only", False)):
         r = Renderer(plain, res, res, ctx=sim.renderer.ctx, occlusion_culling=occlusion)

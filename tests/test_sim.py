@@ -201,3 +201,11 @@ def test_free_paths_join_the_doors_of_every_room(seed):
         if len(reached) > 1:
             common = frozenset.intersection(*reached)
             assert common, (room.label, "doors not joined by free space")
+
+
+def test_renderer_refuses_a_non_positive_chunk_size():
+    from roomenv.scene.mesh import SceneMesh
+    from roomenv.sim.renderer import Renderer
+
+    with pytest.raises(ValueError, match="chunk_size must be positive \\(metres\\), got 0"):
+        Renderer(SceneMesh([]), chunk_size=0)

@@ -91,8 +91,12 @@ class Renderer:
     """
 
     def __init__(self, mesh: SceneMesh, width: int = 224, height: int = 224, ctx=None,
-                 cull_textured: bool | None = None, occlusion_culling: bool = True):
+                 cull_textured: bool | None = None, occlusion_culling: bool = True,
+                 chunk_size: float = CHUNK_SIZE):
+        if chunk_size <= 0:
+            raise ValueError(f"chunk_size must be positive (metres), got {chunk_size}")
         self.width, self.height = width, height
+        self.chunk_size = chunk_size
         self.occlusion_culling = occlusion_culling
         # back-face culling of textured parts: on for roomenv's own houses (closed boxes), off for
         # other meshes (Matterport3D's are not closed)
@@ -137,7 +141,7 @@ class Renderer:
             data["id"] = np.repeat(part.face_ids, 3)
             records.append(data.reshape(-1, 3))
             corners_all.append(corners)
-            cell = np.floor(corners.mean(axis=1)[:, :2] / CHUNK_SIZE).astype(np.int64)
+            cell = np.floor(corners.mean(axis=1)[:, :2] / self.chunk_size).astype(np.int64)
             group = np.full((len(faces), 1), int(part.texture is not None))
             chunks.append(np.hstack([group, cell]))
         records, corners = np.concatenate(records), np.concatenate(corners_all)
