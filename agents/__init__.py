@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+from roomenv.errors import ConfigError, RoomenvError
 
 #: agent name -> "module:Class"
 REGISTRY = {
@@ -31,7 +32,7 @@ VARIANTS = {
 }
 
 
-class UnknownAgentError(ValueError):
+class UnknownAgentError(RoomenvError, ValueError):
     pass
 
 
@@ -50,7 +51,7 @@ def check_options(name: str, options: dict):
                 for n in inspect.signature(c.__init__).parameters} - {"self", "args", "kwargs"}
     unknown = sorted(set(options) - accepted)
     if unknown:
-        raise ValueError(f"agent {name!r} has no option(s) {unknown}; its options: "
+        raise ConfigError(f"agent {name!r} has no option(s) {unknown}; its options: "
                          f"{sorted(accepted - {'room_labels', 'object_vocabulary', 'label_space'})}")
 
 

@@ -13,6 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
+from roomenv.errors import RoomenvError
+
+
+class NotFittedError(RoomenvError, RuntimeError):
+    """A trained agent asked for scores before ``fit``."""
+
 
 class Agent:
     name = "agent"

@@ -16,7 +16,7 @@ import itertools
 import numpy as np
 
 from agents import language
-from agents.base import Agent
+from agents.base import Agent, NotFittedError
 from roomenv.cache import cache_dir
 
 BOOTSTRAP = ((1, 2), (2, 3), (3, 4))
@@ -127,7 +127,7 @@ class EmbeddingMLPAgent(Agent):
         import torch
 
         if self.net is None:
-            raise RuntimeError("embedding-mlp needs fit(training examples) first")
+            raise NotFittedError("embedding-mlp needs fit(training examples) first")
         query = self.informativeness.select(self.object_names(obs), self.k)
         vector = torch.tensor(self._embeddings([self.sentence(query)]))
         with torch.no_grad():

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.base import Agent, log_softmax
+from roomenv.errors import ConfigError
 
 DEFAULT_MEMBERS = ("logreg", "embedding-mlp")
 
@@ -26,7 +27,7 @@ class EnsembleAgent(Agent):
         members = tuple(members)
         weights = tuple(float(w) for w in (weights or [1.0] * len(members)))
         if not members or len(weights) != len(members) or "ensemble" in members or min(weights) <= 0:
-            raise ValueError(f"ensemble needs member agents (not itself) and one positive weight each, got "
+            raise ConfigError(f"ensemble needs member agents (not itself) and one positive weight each, got "
                              f"members={list(members)} weights={list(weights)}")
         options = member_options or {}
         self.members = [make_agent(m, room_labels, object_vocabulary, label_space, seed=seed, **options.get(m, {}))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.base import Agent
+from agents.base import Agent, NotFittedError
 
 
 def _graph(agent, obs, max_objects: int, radius: float):
@@ -99,7 +99,7 @@ class GraphSageAgent(Agent):
         import torch
 
         if self.net is None:
-            raise RuntimeError("graphsage needs fit(training examples) first")
+            raise NotFittedError("graphsage needs fit(training examples) first")
         x, adjacency = self._batch([obs])
         with torch.no_grad():
             return torch.log_softmax(self.net(x, adjacency)[0], dim=0).numpy().astype(np.float64)

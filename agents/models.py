@@ -12,13 +12,14 @@ import importlib.util
 from pathlib import Path
 
 from roomenv.cache import cache_dir
+from roomenv.errors import ConfigError, RoomenvError
 
 SMOLLM2 = "smollm2"
 MINILM = "minilm"
 SMOLLM2_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
 
 
-class ModelNotAvailableError(RuntimeError):
+class ModelNotAvailableError(RoomenvError, RuntimeError):
     pass
 
 
@@ -74,7 +75,7 @@ def cpu_has_bf16_units(cpuinfo: str | None = None) -> bool:
 def resolve_dtype(dtype: str) -> str:
     """"auto": bfloat16 where the CPU has bf16 units (about 2x faster scoring there), else float32."""
     if dtype not in DTYPES:
-        raise ValueError(f"dtype must be one of {list(DTYPES)}, got {dtype!r}")
+        raise ConfigError(f"dtype must be one of {list(DTYPES)}, got {dtype!r}")
     if dtype == "auto":
         return "bfloat16" if cpu_has_bf16_units() else "float32"
     return dtype

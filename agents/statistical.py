@@ -7,6 +7,7 @@ import numpy as np
 
 from agents.base import Agent, log_softmax
 from agents.informativeness import cooccurrence
+from roomenv.errors import ConfigError
 
 
 class StatisticalAgent(Agent):
@@ -15,6 +16,10 @@ class StatisticalAgent(Agent):
 
     def __init__(self, *args, k: int | None = None, alpha: float = 1.0, **kwargs):
         super().__init__(*args, **kwargs)
+        if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
+            raise ConfigError(f"statistical: k must be a positive integer or None (all objects), got {k!r}")
+        if not (isinstance(alpha, (int, float)) and alpha > 0):
+            raise ConfigError(f"statistical: alpha (Laplace smoothing) must be positive, got {alpha!r}")
         self.k, self.alpha = k, alpha
 
     def fit(self, examples):

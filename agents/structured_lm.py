@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.base import Agent, log_softmax
+from agents.base import Agent, NotFittedError, log_softmax
 from agents.lm_scoring import pad_batch, continuation_logprobs
+from roomenv.errors import ConfigError
 
 PROMPT_END = " Room type:"
 
@@ -130,7 +131,7 @@ class StructuredLMAgent(Agent):
 
     def scores(self, obs):
         if self.trained_state is None:
-            raise RuntimeError("structured-lm needs fit(training examples) first")
+            raise NotFittedError("structured-lm needs fit(training examples) first")
         tokenizer, model = self._load()
         ids = tokenizer(self.serialise(obs), return_tensors="pt")["input_ids"]
         return log_softmax(continuation_logprobs(model, ids, self._targets))
@@ -145,7 +146,7 @@ def _blocks(model):
             return list(node)
         except AttributeError:
             continue
-    raise ValueError(f"cannot find the transformer blocks of {type(model).__name__}; use train_layers=None")
+    raise ConfigError(f"cannot find the transformer blocks of {type(model).__name__}; use train_layers=None")
 
 
 def _loss(tokenizer, model, batch, targets, seq2seq: bool):

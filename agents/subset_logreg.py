@@ -16,6 +16,7 @@ import itertools
 import numpy as np
 
 from agents.baselines import LogRegAgent, class_log_probs
+from roomenv.errors import ConfigError
 
 
 class SubsetLogRegAgent(LogRegAgent):
@@ -24,9 +25,9 @@ class SubsetLogRegAgent(LogRegAgent):
     def __init__(self, *args, small_C: float = 10.0, max_small: int = 3, subsets_per_size: int = 60, **kwargs):
         super().__init__(*args, **kwargs)
         if max_small < 1:
-            raise ValueError(f"max_small must be at least 1, got {max_small}")
+            raise ConfigError(f"max_small must be at least 1, got {max_small}")
         if subsets_per_size < 1:
-            raise ValueError(f"subsets_per_size must be at least 1, got {subsets_per_size}")
+            raise ConfigError(f"subsets_per_size must be at least 1, got {subsets_per_size}")
         self.small_C, self.max_small, self.subsets_per_size = small_C, max_small, subsets_per_size
 
     def fit(self, examples):

@@ -17,9 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from agents import language
-from agents.base import Agent, log_softmax
+from agents.base import Agent, NotFittedError, log_softmax
 from agents.embedding_mlp import EmbeddingCache
 from agents.zero_shot_lm import ZeroShotLMAgent
+from roomenv.errors import ConfigError
 
 #: wordings of a room's object list ({objects}: "o1, o2, and o3")
 QUERIES = ("This room contains {objects}.", "There is {objects} in this room.", "Objects in the room: {objects}.",
@@ -44,7 +45,7 @@ class ZeroShotEmbeddingAgent(Agent):
         self.model_name, self.temperature = model, temperature
         self.ks, self.queries, self.label_templates = tuple(ks), tuple(queries), tuple(labels)
         if not (self.ks and self.queries and self.label_templates):
-            raise ValueError("zero-shot-embedding needs at least one k, one query and one label wording")
+            raise ConfigError("zero-shot-embedding needs at least one k, one query and one label wording")
         self._cache = None
 
     def _embed(self, sentences):
@@ -58,7 +59,7 @@ class ZeroShotEmbeddingAgent(Agent):
 
     def scores(self, obs):
         if not hasattr(self, "informativeness"):
-            raise RuntimeError(f"{self.name} needs fit(training examples) to choose informative objects")
+            raise NotFittedError(f"{self.name} needs fit(training examples) to choose informative objects")
         if getattr(self, "_labels", None) is None:
             self._labels = _unit(np.stack([
                 self._embed([t.format(label=language.article(r), name=r) for t in self.label_templates]).mean(0)

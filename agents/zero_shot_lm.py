@@ -17,10 +17,11 @@ from __future__ import annotations
 import numpy as np
 
 from agents import language
-from agents.base import Agent, log_softmax
+from agents.base import Agent, NotFittedError, log_softmax
 from agents.informativeness import Informativeness
 from agents.lm_scoring import continuation_logprobs
 from agents.models import resolve_dtype
+from roomenv.errors import ConfigError
 
 PREFIX = "A room containing {objects} is called"
 EMPTY_PREFIX = "A room is called"
@@ -35,7 +36,7 @@ class ZeroShotLMAgent(Agent):
                  calibrate: bool = False, dtype: str = "auto", **kwargs):
         super().__init__(*args, **kwargs)
         if informativeness not in ("gt", "proxy"):
-            raise ValueError(f"informativeness must be 'gt' or 'proxy', got {informativeness!r}")
+            raise ConfigError(f"informativeness must be 'gt' or 'proxy', got {informativeness!r}")
         resolve_dtype(dtype)   # a bad value fails here, not at the first room
         self.model_name, self.k, self.informativeness_source, self.calibrate = model, k, informativeness, calibrate
         self.dtype = dtype
@@ -81,7 +82,7 @@ class ZeroShotLMAgent(Agent):
                     self._proxy_entropy[name] = float(-(p * np.log(p + 1e-12)).sum())
                     self.informativeness.entropy[self.informativeness._index[name]] = self._proxy_entropy[name]
         elif self.informativeness is None:
-            raise RuntimeError("zero-shot-lm with ground-truth informativeness needs fit(training examples)")
+            raise NotFittedError("zero-shot-lm with ground-truth informativeness needs fit(training examples)")
 
     def chosen_objects(self, obs) -> list[str]:
         names = self.object_names(obs)

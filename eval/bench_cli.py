@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from eval.benchmark import DEFAULT_HOLDOUT
+from roomenv.errors import ConfigError
 
 
 def add_parser(sub):
@@ -46,40 +47,64 @@ def add_parser(sub):
 def run(args):
     from agents import check_options
     from eval.benchmark import BenchConfig, run_benchmark
+    from eval.output import prepare_dir
     from eval.reports import markdown_table, write_all
 
     names = tuple(a.strip() for a in args.agents.split(",") if a.strip())
+    if not names:
+        raise ConfigError(f"--agents names no agent: {args.agents!r}; e.g. --agents logreg,statistical")
+    duplicated = sorted({n for n in names if names.count(n) > 1})
+    if duplicated:
+        raise ConfigError(f"--agents names {duplicated} more than once")
     try:
         options = json.loads(args.agent_options)
     except json.JSONDecodeError as error:
-        raise ValueError(f"--agent-options is not valid JSON: {error.msg}") from None
+        raise ConfigError(f"--agent-options is not valid JSON: {error.msg}") from None
     if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
-        raise ValueError('--agent-options must be a JSON object of objects, e.g. \'{"logreg": {"C": 0.5}}\'')
+        raise ConfigError('--agent-options must be a JSON object of objects, e.g. \'{"logreg": {"C": 0.5}}\'')
     for name in names:   # unknown names and options fail before any work
         check_options(name, options.get(name, {}))
+    stray = sorted(set(options) - set(names))
+    if stray:
+        raise ConfigError(f"--agent-options names agent(s) {stray} that are not in --agents {list(names)}")
+    holdout = tuple(o.strip() for o in args.holdout_objects.split(",") if o.strip())
+    if args.holdout_objects and not holdout:
+        raise ConfigError(f"--holdout-objects names no object label: {args.holdout_objects!r}")
+    if holdout:
+        from roomenv.labels import vocabulary
+
+        known = set(vocabulary(args.train_label_space or args.label_space)) | set(vocabulary(args.label_space))
+        unknown = [o for o in holdout if o not in known]
+        if unknown:
+            raise ConfigError(f"--holdout-objects: {unknown} not in the {args.label_space} object vocabulary")
+    if args.views < 1 or args.views > 100:
+        raise ConfigError(f"--views must be within 1..100, got {args.views}")
+    if not 8 <= args.resolution <= 4096:
+        raise ConfigError(f"--resolution must be within 8..4096 pixels, got {args.resolution}")
     if args.few_objects < 0:
-        raise ValueError(f"--few-objects must be 0 (off) or positive, got {args.few_objects}")
+        raise ConfigError(f"--few-objects must be 0 (off) or positive, got {args.few_objects}")
     if args.extra_train:
         from roomenv.labels import label_conversion
 
         label_conversion(args.extra_train_label_space or args.train_label_space or args.label_space,
                          args.train_label_space or args.label_space)
     if args.source == "rooms-jsonl" and not (args.train and args.eval):
-        raise ValueError("--source rooms-jsonl needs --train TRAIN.jsonl and --eval EVAL.jsonl")
+        raise ConfigError("--source rooms-jsonl needs --train TRAIN.jsonl and --eval EVAL.jsonl")
     train, evaluation = args.train, args.eval
     if args.source == "mp3d":
         train, evaluation = train or args.data, evaluation or args.data
         if not train:
-            raise ValueError("--source mp3d needs --data DIR (or --train/--eval)")
+            raise ConfigError("--source mp3d needs --data DIR (or --train/--eval)")
     config = BenchConfig(
         source=args.source, train=train, eval=evaluation, train_split=args.train_split,
         eval_split=args.eval_split, label_space=args.label_space,
         train_label_space=args.train_label_space, agents=names, views=args.views,
         resolution=args.resolution, seed=args.seed,
-        holdout_objects=tuple(o.strip() for o in args.holdout_objects.split(",") if o.strip()),
+        holdout_objects=holdout,
         few_objects=args.few_objects, extra_train=args.extra_train,
         extra_train_label_space=args.extra_train_label_space,
         agent_options=options, progress=not args.quiet)
+    prepare_dir(args.out)   # an unwritable --out fails now, not after hours of work
     results = run_benchmark(config)
     paths = write_all(results, args.out)
     print(markdown_table(results))

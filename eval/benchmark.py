@@ -15,9 +15,14 @@ from agents import make_agent
 from agents.informativeness import Informativeness
 from roomenv import labels
 from eval.metrics import summarise
+from roomenv.errors import RoomenvError
 
 IMAGE_KEYS = {"rgb", "depth", "semantic"}
 DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
+
+
+class BenchmarkError(RoomenvError, ValueError):
+    """A benchmark configuration that leaves nothing to train on or evaluate."""
 
 
 @dataclass
@@ -198,6 +203,13 @@ def run_benchmark(config: BenchConfig) -> dict:
                                          vocabulary, len(base.room_labels))
     if config.few_objects:
         episodes = few_objects(episodes, config.few_objects, config.seed)
+    if not episodes:
+        raise BenchmarkError("no room left to evaluate" + (
+            f": no evaluation room's {config.holdout_k} most informative objects include "
+            f"{list(config.holdout_objects)}" if config.holdout_objects else ""))
+    if not train and any(a.trainable for a in agents.values()):
+        raise BenchmarkError("no training room left for the trainable agents "
+                             f"{[n for n, a in agents.items() if a.trainable]}")
     results = {}
     for name, agent in agents.items():
         start = time.perf_counter()

@@ -22,6 +22,7 @@ import warnings
 from pathlib import Path
 
 from eval import bench_cli, render_cli
+from roomenv.errors import RoomenvError
 
 
 def _scene_info(scene) -> dict:
@@ -115,6 +116,7 @@ def cmd_houses_builtin(args):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="roomenv", description="Room classification benchmark for 3D houses.")
+    parser.add_argument("--debug", action="store_true", help="show the full traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
 
     houses = sub.add_parser("houses", help="procedural houses").add_subparsers(dest="action", required=True)
@@ -153,11 +155,19 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # output piped into head & co.
         sys.stdout = open(os.devnull, "w")
         return 0
-    except (ValueError, FileNotFoundError, KeyError, RuntimeError) as error:
-        message = error.args[0] if isinstance(error, KeyError) and error.args else error
-        print(f"roomenv: error: {message}", file=sys.stderr)
+    except (RoomenvError, OSError) as error:
+        if args.debug:
+            raise
+        print(f"roomenv: error: {_message(error)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _message(error: Exception) -> str:
+    """One line: roomenv errors carry their own message; OS errors name the path and the reason."""
+    if isinstance(error, OSError) and not isinstance(error, RoomenvError) and error.filename:
+        return f"{error.filename}: {error.strerror or error}"
+    return str(error) or type(error).__name__
 
 
 if __name__ == "__main__":

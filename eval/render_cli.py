@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
+from roomenv.errors import ConfigError
 
 
 def add_parser(sub):
@@ -36,7 +37,7 @@ def run(args):
     from roomenv.sim.simulator import Simulator
 
     if args.views < 1:
-        raise ValueError(f"--views must be positive, got {args.views}")
+        raise ConfigError(f"--views must be positive, got {args.views}")
     scene = load_scene(args.scene)
     room = scene.room(args.room)
     out = Path(args.out)

@@ -4,6 +4,7 @@ and plots (per-class accuracy bars, confusion matrices)."""
 from __future__ import annotations
 
 import csv
+import io
 import json
 from pathlib import Path
 
@@ -13,23 +14,23 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from eval.output import atomic_path, atomic_write, prepare_dir  # noqa: E402
+
 COLUMNS = ("accuracy", "image_accuracy", "macro_f1", "n_rooms", "seconds_per_room", "fit_seconds")
 
 
 def write_json(results: dict, out: Path) -> Path:
-    path = out / "results.json"
-    path.write_text(json.dumps(results, indent=1) + "\n")
-    return path
+    """Strict JSON (a NaN or infinity is a bug, not a number to write)."""
+    return atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n")
 
 
 def write_csv(results: dict, out: Path) -> Path:
-    path = out / "results.csv"
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["agent", *COLUMNS])
-        for name, row in results["agents"].items():
-            writer.writerow([name, *(row[c] for c in COLUMNS)])
-    return path
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(["agent", *COLUMNS])
+    for name, row in results["agents"].items():
+        writer.writerow([name, *(row[c] for c in COLUMNS)])
+    return atomic_write(out / "results.csv", text.getvalue())
 
 
 def markdown_table(results: dict) -> str:
@@ -65,7 +66,7 @@ def plot_per_class(results: dict, out: Path) -> Path:
     ax.set_title("Per-class accuracy")
     fig.tight_layout()
     path = out / "per_class_accuracy.png"
-    fig.savefig(path, dpi=120)
+    _save(fig, path)
     plt.close(fig)
     return path
 
@@ -91,18 +92,21 @@ def plot_confusion(results: dict, name: str, out: Path) -> Path:
     ax.set_title(f"{name}: room-wise confusion")
     fig.tight_layout()
     path = out / f"confusion_{name}.png"
-    fig.savefig(path, dpi=120)
+    _save(fig, path)
     plt.close(fig)
     return path
 
 
+def _save(fig, path: Path):
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=120, format="png")
+
+
 def write_all(results: dict, out: str | Path) -> list[Path]:
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [write_json(results, out), write_csv(results, out)]
-    md = out / "results.md"
-    md.write_text(markdown_table(results))
-    paths.append(md)
+    """Tables and plots into ``out``; results.json last, so its presence means a complete run."""
+    out = prepare_dir(out)
+    paths = [write_csv(results, out), atomic_write(out / "results.md", markdown_table(results))]
     paths.append(plot_per_class(results, out))
     paths.extend(plot_confusion(results, name, out) for name in results["agents"])
+    paths.insert(0, write_json(results, out))
     return paths

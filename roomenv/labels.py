@@ -19,6 +19,7 @@ import csv
 import functools
 from dataclasses import dataclass
 from importlib import resources
+from roomenv.errors import ConfigError, RoomenvError
 
 ROOM_LABELS: tuple[str, ...] = (
     "bar", "bathroom", "bedroom", "classroom", "closet", "conference room", "dining room",
@@ -89,7 +90,7 @@ EXTRA_NYU_LABELS = {"kitchen counter": "counter"}
 LABEL_SPACES = ("nyuClass", "mpcat40")
 
 
-class UnknownLabelError(ValueError):
+class UnknownLabelError(RoomenvError, ValueError):
     """A label that is not part of the label space it was looked up in."""
 
 
@@ -179,7 +180,7 @@ def label_conversion(from_space: str, to_space: str) -> dict[str, str | None] | 
         return None
     if (from_space, to_space) == ("nyuClass", "mpcat40"):
         return nyu_to_mpcat40()
-    raise ValueError(f"cannot convert {from_space} object labels to {to_space}: its categories are "
+    raise ConfigError(f"cannot convert {from_space} object labels to {to_space}: its categories are "
                      "coarser (only nyuClass -> mpcat40 is defined)")
 
 

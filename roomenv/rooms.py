@@ -8,6 +8,7 @@ labels in each label space and, where the source has geometry, positions and the
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,13 +18,14 @@ from roomenv import labels
 from roomenv.scene.builtin import ensure_split, split_seeds
 from roomenv.scene.model import Scene
 from roomenv.scene.mp3d import find_scenes, load_scene
+from roomenv.errors import RoomenvError
 
 SOURCES = ("builtin", "mp3d", "rooms-jsonl")
 #: room-level split of scenes from a Matterport3D directory (the paper's vision protocol: 40/20/40)
 MP3D_ROOM_SPLIT = {"train": (0.0, 0.4), "val": (0.4, 0.6), "test": (0.6, 1.0), "all": (0.0, 1.0)}
 
 
-class DataSourceError(ValueError):
+class DataSourceError(RoomenvError, ValueError):
     pass
 
 
@@ -41,15 +43,24 @@ class RoomRecord:
     extra: dict = field(default_factory=dict)
 
     @property
-    def has_geometry(self) -> bool:
+    def has_mesh(self) -> bool:
+        """Views can be rendered (the scene has a mesh)."""
         return self.scene_path is not None
+
+    @property
+    def has_positions(self) -> bool:
+        """Object positions and the room's size are known (``.house`` scenes, not object lists)."""
+        return self.object_positions is not None and self.room_size is not None
 
     def distinct_objects(self, label_space: str) -> list[str]:
         return sorted(set(self.object_labels[label_space]))
 
 
 def records_from_scene(scene: Scene, scene_path: Path | None) -> list[RoomRecord]:
-    """One record per room with one of the paper's labels; positions relative to the room centre."""
+    """One record per room with one of the paper's labels; positions relative to the room centre.
+    ``scene_path`` is kept only where the scene has a mesh to render."""
+    if scene.mesh_path is None and scene.semantic_mesh_path is None:
+        scene_path = None
     records = []
     for room in scene.labelled_rooms():
         center = room.box.center
@@ -75,9 +86,17 @@ def builtin_records(split: str, progress: bool = True) -> list[RoomRecord]:
 def mp3d_records(path: str | Path, split: str) -> list[RoomRecord]:
     if split not in MP3D_ROOM_SPLIT:
         raise DataSourceError(f"unknown split {split!r}; expected one of {list(MP3D_ROOM_SPLIT)}")
-    records = []
+    records, without_mesh = [], []
     for directory in find_scenes(path):
-        records.extend(records_from_scene(load_scene(directory), directory))
+        scene = load_scene(directory)
+        if scene.mesh_path is None and scene.semantic_mesh_path is None:
+            without_mesh.append(scene.id)
+        records.extend(records_from_scene(scene, directory))
+    if without_mesh and len(without_mesh) < len({r.scene_id for r in records} | set(without_mesh)):
+        warnings.warn(f"{path}: {len(without_mesh)} scene(s) have no mesh ({', '.join(without_mesh[:5])}"
+                      f"{', ...' if len(without_mesh) > 5 else ''}): episodes are language-only", stacklevel=2)
+    if not records:
+        raise DataSourceError(f"{path}: no room with one of the room labels in any scene")
     order = np.random.default_rng(0).permutation(len(records))
     lo, hi = MP3D_ROOM_SPLIT[split]
     chosen = sorted(order[int(round(lo * len(records))):int(round(hi * len(records)))])
@@ -91,15 +110,19 @@ def jsonl_records(path: str | Path, label_space: str) -> list[RoomRecord]:
         raise DataSourceError(f"room-object file not found: {path}")
     labels.check_label_space(label_space)
     vocab = set(labels.vocabulary(label_space))
-    records = []
-    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
-        if not line.strip():
-            continue
+    records, ids = [], {}
+    for number, raw in enumerate(path.read_bytes().splitlines(), start=1):
         where = f"{path}:{number}"
         try:
+            line = raw.decode("utf-8")
+        except UnicodeDecodeError as error:
+            raise DataSourceError(f"{where}: not UTF-8 text (byte {error.start + 1}: {raw[error.start:error.start + 1]!r})") from None
+        if not line.strip():
+            continue
+        try:
             row = json.loads(line)
-        except json.JSONDecodeError as error:
-            raise DataSourceError(f"{where}: not valid JSON ({error.msg})") from None
+        except (json.JSONDecodeError, RecursionError) as error:
+            raise DataSourceError(f"{where}: not valid JSON ({getattr(error, 'msg', 'nested too deeply')})") from None
         if not isinstance(row, dict) or "room" not in row or "objects" not in row:
             raise DataSourceError(f"{where}: expected an object with 'room' and 'objects' fields")
         room = row["room"]
@@ -107,14 +130,24 @@ def jsonl_records(path: str | Path, label_space: str) -> list[RoomRecord]:
             raise DataSourceError(f"{where}: field 'room' has unknown room label {room!r}")
         if not isinstance(row["objects"], list):
             raise DataSourceError(f"{where}: field 'objects' must be a list of labels")
-        objects = [labels.normalize_object_label(str(o), label_space) for o in row["objects"]]
+        if not all(isinstance(o, str) for o in row["objects"]):
+            raise DataSourceError(f"{where}: field 'objects' must be a list of label strings, got {row['objects']!r:.80}")
+        if "id" in row and not isinstance(row["id"], (str, int)):
+            raise DataSourceError(f"{where}: field 'id' must be a string or an integer, got {row['id']!r:.80}")
+        objects = [labels.normalize_object_label(o, label_space) for o in row["objects"]]
         unknown = sorted(set(objects) - vocab)
         if unknown:
             raise DataSourceError(f"{where}: field 'objects' has labels outside {label_space}: {unknown}")
-        records.append(RoomRecord(str(row.get("id", f"{path.stem}-{number}")), number - 1, room,
-                                  {label_space: sorted(objects)}))
+        room_id = str(row.get("id", f"{path.stem}-{number}"))
+        ids.setdefault(room_id, []).append(number)
+        records.append(RoomRecord(room_id, number - 1, room, {label_space: sorted(objects)}))
     if not records:
         raise DataSourceError(f"{path}: no rooms")
+    repeated = {i: lines for i, lines in ids.items() if len(lines) > 1}
+    if repeated:
+        shown = "; ".join(f"{i!r} on lines {', '.join(map(str, lines))}" for i, lines in list(repeated.items())[:5])
+        warnings.warn(f"{path}: {len(repeated)} room id(s) appear more than once and each copy is a room of its own: "
+                      f"{shown}{' ...' if len(repeated) > 5 else ''}", stacklevel=2)
     return records
 
 

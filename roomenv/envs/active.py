@@ -13,8 +13,10 @@ import math
 
 from gymnasium import spaces
 
+from roomenv import options
 from roomenv.envs.base import RoomEnvBase
 from roomenv.sim.freespace import Pose
+from roomenv.errors import ConfigError, EnvStateError
 
 FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(5)
 
@@ -23,15 +25,15 @@ class RoomClassifyActiveEnv(RoomEnvBase):
     def __init__(self, max_steps: int = 20, step_cost: float = 0.01, forward_step: float = 0.25,
                  turn_deg: float = 30.0, look_actions: bool = False, look_deg: float = 15.0, **kwargs):
         super().__init__(**kwargs)
+        self.done = False
         if not self.has_images:
-            raise ValueError("RoomClassifyActive-v0 needs a source with geometry (builtin or mp3d)")
-        if int(max_steps) < 1:
-            raise ValueError(f"max_steps must be positive, got {max_steps!r}")
-        if not 0.0 <= float(step_cost) <= 1.0:
-            raise ValueError(f"step_cost must be within [0, 1], got {step_cost!r}")
-        self.max_steps, self.step_cost = int(max_steps), float(step_cost)
-        self.forward_step, self.turn = float(forward_step), math.radians(turn_deg)
-        self.look_actions, self.look = bool(look_actions), math.radians(look_deg)
+            raise ConfigError("RoomClassifyActive-v0 needs a source with meshes (builtin, or mp3d with .glb/_semantic.ply)")
+        self.max_steps = options.integer("max_steps", max_steps, 1, 100_000)
+        self.step_cost = options.number("step_cost", step_cost, 0.0, 1.0)
+        self.forward_step = options.number("forward_step", forward_step, 0.01, 5.0)
+        self.turn = math.radians(options.number("turn_deg", turn_deg, 1.0, 180.0))
+        self.look_actions = options.boolean("look_actions", look_actions)
+        self.look = math.radians(options.number("look_deg", look_deg, 1.0, 45.0))
         self.n_moves = 5 if self.look_actions else 3
         self.action_space = spaces.Discrete(self.n_moves + len(self.room_labels))
         self.action_names = (["forward", "turn_left", "turn_right"]
@@ -46,6 +48,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         self.pose = sim.sample_poses(record.room_id, self._episode_rng(), 1, self.camera_height)[0]
         self.pitch = 0.0
         self.steps = 0
+        self.done = False
         self.trajectory = [self.pose]
         self._free = sim.free_space(record.room_id)
         self._obs = self._observation(self.pose, self.pitch)
@@ -60,7 +63,9 @@ class RoomClassifyActiveEnv(RoomEnvBase):
 
     def step(self, action):
         if self.record is None:
-            raise RuntimeError("call reset() before step()")
+            raise EnvStateError("call reset() before step()")
+        if self.done:
+            raise EnvStateError("episode is over (answered or truncated): call reset()")
         action = self._check_action(action)
         self.steps += 1
         reward, terminated, extra = -self.step_cost, False, {}
@@ -74,6 +79,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
             extra = {"collided": self._move(action)}
             self._obs = self._observation(self.pose, self.pitch)
         truncated = not terminated and self.steps >= self.max_steps
+        self.done = terminated or truncated
         return self._copy_obs(), reward, terminated, truncated, self._info(**extra)
 
     def _move(self, action: int) -> bool:

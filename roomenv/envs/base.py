@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 import zlib
 
 import gymnasium as gym
@@ -9,8 +10,11 @@ import numpy as np
 from gymnasium import spaces
 
 from roomenv import labels
+from roomenv import options as options_
 from roomenv.rooms import DataSourceError, RoomRecord, load_records
 from roomenv.sim.freespace import Pose, draw_free_space
+from roomenv.sim.simulator import BACKENDS
+from roomenv.errors import ConfigError
 
 IMAGE_KEYS = ("rgb", "depth", "semantic")
 STRUCTURE_KEYS = ("room_size", "object_labels", "object_positions", "object_mask")
@@ -20,16 +24,18 @@ LANGUAGE_KEYS = ("objects", "object_labels", "object_mask")
 MAX_DISTANCE = 1000.0  # metres: bound of depth, sizes and positions (the far plane is at 100 m)
 
 
-def _resolution(value) -> tuple[int, int]:
-    if isinstance(value, int):
-        value = (value, value)
-    try:
-        width, height = (int(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"resolution must be an int or (width, height), got {value!r}") from None
-    if not (8 <= width <= 4096 and 8 <= height <= 4096):
-        raise ValueError(f"resolution must be within 8..4096 pixels, got {width}x{height}")
-    return width, height
+CEILING_CLEARANCE = 0.05  # metres: the camera stays at least this far below a room's top
+
+
+def _check_camera_height(records: list[RoomRecord], camera_height: float):
+    """The camera must stand inside every room: below its ceiling (the top of its box)."""
+    for record in records:
+        height = float(record.room_size[2])
+        if camera_height > height - CEILING_CLEARANCE:
+            raise ConfigError(
+                f"camera_height {camera_height:g} m is at or above the ceiling of room "
+                f"{record.scene_id}/{record.room_id} ({record.label}, {height:.2f} m high); "
+                f"use at most {max(0.1, height - CEILING_CLEARANCE):.2f} m")
 
 
 class RoomEnvBase(gym.Env):
@@ -43,33 +49,39 @@ class RoomEnvBase(gym.Env):
                  backend: str = "opengl", shuffle: bool = False, render_mode: str | None = None,
                  progress: bool = True):
         self.label_space = labels.check_label_space(label_space)
-        self.source, self.split, self.shuffle = source, split, bool(shuffle)
-        self.width, self.height = _resolution(resolution)
-        if not 1.0 <= float(hfov_deg) <= 170.0:
-            raise ValueError(f"hfov_deg must be within [1, 170], got {hfov_deg!r}")
-        if not 0.1 <= float(camera_height) <= 3.0:
-            raise ValueError(f"camera_height must be within [0.1, 3.0] m, got {camera_height!r}")
-        if int(max_objects) < 1:
-            raise ValueError(f"max_objects must be positive, got {max_objects!r}")
+        self.source, self.split = source, split
+        self.shuffle = options_.boolean("shuffle", shuffle)
+        self.width, self.height = options_.resolution(resolution)
+        self.hfov_deg = options_.number("hfov_deg", hfov_deg, 1.0, 170.0)
+        self.camera_height = options_.number("camera_height", camera_height, 0.1, 10.0)
+        self.max_objects = options_.integer("max_objects", max_objects, 1, 100_000)
+        options_.choice("backend", backend, BACKENDS)
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"unsupported render_mode {render_mode!r}; expected None or 'rgb_array'")
-        self.hfov_deg, self.camera_height, self.max_objects = float(hfov_deg), float(camera_height), int(max_objects)
+            raise ConfigError(f"unsupported render_mode {render_mode!r}; expected None or 'rgb_array'")
         self.backend, self.render_mode = backend, render_mode
-        self.records: list[RoomRecord] = load_records(source, data_path, split, label_space, progress)
-        self.has_images = all(r.has_geometry for r in self.records)
+        self.records: list[RoomRecord] = load_records(source, data_path, split, label_space,
+                                                      options_.boolean("progress", progress))
+        self.has_images = all(r.has_mesh for r in self.records)
+        self.has_positions = all(r.has_positions for r in self.records)
+        if self.has_images:
+            _check_camera_height(self.records, self.camera_height)
         if obs_keys is None:
-            obs_keys = DEFAULT_KEYS if self.has_images else LANGUAGE_KEYS
+            obs_keys = DEFAULT_KEYS if self.has_images else \
+                (("objects", *STRUCTURE_KEYS) if self.has_positions else LANGUAGE_KEYS)
+        if isinstance(obs_keys, str) or not all(isinstance(k, str) for k in obs_keys):
+            raise ConfigError(f"obs_keys must be a list of key names, got {obs_keys!r}")
         obs_keys = tuple(obs_keys)
         unknown = [k for k in obs_keys if k not in ALL_KEYS]
         if unknown or not obs_keys:
-            raise ValueError(f"unknown observation keys {unknown}; choose from {list(ALL_KEYS)}")
-        if not self.has_images:
-            missing = [k for k in obs_keys if k in IMAGE_KEYS or k in ("room_size", "object_positions")]
-            if missing:
-                raise ValueError(f"source {source!r} has no geometry, so no {missing} observations; "
-                                 f"use obs_keys from {list(LANGUAGE_KEYS)}")
+            raise ConfigError(f"unknown observation keys {unknown}; choose from {list(ALL_KEYS)}")
+        missing = [k for k in obs_keys if (k in IMAGE_KEYS and not self.has_images)
+                   or (k in ("room_size", "object_positions") and not self.has_positions)]
+        if missing:
+            what = "meshes" if any(k in IMAGE_KEYS for k in missing) else "object positions"
+            raise ConfigError(f"source {source!r} has no {what} here, so no {missing} observations; "
+                              f"use obs_keys from {list(LANGUAGE_KEYS)}")
         if backend == "raycast" and "rgb" in obs_keys:
-            raise ValueError("backend 'raycast' renders depth and semantic only; drop 'rgb' or use 'opengl'")
+            raise ConfigError("backend 'raycast' renders depth and semantic only; drop 'rgb' or use 'opengl'")
         self.obs_keys = obs_keys
         self.room_labels: tuple[str, ...] = labels.ROOM_LABELS
         self.object_vocabulary: tuple[str, ...] = labels.vocabulary(label_space)
@@ -85,6 +97,7 @@ class RoomEnvBase(gym.Env):
         self._obs = None
         self._view = None
         self._free = None
+        self._capped_warned: set = set()
 
     # ------------------------------------------------------------------ spaces
     def _space(self, key: str) -> spaces.Space:
@@ -107,19 +120,19 @@ class RoomEnvBase(gym.Env):
             self._cursor = -1
             self._order = (self.np_random.permutation(len(self.records)) if self.shuffle
                            else np.arange(len(self.records)))
+        if options is not None and not isinstance(options, dict):
+            raise ConfigError(f"reset options must be a dict, got {options!r}")
         options = dict(options or {})
         unknown = set(options) - {"episode_index", "scene_id", "room_id"}
         if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; use episode_index or scene_id + room_id")
+            raise ConfigError(f"unknown reset options {sorted(unknown)}; use episode_index or scene_id + room_id")
         if "episode_index" in options:
-            index = int(options["episode_index"])
-            if not 0 <= index < len(self.records):
-                raise ValueError(f"episode_index {index} out of range [0, {len(self.records)})")
+            index = options_.integer("reset option episode_index", options["episode_index"], 0, len(self.records) - 1)
         elif "scene_id" in options or "room_id" in options:
             matches = [i for i, r in enumerate(self.records)
                        if r.scene_id == options.get("scene_id") and r.room_id == options.get("room_id")]
             if not matches:
-                raise ValueError(f"no room scene_id={options.get('scene_id')!r} room_id={options.get('room_id')!r} "
+                raise ConfigError(f"no room scene_id={options.get('scene_id')!r} room_id={options.get('room_id')!r} "
                                  f"in split {self.split!r}")
             index = matches[0]
         else:
@@ -157,28 +170,49 @@ class RoomEnvBase(gym.Env):
         return {k: obs[k] for k in self.obs_keys if k in obs}
 
     def _language_obs(self, record: RoomRecord | None = None) -> dict:
+        """``objects`` holds every label of the room; the padded per-object arrays hold at most
+        ``max_objects`` instances, chosen round-robin over the labels (one of each label first)."""
         record, obs = record or self.record, {}
-        names = record.object_labels[self.label_space][: self.max_objects]
+        names = record.object_labels[self.label_space]
         if "objects" in self.obs_keys:
             hot = np.zeros(len(self.object_vocabulary), dtype=np.int8)
             hot[[self._vocab_index[n] for n in names]] = 1
             obs["objects"] = hot
+        kept = self._capped_instances(record)
+        kept_names = [names[i] for i in kept]
         if "object_labels" in self.obs_keys:
             ids = np.full(self.max_objects, -1, dtype=np.int64)
-            ids[: len(names)] = [self._vocab_index[n] for n in names]
+            ids[: len(kept)] = [self._vocab_index[n] for n in kept_names]
             obs["object_labels"] = ids
         if "object_mask" in self.obs_keys:
             mask = np.zeros(self.max_objects, dtype=np.int8)
-            mask[: len(names)] = 1
+            mask[: len(kept)] = 1
             obs["object_mask"] = mask
         if "object_positions" in self.obs_keys:
             positions = np.zeros((self.max_objects, 3), dtype=np.float32)
-            got = record.object_positions[self.label_space][: self.max_objects]
-            positions[: len(got)] = got
+            positions[: len(kept)] = record.object_positions[self.label_space][kept]
             obs["object_positions"] = positions
         if "room_size" in self.obs_keys:
             obs["room_size"] = record.room_size.astype(np.float32)
         return obs
+
+    def _capped_instances(self, record: RoomRecord) -> list[int]:
+        """Indices of the object instances the padded arrays keep (all when they fit)."""
+        names = record.object_labels[self.label_space]
+        if len(names) <= self.max_objects:
+            return list(range(len(names)))
+        rank, seen = [], {}
+        for i, name in enumerate(names):
+            seen[name] = seen.get(name, -1) + 1
+            rank.append((seen[name], i))
+        kept = sorted(i for _, i in sorted(rank)[: self.max_objects])
+        key = (record.scene_id, record.room_id)
+        if key not in self._capped_warned:
+            self._capped_warned.add(key)
+            warnings.warn(f"room {record.scene_id}/{record.room_id} has {len(names)} object instances; "
+                          f"object_labels/object_positions keep {self.max_objects} (max_objects), one of each "
+                          f"label first; 'objects' keeps all {len(set(names))} labels", stacklevel=3)
+        return kept
 
     def _view_obs(self, pose: Pose, pitch: float = 0.0) -> dict:
         wanted = [k for k in IMAGE_KEYS if k in self.obs_keys]
@@ -201,7 +235,7 @@ class RoomEnvBase(gym.Env):
     def _check_action(self, action) -> int:
         array = np.asarray(action)
         if array.shape != () or array.dtype.kind not in "iu" or not self.action_space.contains(int(array)):
-            raise ValueError(f"invalid action {action!r}: expected an integer in [0, {self.action_space.n})")
+            raise ConfigError(f"invalid action {action!r}: expected an integer in [0, {self.action_space.n})")
         return int(array)
 
     # ------------------------------------------------------------------ rendering

@@ -8,15 +8,16 @@ from __future__ import annotations
 
 from gymnasium import spaces
 
+from roomenv import options
 from roomenv.envs.base import RoomEnvBase
+from roomenv.errors import EnvStateError
 
 
 class RoomClassifyEnv(RoomEnvBase):
     def __init__(self, views_per_room: int = 8, **kwargs):
         super().__init__(**kwargs)
-        if not 1 <= int(views_per_room) <= 100:
-            raise ValueError(f"views_per_room must be within [1, 100], got {views_per_room!r}")
-        self.views_per_room = int(views_per_room) if self.has_images else 1
+        views_per_room = options.integer("views_per_room", views_per_room, 1, 100)
+        self.views_per_room = views_per_room if self.has_images else 1
         self.action_space = spaces.Discrete(len(self.room_labels))
         self.poses = []
         self.view_index = 0
@@ -54,9 +55,9 @@ class RoomClassifyEnv(RoomEnvBase):
 
     def step(self, action):
         if self.record is None:
-            raise RuntimeError("call reset() before step()")
+            raise EnvStateError("call reset() before step()")
         if self.view_index >= self.n_views:
-            raise RuntimeError("episode is over: call reset()")
+            raise EnvStateError("episode is over: call reset()")
         answer = self._check_action(action)
         correct = answer == self.label_index
         info = self._info(answer=answer, correct=correct)

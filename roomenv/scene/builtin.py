@@ -14,6 +14,7 @@ from tqdm.auto import tqdm
 
 from roomenv.cache import cache_dir
 from roomenv.scene.procedural import GENERATOR_VERSION
+from roomenv.errors import RoomenvError
 
 VERSION = "v1"
 N_HOUSES = 40
@@ -21,7 +22,7 @@ SPLITS = {"train": range(0, 24), "val": range(24, 32), "test": range(32, 40)}
 SPLIT_NAMES = (*SPLITS, "all")
 
 
-class UnknownSplitError(ValueError):
+class UnknownSplitError(RoomenvError, ValueError):
     pass
 
 

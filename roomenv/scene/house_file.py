@@ -13,9 +13,10 @@ import numpy as np
 
 from roomenv import labels
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
+from roomenv.errors import MissingFileError, RoomenvError
 
 
-class HouseFormatError(ValueError):
+class HouseFormatError(RoomenvError, ValueError):
     """A malformed ``.house`` file; the message names file, line and field."""
 
 
@@ -123,7 +124,7 @@ def read_house(path: str | Path, text: str | None = None, scene_id: str | None =
     path = Path(path)
     if text is None:
         if not path.is_file():
-            raise FileNotFoundError(f"house file not found: {path}")
+            raise MissingFileError(f"house file not found: {path}")
         text = path.read_text(encoding="utf-8", errors="replace")
     name = str(path)
     records = _tokenize(name, text)

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 from PIL import Image
+from roomenv.errors import MissingFileError, RoomenvError
 
 
 @dataclass
@@ -45,7 +46,7 @@ class SceneMesh:
         return np.concatenate(vertices), np.concatenate(faces), np.concatenate(ids)
 
 
-class MeshFormatError(ValueError):
+class MeshFormatError(RoomenvError, ValueError):
     pass
 
 
@@ -74,7 +75,7 @@ def read_semantic_ply(path: Path) -> MeshPart:
     """Read a semantic PLY (vertex colours, per-face ``object_id``) with trimesh."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"semantic mesh not found: {path}")
+        raise MissingFileError(f"semantic mesh not found: {path}")
     try:
         mesh = trimesh.load(path, file_type="ply", process=False, force="mesh")
         raw = mesh.metadata.get("_ply_raw", {}).get("face", {}).get("data")
@@ -107,7 +108,7 @@ def read_glb(path: Path) -> list[MeshPart]:
     """Geometry of a GLB in node-name order, world transforms applied, with textures/colours."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"mesh not found: {path}")
+        raise MissingFileError(f"mesh not found: {path}")
     try:
         scene = trimesh.load(path, force="scene", process=False)
     except Exception as error:
@@ -147,7 +148,7 @@ def load_scene_mesh(glb_path: Path | None, ply_path: Path | None) -> SceneMesh:
                 offset += len(part.faces)
             return SceneMesh(parts)
     if semantic is None:
-        raise FileNotFoundError(f"scene has no mesh: neither {glb_path} nor {ply_path} exists")
+        raise MissingFileError(f"scene has no mesh: neither {glb_path} nor {ply_path} exists")
     if semantic.colors is None:
         semantic.colors = np.full((len(semantic.vertices), 4), 180, dtype=np.uint8)
     return SceneMesh([semantic])

@@ -7,6 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
+from roomenv.errors import RoomenvError
+
+
+class UnknownRoomError(RoomenvError, KeyError):
+    """A room id the scene does not have."""
+
+    def __str__(self):   # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
 
 @dataclass
 class Box:
@@ -138,7 +147,7 @@ class Scene:
         for room in self.rooms:
             if room.id == room_id:
                 return room
-        raise KeyError(f"scene {self.id!r} has no room {room_id}; rooms: {[r.id for r in self.rooms]}")
+        raise UnknownRoomError(f"scene {self.id!r} has no room {room_id}; rooms: {[r.id for r in self.rooms]}")
 
     def objects_in(self, room_id: int) -> list[Object]:
         return [o for o in self.objects if o.room_id == room_id]

@@ -12,9 +12,10 @@ from roomenv.scene import materials
 from roomenv.scene.house_file import read_house, write_house
 from roomenv.scene.mesh import MeshPart, SceneMesh, load_scene_mesh, write_glb, write_semantic_ply
 from roomenv.scene.model import Scene
+from roomenv.errors import MissingFileError
 
 
-class SceneNotFoundError(FileNotFoundError):
+class SceneNotFoundError(MissingFileError):
     pass
 
 

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from roomenv.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -19,9 +20,9 @@ class Camera:
 
     def __post_init__(self):
         if self.width < 1 or self.height < 1:
-            raise ValueError(f"camera resolution must be positive, got {self.width}x{self.height}")
+            raise ConfigError(f"camera resolution must be positive, got {self.width}x{self.height}")
         if not 1.0 <= self.hfov_deg <= 170.0:
-            raise ValueError(f"camera hfov_deg must be within [1, 170], got {self.hfov_deg}")
+            raise ConfigError(f"camera hfov_deg must be within [1, 170], got {self.hfov_deg}")
 
     @property
     def vfov(self) -> float:

@@ -6,6 +6,7 @@ import numpy as np
 import trimesh
 
 from roomenv.scene.mesh import SceneMesh
+from roomenv.sim.renderer import RendererError
 from roomenv.sim.camera import Camera
 
 
@@ -17,7 +18,7 @@ class RayCaster:
         try:
             from trimesh.ray.ray_pyembree import RayMeshIntersector
         except ImportError as error:  # pragma: no cover - embreex is a dependency
-            raise RuntimeError("the ray-caster needs embreex: pip install embreex") from error
+            raise RendererError("the ray-caster needs embreex: pip install embreex") from error
         self.intersector = RayMeshIntersector(self.mesh)
         self.normals = np.asarray(self.mesh.face_normals)
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from roomenv.scene.mesh import SceneMesh
 from roomenv.sim.camera import Camera
+from roomenv.errors import ConfigError, RoomenvError
 
 EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1"
 CHUNK_SIZE = 1.0
@@ -68,7 +69,7 @@ void main() {
 """
 
 
-class RendererError(RuntimeError):
+class RendererError(RoomenvError, RuntimeError):
     pass
 
 
@@ -94,7 +95,7 @@ class Renderer:
                  cull_textured: bool | None = None, occlusion_culling: bool = True,
                  chunk_size: float = CHUNK_SIZE):
         if chunk_size <= 0:
-            raise ValueError(f"chunk_size must be positive (metres), got {chunk_size}")
+            raise ConfigError(f"chunk_size must be positive (metres), got {chunk_size}")
         self.width, self.height = width, height
         self.chunk_size = chunk_size
         self.occlusion_culling = occlusion_culling
@@ -191,7 +192,7 @@ class Renderer:
         if self.closed:
             raise RendererError("renderer is closed")
         if (camera.width, camera.height) != (self.width, self.height):
-            raise ValueError(f"camera is {camera.width}x{camera.height}, renderer {self.width}x{self.height}")
+            raise ConfigError(f"camera is {camera.width}x{camera.height}, renderer {self.width}x{self.height}")
         with self.ctx:
             return self._render(camera)
 

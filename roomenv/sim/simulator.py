@@ -12,6 +12,7 @@ from roomenv.scene.mp3d import load_mesh, load_scene
 from roomenv.sim.camera import Camera
 from roomenv.sim.freespace import FreeSpaceGrid, Pose, compute_free_space, sample_camera_poses
 from roomenv.sim.raycast import RayCaster
+from roomenv.errors import ConfigError
 
 BACKENDS = ("opengl", "raycast")
 
@@ -22,7 +23,7 @@ class Simulator:
     def __init__(self, scene: Scene | str | Path, width: int = 224, height: int = 224,
                  hfov_deg: float = 90.0, backend: str = "opengl", gl_context=None):
         if backend not in BACKENDS:
-            raise ValueError(f"unknown render backend {backend!r}; expected one of {list(BACKENDS)}")
+            raise ConfigError(f"unknown render backend {backend!r}; expected one of {list(BACKENDS)}")
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
         self.width, self.height, self.hfov_deg, self.backend = width, height, hfov_deg, backend
         self.mesh = load_mesh(self.scene)
