@@ -22,7 +22,8 @@ import warnings
 from pathlib import Path
 
 from eval import bench_cli, render_cli
-from roomenv.errors import RoomenvError
+from eval.output import prepare_dir, prepare_file
+from roomenv.errors import ConfigError, RoomenvError
 
 
 def _scene_info(scene) -> dict:
@@ -45,6 +46,7 @@ def _scene_info(scene) -> dict:
         "n_regions": len(scene.rooms), "n_objects": len(scene.objects),
         "n_reassigned_objects": scene.metadata.get("reassigned_objects", 0),
         "mesh": str(scene.mesh_path) if scene.mesh_path else None,
+        "semantic_mesh": str(scene.semantic_mesh_path) if scene.semantic_mesh_path else None,
         "rooms": rooms,
         "objects": [{"id": o.id, "room": o.room_id, "raw_category": o.raw_category,
                      "nyuClass": o.nyu_class, "mpcat40": o.mpcat40,
@@ -61,6 +63,10 @@ def cmd_scene_info(args):
         return
     print(f"scene {info['scene']}: {info['n_levels']} level(s), {info['n_regions']} regions, "
           f"{info['n_objects']} objects")
+    if info["mesh"] is None and info["semantic_mesh"] is None:
+        print("  no mesh (.glb or _semantic.ply): language-only episodes, no views")
+    elif info["semantic_mesh"] is None:
+        print("  warning: no _semantic.ply: rendered 'semantic' views carry no object ids (all -1)")
     for room in info["rooms"]:
         lo, hi = room["bbox"]["lo"], room["bbox"]["hi"]
         size = " x ".join(f"{h - l:.2f}" for l, h in zip(lo, hi))
@@ -77,7 +83,11 @@ def cmd_houses_generate(args):
     from roomenv.scene.mp3d import write_generated
     from roomenv.scene.procedural import generate_house
 
-    out = Path(args.out)
+    if args.count < 1:
+        raise ConfigError(f"--count must be at least 1, got {args.count}")
+    if args.seed < 0:
+        raise ConfigError(f"--seed must not be negative, got {args.seed}")
+    out = prepare_dir(args.out)
     start = time.perf_counter()
     rows = []
     for i in tqdm(range(args.count), desc="generating houses", disable=args.quiet):
@@ -101,7 +111,11 @@ def cmd_houses_preview(args):
     from roomenv.scene.mp3d import load_scene
     from roomenv.scene.preview import save_preview
 
-    path = save_preview(load_scene(args.scene), args.out)
+    out = Path(args.out)
+    if out.suffix.lower() != ".png":
+        out = out.with_name(out.name + ".png")
+    prepare_file(out)
+    path = save_preview(load_scene(args.scene), out)
     print(f"wrote {path}")
 
 

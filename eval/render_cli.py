@@ -7,6 +7,9 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
+from eval.output import atomic_path, atomic_write, prepare_dir
+from roomenv import options
+from roomenv.envs.base import CEILING_CLEARANCE
 from roomenv.errors import ConfigError
 
 
@@ -31,31 +34,42 @@ def id_colours(ids: np.ndarray) -> np.ndarray:
     return palette[ids + 1]
 
 
+def _save_png(array: np.ndarray, path: Path):
+    with atomic_path(path) as temporary:
+        Image.fromarray(array).save(temporary, format="PNG")
+
+
 def run(args):
     from roomenv.scene.mp3d import load_scene
     from roomenv.sim.freespace import draw_free_space
     from roomenv.sim.simulator import Simulator
 
-    if args.views < 1:
-        raise ConfigError(f"--views must be positive, got {args.views}")
+    options.integer("--views", args.views, 1, 100)
+    options.integer("--resolution", args.resolution, 8, 4096)
+    options.number("--hfov", args.hfov, 1.0, 170.0)
+    options.number("--camera-height", args.camera_height, 0.1, 10.0)
     scene = load_scene(args.scene)
     room = scene.room(args.room)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    if room.box.size[2] - CEILING_CLEARANCE < args.camera_height:
+        raise ConfigError(f"--camera-height {args.camera_height:g} m is at or above the ceiling of room {room.id} "
+                          f"({room.label}, {room.box.size[2]:.2f} m high)")
+    if scene.mesh_path is None and scene.semantic_mesh_path is None:
+        raise ConfigError(f"scene {scene.id} has no mesh to render (.glb or _semantic.ply beside its .house)")
+    out = prepare_dir(args.out)
     sim = Simulator(scene, args.resolution, args.resolution, args.hfov)
     try:
         poses = sim.sample_poses(room.id, np.random.default_rng(args.seed), 100, args.camera_height)
         chosen = poses[: args.views]
         for i, pose in enumerate(chosen):
             view = sim.render(pose)
-            Image.fromarray(view["rgb"]).save(out / f"view_{i:03d}_rgb.png")
+            _save_png(view["rgb"], out / f"view_{i:03d}_rgb.png")
             depth_mm = np.clip(view["depth"] * 1000.0, 0, 65535).astype(np.uint16)
-            Image.fromarray(depth_mm).save(out / f"view_{i:03d}_depth.png")       # millimetres
-            Image.fromarray((view["semantic"] + 1).astype(np.uint16)).save(out / f"view_{i:03d}_ids.png")
-            Image.fromarray(id_colours(view["semantic"])).save(out / f"view_{i:03d}_ids_colour.png")
+            _save_png(depth_mm, out / f"view_{i:03d}_depth.png")       # millimetres
+            _save_png((view["semantic"] + 1).astype(np.uint16), out / f"view_{i:03d}_ids.png")
+            _save_png(id_colours(view["semantic"]), out / f"view_{i:03d}_ids_colour.png")
         grid = sim.free_space(room.id)
-        Image.fromarray(draw_free_space(grid, chosen, None, 512)).save(out / "free_space.png")
-        (out / "poses.json").write_text(json.dumps({
+        _save_png(draw_free_space(grid, chosen, None, 512), out / "free_space.png")
+        atomic_write(out / "poses.json", json.dumps({
             "scene": scene.id, "room": room.id, "label": room.label,
             "free_cells": int(grid.free.sum()), "cell": grid.cell,
             "poses": [{"x": p.x, "y": p.y, "z": p.z, "yaw": p.yaw} for p in chosen]}, indent=1))

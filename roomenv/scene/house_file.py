@@ -42,6 +42,16 @@ FIELDS: dict[str, list[str]] = {
 PANORAMA_FIELDS = ["name", "panorama_index", "region_index", "0", "px", "py", "pz", *Z5]
 TEXT_FIELDS = {"name", "label", "label_name", "mpcat40_name"}
 SKIPPED = {"I"}  # image records carry camera data roomenv does not use
+MAX_COORDINATE = 10_000.0   # metres: |coordinate| beyond this is a corrupt file, not a building
+MAX_ROOM_EXTENT = 1_000.0   # metres: the longest side of a region box
+MAX_COUNT = 100_000_000     # header counts beyond this are corrupt
+#: header count -> record type whose lines it counts (images, panoramas and segments are not all
+#: kept in files trimmed for distribution, so their counts are not checked)
+COUNTED = {"n_levels": "L", "n_regions": "R", "n_portals": "P", "n_surfaces": "S", "n_vertices": "V",
+           "n_categories": "C", "n_objects": "O"}
+#: record type -> its index field, which must be unique within the file
+INDEXED = {"L": "level_index", "R": "region_index", "P": "portal_index", "S": "surface_index",
+           "V": "vertex_index", "C": "category_index", "O": "object_index", "E": "segment_index"}
 
 
 class _Line:
@@ -70,13 +80,27 @@ class _Line:
             raise self.error(f"field {name!r} is not a number: {self.values[name]!r}") from None
         if not np.isfinite(value):
             raise self.error(f"field {name!r} is not finite: {self.values[name]!r}")
+        if abs(value) > MAX_COORDINATE:
+            raise self.error(f"field {name!r} = {self.values[name]} is implausible (|value| > {MAX_COORDINATE:g} m)")
+        return value
+
+    def count(self, name: str) -> int:
+        value = self.int(name)
+        if not 0 <= value <= MAX_COUNT:
+            raise self.error(f"field {name!r} = {value} is not a plausible count (0..{MAX_COUNT:,})")
         return value
 
     def vec(self, *names: str) -> np.ndarray:
         return np.array([self.float(n) for n in names])
 
-    def box(self) -> Box:
-        return Box(self.vec("xlo", "ylo", "zlo"), self.vec("xhi", "yhi", "zhi"))
+    def box(self, max_extent: float | None = None) -> Box:
+        lo, hi = self.vec("xlo", "ylo", "zlo"), self.vec("xhi", "yhi", "zhi")
+        for axis, a, b in zip("xyz", lo, hi):
+            if a > b:
+                raise self.error(f"box {axis}lo = {a:g} is greater than {axis}hi = {b:g}")
+            if max_extent is not None and b - a > max_extent:
+                raise self.error(f"box is {b - a:g} m long along {axis}: implausible (> {max_extent:g} m)")
+        return Box(lo, hi)
 
 
 def _tokenize(path: str, text: str) -> list[_Line]:
@@ -102,6 +126,27 @@ def _tokenize(path: str, text: str) -> list[_Line]:
                 f"({' '.join(names)})" + (" - truncated line?" if len(values) < len(names) else ""))
         records.append(_Line(path, number, kind, values, names))
     return records
+
+
+def _check_header_counts(name: str, header: _Line, by_kind: dict[str, list[_Line]]):
+    for field in FIELDS["H"]:
+        if field.startswith("n_"):
+            header.count(field)
+    for field, kind in COUNTED.items():
+        declared, found = header.count(field), len(by_kind[kind])
+        if declared != found:
+            raise HouseFormatError(
+                f"{name}:{header.number}: H line field {field!r} = {declared}, but the file has {found} "
+                f"{kind} line(s)" + (" - truncated file?" if found < declared else ""))
+
+
+def _check_unique(lines: list[_Line], field: str):
+    first: dict[int, int] = {}
+    for line in lines:
+        index = line.int(field)
+        if index in first:
+            raise line.error(f"field {field!r} = {index} repeats line {first[index]}")
+        first[index] = line.number
 
 
 def _check_index(line: _Line, name: str, value: int, known, allow_missing: bool = False):
@@ -134,6 +179,9 @@ def read_house(path: str | Path, text: str | None = None, scene_id: str | None =
     if len(by_kind["H"]) != 1:
         raise HouseFormatError(f"{name}: expected exactly one H line, found {len(by_kind['H'])}")
     header = by_kind["H"][0]
+    _check_header_counts(name, header, by_kind)
+    for kind, field in INDEXED.items():
+        _check_unique(by_kind[kind], field)
 
     categories = labels.categories()
     levels = {}
@@ -148,7 +196,7 @@ def read_house(path: str | Path, text: str | None = None, scene_id: str | None =
             raise line.error(f"field 'label' is not a Matterport3D region code: {code!r}")
         rooms[line.int("region_index")] = Room(
             id=line.int("region_index"), level_id=level, region_code=code,
-            label=labels.room_label_for_code(code), box=line.box(),
+            label=labels.room_label_for_code(code), box=line.box(MAX_ROOM_EXTENT),
             position=line.vec("px", "py", "pz"), height=line.float("height"))
     portals = []
     for line in by_kind["P"]:
@@ -180,8 +228,11 @@ def read_house(path: str | Path, text: str | None = None, scene_id: str | None =
         _check_index(line, "region_index", region, rooms, allow_missing=True)
         _check_index(line, "category_index", category, house_categories, allow_missing=True)
         cat = house_categories.get(category)
+        radii = line.vec("r0", "r1", "r2")
+        if np.any(radii < 0):
+            raise line.error(f"fields 'r0 r1 r2' (box radii) must not be negative: {radii.tolist()}")
         obb = OrientedBox(line.vec("px", "py", "pz"), line.vec("a0x", "a0y", "a0z"),
-                          line.vec("a1x", "a1y", "a1z"), line.vec("r0", "r1", "r2"))
+                          line.vec("a1x", "a1y", "a1z"), radii)
         objects.append(Object(
             id=line.int("object_index"), room_id=region,
             category_index=cat.index if cat else -1, raw_category=cat.raw if cat else "unknown",

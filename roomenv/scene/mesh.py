@@ -7,6 +7,7 @@ colour, texture and object ids. For Matterport3D scenes, whose two meshes differ
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -71,11 +72,54 @@ def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray, face
         handle.write(face.tobytes())
 
 
+MAX_COORDINATE = 10_000.0   # metres: a vertex farther out is a corrupt file
+_WARNED_NO_SEMANTIC: set[str] = set()
+
+
+def check_geometry(path: Path, vertices: np.ndarray, faces: np.ndarray, what: str = "mesh"):
+    """Finite, plausible vertices and faces that index them: else a MeshFormatError naming the file."""
+    if vertices.ndim != 2 or vertices.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3:
+        raise MeshFormatError(f"{path}: {what} is not a triangle mesh (vertices {vertices.shape}, faces {faces.shape})")
+    bad = ~np.isfinite(vertices).all(axis=1)
+    if bad.any():
+        raise MeshFormatError(f"{path}: {what} has {int(bad.sum())} vertices with NaN or infinite "
+                              f"coordinates (first: vertex {int(np.flatnonzero(bad)[0])})")
+    if len(vertices) and np.abs(vertices).max() > MAX_COORDINATE:
+        raise MeshFormatError(f"{path}: {what} has vertices beyond {MAX_COORDINATE:g} m from the origin "
+                              f"(max |coordinate| {np.abs(vertices).max():.3g})")
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(vertices)):
+        raise MeshFormatError(f"{path}: {what} has faces indexing vertices outside 0..{len(vertices) - 1} "
+                              f"(found {int(faces.min())}..{int(faces.max())})")
+
+
+def _check_ply_header(path: Path):
+    """Element counts that the file could hold, before trimesh allocates arrays for them."""
+    size = path.stat().st_size
+    with open(path, "rb") as handle:
+        head = handle.read(64 * 1024)
+    if not head.startswith(b"ply"):
+        raise MeshFormatError(f"{path}: not a PLY file (no 'ply' magic)")
+    end = head.find(b"end_header")
+    if end < 0:
+        raise MeshFormatError(f"{path}: PLY header has no 'end_header' within 64 KiB")
+    for line in head[:end].decode("ascii", "replace").splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[0] == "element":
+            try:
+                count = int(parts[2])
+            except ValueError:
+                raise MeshFormatError(f"{path}: PLY header: element {parts[1]!r} has count {parts[2]!r}") from None
+            if not 0 <= count <= size:
+                raise MeshFormatError(f"{path}: PLY header: element {parts[1]!r} count {count} cannot fit "
+                                      f"in a {size}-byte file (truncated or corrupt)")
+
+
 def read_semantic_ply(path: Path) -> MeshPart:
     """Read a semantic PLY (vertex colours, per-face ``object_id``) with trimesh."""
     path = Path(path)
     if not path.is_file():
         raise MissingFileError(f"semantic mesh not found: {path}")
+    _check_ply_header(path)
     try:
         mesh = trimesh.load(path, file_type="ply", process=False, force="mesh")
         raw = mesh.metadata.get("_ply_raw", {}).get("face", {}).get("data")
@@ -84,6 +128,10 @@ def read_semantic_ply(path: Path) -> MeshPart:
     if raw is None or "object_id" not in raw.dtype.names:
         raise MeshFormatError(f"{path}: PLY faces have no 'object_id' property")
     ids = np.asarray(raw["object_id"]).astype(np.int32).ravel()
+    check_geometry(path, np.asarray(mesh.vertices), np.asarray(mesh.faces), "semantic mesh")
+    if len(ids) != len(mesh.faces):
+        raise MeshFormatError(f"{path}: {len(ids)} face object ids for {len(mesh.faces)} faces "
+                              "(faces must be triangles)")
     colors = getattr(mesh.visual, "vertex_colors", None)
     return MeshPart(np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.int32),
                     ids, None if colors is None else np.asarray(colors, dtype=np.uint8), name="semantic")
@@ -113,11 +161,26 @@ def read_glb(path: Path) -> list[MeshPart]:
         scene = trimesh.load(path, force="scene", process=False)
     except Exception as error:
         raise MeshFormatError(f"{path}: cannot read GLB mesh: {error}") from error
+    try:
+        parts = _glb_parts(scene, path)
+    except MeshFormatError:
+        raise
+    except Exception as error:  # broken accessors, textures, transforms
+        raise MeshFormatError(f"{path}: cannot read GLB mesh: {error}") from error
+    if not parts:
+        raise MeshFormatError(f"{path}: GLB holds no triangle mesh")
+    return parts
+
+
+def _glb_parts(scene, path: Path) -> list[MeshPart]:
     parts = []
     for node in sorted(scene.graph.nodes_geometry):
         transform, geom_name = scene.graph[node]
         mesh = scene.geometry[geom_name]
+        if not hasattr(mesh, "faces"):
+            continue   # point clouds and paths carry no surface
         vertices = trimesh.transform_points(np.asarray(mesh.vertices), transform).astype(np.float32)
+        check_geometry(path, vertices, np.asarray(mesh.faces), f"GLB part {geom_name!r}")
         part = MeshPart(vertices, np.asarray(mesh.faces, dtype=np.int32),
                         np.full(len(mesh.faces), -1, dtype=np.int32), name=geom_name)
         visual = mesh.visual
@@ -140,6 +203,10 @@ def load_scene_mesh(glb_path: Path | None, ply_path: Path | None) -> SceneMesh:
         parts = read_glb(glb_path)
         n_faces = sum(len(p.faces) for p in parts)
         if semantic is None:
+            if str(glb_path) not in _WARNED_NO_SEMANTIC:
+                _WARNED_NO_SEMANTIC.add(str(glb_path))
+                warnings.warn(f"{glb_path}: no semantic mesh ({ply_path or '{scene}_semantic.ply'} is missing): "
+                              "'semantic' views are all -1 (no object ids)", stacklevel=2)
             return SceneMesh(parts)
         if n_faces == len(semantic.faces):
             offset = 0
@@ -148,7 +215,8 @@ def load_scene_mesh(glb_path: Path | None, ply_path: Path | None) -> SceneMesh:
                 offset += len(part.faces)
             return SceneMesh(parts)
     if semantic is None:
-        raise MissingFileError(f"scene has no mesh: neither {glb_path} nor {ply_path} exists")
+        raise MissingFileError(f"scene has no mesh: found neither a GLB ({glb_path or 'no path given'}) "
+                               f"nor a semantic PLY ({ply_path or 'no path given'})")
     if semantic.colors is None:
         semantic.colors = np.full((len(semantic.vertices), 4), 180, dtype=np.uint8)
     return SceneMesh([semantic])

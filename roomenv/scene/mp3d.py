@@ -12,11 +12,15 @@ from roomenv.scene import materials
 from roomenv.scene.house_file import read_house, write_house
 from roomenv.scene.mesh import MeshPart, SceneMesh, load_scene_mesh, write_glb, write_semantic_ply
 from roomenv.scene.model import Scene
-from roomenv.errors import MissingFileError
+from roomenv.errors import MissingFileError, RoomenvError
 
 
 class SceneNotFoundError(MissingFileError):
     pass
+
+
+class SceneFormatError(RoomenvError, ValueError):
+    """A malformed scene sidecar file (``_roomenv.json``); the message names the file."""
 
 
 def scene_paths(path: str | Path) -> dict[str, Path]:
@@ -45,8 +49,30 @@ def load_scene(path: str | Path) -> Scene:
     scene.mesh_path = paths["glb"] if paths["glb"].is_file() else None
     scene.semantic_mesh_path = paths["semantic"] if paths["semantic"].is_file() else None
     if paths["metadata"].is_file():
-        scene.metadata.update(json.loads(paths["metadata"].read_text()))
+        scene.metadata.update(read_metadata(paths["metadata"]))
     return scene
+
+
+def read_metadata(path: Path) -> dict:
+    """roomenv's ``{scene}_roomenv.json`` sidecar: a JSON object (source, seed, attributions)."""
+    try:
+        metadata = json.loads(Path(path).read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as error:
+        raise SceneFormatError(f"{path}: not UTF-8 text (byte {error.start + 1})") from None
+    except json.JSONDecodeError as error:
+        raise SceneFormatError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
+    except RecursionError:
+        raise SceneFormatError(f"{path}: JSON nested too deeply") from None
+    if not isinstance(metadata, dict):
+        raise SceneFormatError(f"{path}: expected a JSON object of scene metadata, got {type(metadata).__name__}")
+    for key in ("source", "house_file"):
+        if key in metadata and not isinstance(metadata[key], str):
+            raise SceneFormatError(f"{path}: field {key!r} must be a string, got {metadata[key]!r:.60}")
+    if "reassigned_objects" in metadata and (isinstance(metadata["reassigned_objects"], bool)
+                                             or not isinstance(metadata["reassigned_objects"], int)):
+        raise SceneFormatError(f"{path}: field 'reassigned_objects' must be an integer, "
+                               f"got {metadata['reassigned_objects']!r:.60}")
+    return metadata
 
 
 def load_mesh(scene: Scene) -> SceneMesh:

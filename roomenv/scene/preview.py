@@ -13,6 +13,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from roomenv import labels  # noqa: E402
 from roomenv.scene.model import Scene  # noqa: E402
+from roomenv.errors import ConfigError
 
 ROOM_COLOURS = {label: plt.get_cmap("tab20", 23)(i) for i, label in enumerate(labels.ROOM_LABELS)}
 SKIPPED_OBJECTS = {None}
@@ -68,6 +69,8 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
 def save_preview(scene: Scene, out: str | Path, dpi: int = 150) -> Path:
     """Write a PNG with one plan per level."""
     levels = sorted({r.level_id for r in scene.rooms})
+    if not levels:
+        raise ConfigError(f"scene {scene.id!r} has no rooms to draw")
     fig, axes = plt.subplots(1, len(levels), figsize=(8 * len(levels), 7), squeeze=False)
     for ax, level in zip(axes[0], levels):
         plot_plan(scene, ax, level)

@@ -21,12 +21,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from roomenv.errors import RoomenvError
 from roomenv.scene.model import Room
 from roomenv.sim.raycast import RayCaster
 
 CELL = 0.1
+MAX_CELLS = 4_000_000   # 200 m x 200 m at 0.1 m: bigger rooms are corrupt data, not rooms
 BAND = (0.2, 1.5)
 FLOOR_TOLERANCE = 0.1
+
+
+class FreeSpaceError(RoomenvError, ValueError):
+    """A room whose free space cannot be computed (implausibly large)."""
 
 
 @dataclass
@@ -84,6 +90,9 @@ def compute_free_space(raycaster: RayCaster, room: Room, cell: float = CELL, ban
     lo, hi = room.box.lo[:2], room.box.hi[:2]
     cols = max(1, int(np.ceil((hi[0] - lo[0]) / cell - 1e-6)))
     rows = max(1, int(np.ceil((hi[1] - lo[1]) / cell - 1e-6)))
+    if rows * cols > MAX_CELLS:
+        raise FreeSpaceError(f"room {room.id} is {hi[0] - lo[0]:.1f} x {hi[1] - lo[1]:.1f} m: its free-space grid "
+                             f"would have {rows * cols:,} cells of {cell} m, more than {MAX_CELLS:,}")
     centers = np.stack(np.meshgrid(lo[0] + (np.arange(cols) + 0.5) * cell,
                                    lo[1] + (np.arange(rows) + 0.5) * cell), axis=-1).reshape(-1, 2)
     top = room.floor_z + band[1]

@@ -11,6 +11,8 @@ triangles that could not pass the depth test, so the image is the same as drawin
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from roomenv.scene.mesh import SceneMesh
@@ -73,11 +75,24 @@ class RendererError(RoomenvError, RuntimeError):
     pass
 
 
+#: the process that created an EGL context: a fork of it inherits Mesa's EGL state, which does
+#: not survive fork() (a new context there hangs)
+_EGL_PROCESS: int | None = None
+FORK_ADVICE = ("this process was forked from one that had already rendered, and Mesa's EGL state does "
+               "not survive fork(); create async vector envs with "
+               "vector_kwargs={'context': 'spawn'} (or 'forkserver'), or make them before rendering")
+
+
 def create_egl_context():
+    global _EGL_PROCESS
     import moderngl
 
+    if _EGL_PROCESS is not None and _EGL_PROCESS != os.getpid():
+        raise RendererError(f"cannot start a headless EGL OpenGL context: {FORK_ADVICE}")
     try:
-        return moderngl.create_context(standalone=True, backend="egl")
+        context = moderngl.create_context(standalone=True, backend="egl")
+        _EGL_PROCESS = os.getpid()
+        return context
     except Exception as error:
         raise RendererError(
             f"cannot start a headless EGL OpenGL context ({error}). On Debian/Ubuntu install the Mesa "
