@@ -45,7 +45,7 @@ def add_parser(sub):
 
 
 def run(args):
-    from agents import check_options
+    from agents import make_agent
     from eval.benchmark import BenchConfig, run_benchmark
     from eval.output import prepare_dir
     from eval.reports import markdown_table, write_all
@@ -62,8 +62,11 @@ def run(args):
         raise ConfigError(f"--agent-options is not valid JSON: {error.msg}") from None
     if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
         raise ConfigError('--agent-options must be a JSON object of objects, e.g. \'{"logreg": {"C": 0.5}}\'')
-    for name in names:   # unknown names and options fail before any work
-        check_options(name, options.get(name, {}))
+    from roomenv import labels
+
+    for name in names:   # unknown names, options and option values fail before any work
+        make_agent(name, labels.ROOM_LABELS, labels.vocabulary(args.label_space), args.label_space,
+                   **options.get(name, {}))
     stray = sorted(set(options) - set(names))
     if stray:
         raise ConfigError(f"--agent-options names agent(s) {stray} that are not in --agents {list(names)}")
