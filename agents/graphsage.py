@@ -9,6 +9,7 @@ classified. Trained with Adam (lr 5e-3, weight decay 1e-4), 500 full-batch epoch
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 from agents.base import Agent, NotFittedError
 
@@ -34,6 +35,28 @@ def _graph(agent, obs, max_objects: int, radius: float):
     return features, adjacency
 
 
+class SageNetwork(torch.nn.Module):
+    """Two rounds of GraphSage mean aggregation; the room node (node 0) is classified.
+    A module-level class so a fitted agent pickles (``save``/``load``)."""
+
+    def __init__(self, n_labels: int, hidden: int, n_rooms: int, dropout: float):
+        super().__init__()
+        self.self1, self.neigh1 = torch.nn.Linear(n_labels, hidden), torch.nn.Linear(n_labels, hidden, bias=False)
+        self.self2, self.neigh2 = torch.nn.Linear(hidden, hidden), torch.nn.Linear(hidden, hidden, bias=False)
+        self.out = torch.nn.Linear(hidden, n_rooms)
+        self.dropout = torch.nn.Dropout(dropout)
+
+    @staticmethod
+    def mean(adjacency, x):
+        degree = adjacency.sum(-1, keepdim=True).clamp(min=1)
+        return adjacency @ x / degree
+
+    def forward(self, x, adjacency):
+        x = self.dropout(torch.relu(self.self1(x) + self.neigh1(self.mean(adjacency, x))))
+        x = torch.relu(self.self2(x) + self.neigh2(self.mean(adjacency, x)))
+        return self.out(x[:, 0])
+
+
 class GraphSageAgent(Agent):
     name = "graphsage"
     needs = ("object_labels", "object_mask")
@@ -48,39 +71,13 @@ class GraphSageAgent(Agent):
         self.net = None
 
     def _network(self):
-        import torch
-
-        v, h, r = len(self.object_vocabulary), self.hidden, len(self.room_labels)
-
-        class Sage(torch.nn.Module):
-            def __init__(self, dropout):
-                super().__init__()
-                self.self1, self.neigh1 = torch.nn.Linear(v, h), torch.nn.Linear(v, h, bias=False)
-                self.self2, self.neigh2 = torch.nn.Linear(h, h), torch.nn.Linear(h, h, bias=False)
-                self.out = torch.nn.Linear(h, r)
-                self.dropout = torch.nn.Dropout(dropout)
-
-            @staticmethod
-            def mean(adjacency, x):
-                degree = adjacency.sum(-1, keepdim=True).clamp(min=1)
-                return adjacency @ x / degree
-
-            def forward(self, x, adjacency):
-                x = self.dropout(torch.relu(self.self1(x) + self.neigh1(self.mean(adjacency, x))))
-                x = torch.relu(self.self2(x) + self.neigh2(self.mean(adjacency, x)))
-                return self.out(x[:, 0])
-
-        return Sage(self.dropout)
+        return SageNetwork(len(self.object_vocabulary), self.hidden, len(self.room_labels), self.dropout)
 
     def _batch(self, observations):
-        import torch
-
         graphs = [_graph(self, obs, self.max_objects, self.radius) for obs in observations]
         return (torch.tensor(np.stack([g[0] for g in graphs])), torch.tensor(np.stack([g[1] for g in graphs])))
 
     def fit(self, examples):
-        import torch
-
         torch.manual_seed(self.seed)
         x, adjacency = self._batch([obs for obs, _ in examples])
         y = torch.tensor([label for _, label in examples])
@@ -96,8 +93,6 @@ class GraphSageAgent(Agent):
         return self
 
     def scores(self, obs):
-        import torch
-
         if self.net is None:
             raise NotFittedError("graphsage needs fit(training examples) first")
         x, adjacency = self._batch([obs])

@@ -135,25 +135,6 @@ def test_statistical_with_k_informative_objects():
     assert agent.act(obs("door", "stove")) == KITCHEN
 
 
-@pytest.fixture(scope="module")
-def tiny_lm(tmp_path_factory):
-    """A tiny random causal LM with the MiniLM word-piece tokenizer, saved like a user's model."""
-    import torch
-    from transformers import AutoTokenizer, LlamaConfig, LlamaForCausalLM
-
-    from agents.models import minilm_path
-
-    path = tmp_path_factory.mktemp("tiny-lm")
-    tokenizer = AutoTokenizer.from_pretrained(minilm_path())
-    torch.manual_seed(0)
-    config = LlamaConfig(vocab_size=tokenizer.vocab_size, hidden_size=32, intermediate_size=64,
-                         num_hidden_layers=2, num_attention_heads=4, num_key_value_heads=2,
-                         max_position_embeddings=128, pad_token_id=tokenizer.pad_token_id)
-    LlamaForCausalLM(config).save_pretrained(path)
-    tokenizer.save_pretrained(path)
-    return str(path)
-
-
 def brute_force_scores(agent, prefix):
     """log P(" a(n) label" | prefix) by scoring each full sentence separately."""
     import torch

@@ -1,0 +1,59 @@
+"""Every registered agent and variant saves and loads: fit on toy rooms where trainable, save,
+load into a fresh object, and the scores are equal (tiny models where a model is needed)."""
+
+import numpy as np
+import pytest
+
+from agents import REGISTRY, VARIANTS, agent_class, make_agent
+from roomenv import labels
+
+ROOMS = labels.ROOM_LABELS
+VOCAB = labels.vocabulary("nyuClass")
+
+
+def room(names, spacing=0.5):
+    hot = np.zeros(len(VOCAB), dtype=np.int8)
+    hot[[VOCAB.index(n) for n in names]] = 1
+    ids = np.full(8, -1)
+    ids[: len(names)] = [VOCAB.index(n) for n in names]
+    positions = np.zeros((8, 3), np.float32)
+    positions[: len(names), 0] = np.arange(len(names)) * spacing
+    return {"objects": hot, "object_labels": ids, "object_mask": (ids >= 0).astype(np.int8),
+            "object_positions": positions, "room_size": np.array([4.0, 3.0, 2.5], np.float32)}
+
+
+TOY = ([(room(["stove", "refrigerator", "door", "sink"]), ROOMS.index("kitchen"))] * 6
+       + [(room(["toilet", "sink", "door", "towel"]), ROOMS.index("bathroom"))] * 6
+       + [(room(["bed", "lamp", "door", "pillow"]), ROOMS.index("bedroom"))] * 6
+       + [(room(["door", "picture"]), ROOMS.index("hallway"))] * 6)
+PROBES = [room(["stove", "sink"]), room(["toilet", "towel", "door"], spacing=3.0), room(["bed"])]
+NEEDS_LM = {"zero-shot-lm", "structured-lm", "zero-shot-ensemble"}
+FAST = {"graphsage": {"epochs": 20}, "embedding-mlp": {"epochs": 3}, "structured-lm": {"epochs": 1},
+        "ensemble": {"member_options": {"embedding-mlp": {"epochs": 3}, "graphsage": {"epochs": 20}}}}
+
+
+def options_for(name, tiny_lm):
+    base = VARIANTS.get(name, (name, {}))[0]
+    options = dict(FAST.get(base, {}))
+    if base in NEEDS_LM:
+        options["model"] = tiny_lm
+    if base == "zero-shot-lm":
+        options["dtype"] = "float32"
+    return options
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted([*REGISTRY, *VARIANTS]))
+def test_every_agent_round_trips_through_save_and_load(name, tiny_lm, tmp_path):
+    agent = make_agent(name, ROOMS, VOCAB, "nyuClass", **options_for(name, tiny_lm))
+    if agent.trainable:
+        agent.fit(TOY)
+    path = tmp_path / f"{name}.pkl"
+    agent.save(path)
+    expected = [agent.scores(o) for o in PROBES]
+    again = agent_class(name).load(path)
+    assert type(again) is type(agent)
+    for probe, want in zip(PROBES, expected):
+        got = again.scores(probe)
+        assert got.shape == (len(ROOMS),) and np.all(np.isfinite(got))
+        np.testing.assert_allclose(got, want, atol=1e-5)
