@@ -357,9 +357,14 @@ def test_zero_shot_embedding_and_ensemble(tiny_lm):
                                atol=1e-5)
     with pytest.raises(ValueError, match="at least one k"):
         make_agent("zero-shot-embedding", ROOMS, VOCAB, "nyuClass", ks=[])
-    ensemble = make_agent("zero-shot-ensemble", ROOMS, VOCAB, "nyuClass", model=tiny_lm).fit(TOY)
-    scores = ensemble.scores(obs("toilet", "towel", "sink"))
+    ensemble = make_agent("zero-shot-ensemble", ROOMS, VOCAB, "nyuClass", model=tiny_lm, weight=0.5).fit(TOY)
+    room = obs("toilet", "towel", "sink")
+    scores = ensemble.scores(room)
     assert scores.shape == (23,) and np.exp(scores).sum() == pytest.approx(1.0)
+    from agents.base import log_softmax
+
+    expected = log_softmax(ensemble.lm_agent.scores(room) + 0.5 * ensemble.embedding_agent.scores(room))
+    np.testing.assert_allclose(scores, expected)
 
 
 def test_ensemble_is_the_weighted_mean_of_its_members(tmp_path):
@@ -386,3 +391,58 @@ def test_unknown_agent_option_names_the_option():
     with pytest.raises(ValueError, match=r"agent 'logreg' has no option\(s\) \['CC'\]; its options: \['C', 'seed'\]"):
         make_agent("logreg", ROOMS, VOCAB, "nyuClass", CC=1)
     assert make_agent("statistical-k3", ROOMS, VOCAB, "nyuClass", seed=3).seed == 3
+
+
+def test_statistical_k_changes_the_answer():
+    # stove, towel and toilet each occur in one room type (equal entropy, ties alphabetical): with
+    # k = 1 only the stove counts (kitchen); with all objects, towel and toilet outvote it (bathroom)
+    room = obs("stove", "towel", "toilet")
+    assert StatisticalAgent(ROOMS, VOCAB, k=1).fit(TOY).act(room) == KITCHEN
+    assert StatisticalAgent(ROOMS, VOCAB, k=None).fit(TOY).act(room) == BATHROOM
+    with pytest.raises(ValueError, match="k must be a positive integer"):
+        StatisticalAgent(ROOMS, VOCAB, k=0)
+
+
+PEAKS = {"stoves": ("kitchen", 6.0), "beds": ("bedroom", 3.0), "lamps": ("bedroom", 1.0)}
+PRIOR = np.linspace(-1.0, 1.0, len(ROOMS))
+
+
+def stub_label_scores(prefix):
+    """LM scores of each label after a prefix, by hand: peaked for stoves, flat for doors."""
+    from agents.zero_shot_lm import EMPTY_PREFIX
+
+    if prefix == EMPTY_PREFIX:
+        return PRIOR.copy()
+    raw = np.zeros(len(ROOMS))
+    for word, (room, height) in PEAKS.items():
+        if word in prefix:
+            raw[ROOMS.index(room)] += height
+    return raw
+
+
+def test_zero_shot_lm_proxy_orders_objects_by_the_lm_entropy_and_calibrates():
+    from agents.base import log_softmax
+    from agents.zero_shot_lm import ZeroShotLMAgent
+
+    agent = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", informativeness="proxy", calibrate=True)
+    agent.label_scores = stub_label_scores
+    room = obs("stove", "door", "bed", "lamp")
+    assert agent.chosen_objects(room) == ["stove", "bed", "lamp"]     # ascending entropy, the flat door left out
+    raw = stub_label_scores(agent.prompt(["stove", "bed", "lamp"]))
+    np.testing.assert_allclose(agent.scores(room), log_softmax(raw - PRIOR))
+    plain = ZeroShotLMAgent(ROOMS, VOCAB, "nyuClass", informativeness="proxy", calibrate=False)
+    plain.label_scores = stub_label_scores
+    np.testing.assert_allclose(plain.scores(room), log_softmax(raw))
+
+
+def test_graphsage_graph_links_objects_within_the_radius_only():
+    from agents.graphsage import GraphSageAgent, _graph
+
+    agent = GraphSageAgent(ROOMS, VOCAB, "nyuClass", max_objects=4)
+    ids = np.array([VOCAB.index("bed"), VOCAB.index("lamp"), VOCAB.index("desk"), -1])
+    positions = np.array([[0, 0, 0], [0.6, 0, 0], [2.0, 0, 0], [0, 0, 0]], np.float32)
+    room = {"object_labels": ids, "object_mask": (ids >= 0).astype(np.int8), "object_positions": positions}
+    features, adjacency = _graph(agent, room, 4, 1.0)
+    assert features.shape == (5, len(VOCAB)) and features[1, VOCAB.index("bed")] == 1 and not features[0].any()
+    np.testing.assert_array_equal(adjacency[0], [0, 1, 1, 1, 0])       # the room links every object
+    np.testing.assert_array_equal(adjacency[1:4, 1:4], [[0, 1, 0], [1, 0, 0], [0, 0, 0]])  # bed-lamp 0.6 m

@@ -198,3 +198,58 @@ def test_bench_trains_on_mpcat40_and_tests_on_nyuclass(jsonl_pair, tmp_path):
     # without the flag the mpcat40 file is rejected as nyuClass data: a clear error, not silent mixing
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
                  "--agents", "logreg", "--out", str(out), "--quiet"]) == 1
+
+
+def test_per_class_accuracy_covers_only_classes_with_true_rooms(tmp_path):
+    from eval.reports import write_all
+
+    rooms = [{"label": 0, "view_scores": np.log([[0.9, 0.1, 1e-9]])},
+             {"label": 0, "view_scores": np.log([[0.2, 0.8, 1e-9]])}]
+    summary = summarise(rooms, ["a", "b", "c"])
+    assert summary["per_class"] == {"a": 0.5}        # b was predicted but never true; c never seen
+    summary.update(seconds_per_room=0.0, fit_seconds=0.0, n_train_rooms=1)
+    results = {"config": {"label_space": "nyuClass", "source": "rooms-jsonl"}, "room_labels": ["a", "b", "c"],
+               "agents": {"x": summary}}
+    write_all(results, tmp_path)
+    text = (tmp_path / "results.json").read_text()
+    json.loads(text, parse_constant=lambda name: pytest.fail(f"results.json holds {name}"))   # strict JSON
+
+
+class StubImageAgent:
+    """Scores from each view's mean colour (a fixed random linear map): reads images only."""
+
+    needs = ("rgb",)
+    trainable = False
+    rooms: list = []
+
+    def __init__(self, room_labels, object_vocabulary, label_space="nyuClass", seed=0):
+        self.weights = np.random.default_rng(0).normal(size=(len(room_labels), 3))
+
+    def reset(self):
+        StubImageAgent.rooms.append([])
+
+    def scores(self, obs):
+        from agents.base import log_softmax
+
+        scores = log_softmax(self.weights @ (obs["rgb"].reshape(-1, 3).mean(axis=0) / 25.0))
+        StubImageAgent.rooms[-1].append(scores)
+        return scores
+
+
+@pytest.mark.slow
+def test_bench_scores_every_view_of_rendered_rooms(tmp_path, monkeypatch):
+    """An image agent's room-wise answer is the argmax of its scores summed over the room's views."""
+    import agents
+
+    monkeypatch.setitem(agents.REGISTRY, "stub-image", f"{__name__}:StubImageAgent")
+    StubImageAgent.rooms = []
+    out = tmp_path / "stub"
+    assert main(["bench", "--source", "builtin", "--train-split", "val", "--eval-split", "test",
+                 "--agents", "stub-image", "--views", "3", "--resolution", "32", "--out", str(out), "--quiet"]) == 0
+    row = json.loads((out / "results.json").read_text())["agents"]["stub-image"]
+    views = [np.stack(v) for v in StubImageAgent.rooms]
+    assert len(views) == row["n_rooms"] and all(len(v) == 3 for v in views)
+    assert row["n_images"] == 3 * row["n_rooms"]
+    assert any(not np.allclose(v[0], v[1]) for v in views)          # the views of a room differ
+    predicted = np.bincount([int(np.argmax(v.sum(axis=0))) for v in views], minlength=23)
+    np.testing.assert_array_equal(np.sum(row["confusion"], axis=0), predicted)

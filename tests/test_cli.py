@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import numpy as np
+
 from eval.cli import main
 
 
@@ -52,3 +54,25 @@ def test_help_and_usage_errors():
     assert run.returncode == 0 and "houses" in run.stdout
     run = subprocess.run([sys.executable, "-m", "eval.cli", "houses", "frobnicate"], capture_output=True, text=True)
     assert run.returncode == 2
+
+
+def test_render_writes_views_maps_and_poses(small_dataset, tmp_path, capsys):
+    out = tmp_path / "views"
+    assert main(["render", str(small_dataset / "procedural_000005"), "--room", "1", "--views", "2",
+                 "--resolution", "32", "--out", str(out)]) == 0
+    assert "room 1" in capsys.readouterr().out
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["free_space.png", "poses.json", *(f"view_{i:03d}_{kind}.png" for i in range(2)
+                                                        for kind in ("depth", "ids", "ids_colour", "rgb"))]
+    poses = json.loads((out / "poses.json").read_text())
+    assert poses["room"] == 1 and len(poses["poses"]) == 2 and poses["free_cells"] > 0
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(out / "view_000_rgb.png"))
+    assert rgb.shape == (32, 32, 3) and rgb.std() > 5
+
+
+def test_houses_builtin_reports_the_set(capsys):
+    assert main(["houses", "builtin", "--split", "test"]) == 0
+    out = capsys.readouterr().out
+    assert "built-in house set" in out and "(test): 8 houses" in out

@@ -204,7 +204,13 @@ def test_mp3d_directory_source(small_dataset):
     env = gym.make("RoomClassify-v0", source="mp3d", data_path=str(small_dataset), split="all",
                    resolution=64, views_per_room=2)
     obs, info = env.reset(seed=0)
-    assert info["scene_id"] in ("procedural_000003", "procedural_000005")
+    from roomenv.scene.mp3d import load_scene
+
+    first = load_scene(small_dataset / "procedural_000003")
+    room = first.labelled_rooms()[0]
+    assert (info["scene_id"], info["room_id"], info["label"]) == ("procedural_000003", room.id, room.label)
+    names = [env.unwrapped.object_vocabulary[i] for i in np.flatnonzero(obs["objects"])]
+    assert names == first.room_object_labels(room.id, "nyuClass")
     assert obs["rgb"].std() > 5
     env.close()
 
@@ -286,3 +292,85 @@ def test_render_rgb_array_shows_view_and_map():
     assert frame.shape == (64, 128, 3) and frame.dtype == np.uint8
     assert frame[:, 64:].std() > 10     # the map has free and occupied cells
     env.close()
+
+
+def _place(env, want_free_ahead: bool, step=0.25):
+    """Put the agent on a free cell facing +x whose cell ``step`` ahead is free (or not)."""
+    from roomenv.sim.freespace import Pose
+
+    base = env.unwrapped
+    grid = base._free
+    for row, col in zip(*np.nonzero(grid.free)):
+        x, y = grid.cell_center(row, col)
+        if grid.is_free(x + step, y) == want_free_ahead:
+            base.pose = Pose(float(x), float(y), base.pose.z, 0.0)
+            return base.pose
+    pytest.skip("no such cell in this room")
+
+
+def test_active_env_forward_turn_and_look_exactly():
+    env = gym.make("RoomClassifyActive-v0", look_actions=True, max_steps=30, obs_keys=("objects",), **SMALL)
+    env.reset(seed=0)
+    start = _place(env, want_free_ahead=True)
+    *_, info = env.step(0)
+    assert not info["collided"]
+    assert info["pose"][:2] == pytest.approx((start.x + 0.25, start.y))     # 0.25 m along the heading, +x
+    blocked = _place(env, want_free_ahead=False)
+    *_, info = env.step(0)
+    assert info["collided"] and info["pose"] == (blocked.x, blocked.y, blocked.z, blocked.yaw)
+    *_, info = env.step(2)                                                    # turn right: clockwise
+    assert info["pose"][3] == pytest.approx(2 * np.pi - np.radians(30))
+    pitches = [env.step(3)[4]["pitch"] for _ in range(4)]                   # look up, capped at 45
+    assert pitches == pytest.approx(np.radians([15, 30, 45, 45]))
+    pitches = [env.step(4)[4]["pitch"] for _ in range(7)]
+    assert pitches[-1] == pytest.approx(-np.radians(45)) and pitches[-2] == pytest.approx(-np.radians(45))
+    env.close()
+
+
+def test_poses_do_not_depend_on_the_episode_order():
+    env = gym.make("RoomClassify-v0", views_per_room=3, obs_keys=("objects",), **SMALL)
+    env.reset(seed=5)
+    for _ in range(3):
+        env.reset()
+    in_order = (env.unwrapped.episode_index, list(env.unwrapped.poses))
+    env.reset(seed=5, options={"episode_index": 0})
+    env.reset(seed=5, options={"episode_index": 7})
+    env.reset(seed=5, options={"episode_index": in_order[0]})
+    assert (env.unwrapped.episode_index, list(env.unwrapped.poses)) == in_order
+    env.close()
+
+
+SHUFFLE_SCRIPT = """
+import sys, gymnasium as gym, roomenv
+env = gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=sys.argv[1], shuffle=True)
+print([env.reset(seed=11)[1]["episode_index"]] + [env.reset()[1]["episode_index"] for _ in range(11)])
+"""
+
+
+def test_shuffle_permutes_rooms_by_the_seed_across_processes(tmp_path):
+    path = tmp_path / "rooms.jsonl"
+    path.write_text("".join(json.dumps({"id": f"r{i}", "room": "kitchen", "objects": ["sink"]}) + "\n"
+                            for i in range(12)))
+    env = gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=str(path), shuffle=True)
+
+    def order(seed):
+        return [env.reset(seed=seed)[1]["episode_index"]] + [env.reset()[1]["episode_index"] for _ in range(11)]
+
+    first, again, other = order(11), order(11), order(12)
+    assert sorted(first) == list(range(12)) and first != list(range(12))   # a permutation, not the file order
+    assert first == again and first != other
+    run = subprocess.run([sys.executable, "-c", SHUFFLE_SCRIPT, str(path)], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == str(first)
+    env.close()
+
+
+def test_mp3d_room_split_is_disjoint_and_covers_every_room(small_dataset):
+    from roomenv.rooms import mp3d_records
+
+    key = lambda r: (r.scene_id, r.room_id)  # noqa: E731
+    parts = {s: [key(r) for r in mp3d_records(small_dataset, s)] for s in ("train", "val", "test", "all")}
+    train, val, test = (set(parts[s]) for s in ("train", "val", "test"))
+    assert not (train & val) and not (train & test) and not (val & test)
+    assert train | val | test == set(parts["all"])
+    n = len(parts["all"])
+    assert len(train) == round(0.4 * n) and len(val) == round(0.6 * n) - round(0.4 * n)

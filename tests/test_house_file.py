@@ -94,6 +94,10 @@ BAD_CASES = [
      ["bad.house:11", "field 'surface_index' = 4 points nowhere"]),
     ("portal region nowhere", lambda t: t.replace("P  0 0 1 door", "P  0 0 9 door"),
      ["bad.house:6", "field 'region1_index' = 9 points nowhere"]),
+    ("portal first region nowhere", lambda t: t.replace("P  0 0 1 door", "P  0 8 1 door"),
+     ["bad.house:6", "field 'region0_index' = 8 points nowhere"]),
+    ("surface region nowhere", lambda t: t.replace("S  0 0  0  F", "S  0 6  0  F"),
+     ["bad.house:7", "field 'region_index' = 6 points nowhere"]),
     ("bad region code", lambda t: t.replace("R  1 0  0 0  b", "R  1 0  0 0  Q"),
      ["bad.house:5", "not a Matterport3D region code: 'Q'"]),
     ("unknown record", lambda t: t + "X 1 2 3\n", ["bad.house:16", "unknown record type 'X'"]),
@@ -116,3 +120,15 @@ def test_malformed_house_errors_name_file_line_and_field(tmp_path, name, transfo
 def test_missing_house_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="nothere.house"):
         read_house(tmp_path / "nothere.house")
+
+
+def test_misplaced_object_goes_to_the_smallest_containing_region(tmp_path):
+    # region 2 (a big lobby box) overlaps region 1 (the bedroom); the bed, listed in region 0,
+    # lies in both: the smaller bedroom wins
+    text = (GOOD.replace("H  -  -  0 0 4 1 0 2 2 2 1 1", "H  -  -  0 0 4 1 0 2 2 3 1 1")
+            .replace("L  0  2  -", "L  0  3  -")
+            .replace("P  0 0 1 door", "R  2 0  0 0  e  4 1.5 0  2 0 0  6 3 2.5  2.5  0 0 0 0\nP  0 0 1 door")
+            .replace("O  1 1 1  4.5 1.5 0.4", "O  1 0 1  4.5 1.5 0.4"))
+    scene = read_house(write(tmp_path, text, "overlap.house"))
+    assert [r.id for r in scene.rooms] == [0, 1, 2]
+    assert scene.objects[1].room_id == 1 and scene.metadata["reassigned_objects"] == 1

@@ -50,7 +50,7 @@ def test_mpcat40_has_35_labels_without_rejected_ones():
 
 def test_nyu_vocabulary_rules():
     vocab = set(labels.nyu_vocabulary())
-    assert 200 <= len(vocab) <= 210
+    assert len(vocab) == 206      # 205 by the paper's rules + 'kitchen counter' (README)
     assert "refrigerator" in vocab and "refridgerator" not in vocab       # misspelling fixed
     assert "exercise equipment" in vocab and "excercise equipment" not in vocab
     assert not vocab & {"wall", "floor", "ceiling", "", "unknown"}          # structural filtered

@@ -209,3 +209,98 @@ def test_renderer_refuses_a_non_positive_chunk_size():
 
     with pytest.raises(ValueError, match="chunk_size must be positive \\(metres\\), got 0"):
         Renderer(SceneMesh([]), chunk_size=0)
+
+
+def _box(lo, hi):
+    """The 12 triangles of an axis-aligned box, faces pointing out."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=np.subtract(hi, lo))
+    box.apply_translation(np.add(lo, hi) / 2)
+    return np.asarray(box.vertices, np.float32), np.asarray(box.faces, np.int32)
+
+
+def _hand_built_room():
+    """A 4 x 4 m floor with a table-like block 0.5-1.0 m above it over x, y in [1.0, 1.5], a shelf at
+    1.8-1.9 m (above the band) and a 1 cm rug (below it)."""
+    from roomenv.scene.mesh import MeshPart, SceneMesh
+    from roomenv.scene.model import Box, Room
+
+    pieces = [_box([0, 0, -0.1], [4, 4, 0]), _box([1.0, 1.0, 0.5], [1.5, 1.5, 1.0]),
+              _box([2.5, 2.5, 1.8], [3.0, 3.0, 1.9]), _box([3.0, 0.5, 0.0], [3.5, 1.0, 0.01])]
+    vertices, faces, offset = [], [], 0
+    for v, f in pieces:
+        vertices.append(v)
+        faces.append(f + offset)
+        offset += len(v)
+    faces = np.concatenate(faces)
+    mesh = SceneMesh([MeshPart(np.concatenate(vertices), faces, np.full(len(faces), -1, np.int32))])
+    room = Room(0, 0, "l", "living room", Box([0, 0, 0], [4, 4, 2.5]), np.array([2, 2, 1.25]), 2.5)
+    return RayCaster(mesh), room
+
+
+def test_free_space_of_a_hand_built_room():
+    raycaster, room = _hand_built_room()
+    grid = compute_free_space(raycaster, room)
+    expected_occupied = np.zeros((40, 40), bool)
+    expected_occupied[10:15, 10:15] = True          # only the block: not the shelf, not the rug
+    assert grid.shape == (40, 40)
+    np.testing.assert_array_equal(grid.floor, ~expected_occupied)   # seen from above: the block's top
+    np.testing.assert_array_equal(grid.occupied, expected_occupied)
+    expected_free = np.ones((40, 40), bool)
+    expected_free[9:16, 9:16] = False               # the block dilated by one cell (3x3)
+    np.testing.assert_array_equal(grid.free, expected_free)
+
+
+def test_free_space_is_floor_minus_the_3x3_dilation_in_real_rooms(scene, simulator):
+    from scipy import ndimage
+
+    for room in scene.rooms:
+        grid = simulator.free_space(room.id)
+        blocked = ndimage.binary_dilation(grid.occupied | ~grid.floor, np.ones((3, 3), bool))
+        np.testing.assert_array_equal(grid.free, grid.floor & ~blocked)
+
+
+def test_renderer_agrees_with_raycaster_when_pitched(scene, simulator):
+    room = scene.rooms[1]
+    for pitch in (-0.6, 0.4):
+        for pose in simulator.sample_poses(room.id, np.random.default_rng(7), 2):
+            camera = simulator.camera(pose, pitch)
+            raster, rays = simulator.renderer.render(camera), simulator.raycaster.render(camera)
+            assert (raster["semantic"] == rays["semantic"]).mean() >= 0.97
+            both = (raster["semantic"] == rays["semantic"]) & (rays["semantic"] >= 0)
+            assert np.mean(np.abs(raster["depth"] - rays["depth"])[both] <= 0.01) >= 0.97
+
+
+def test_looking_up_sees_the_ceiling_and_down_the_floor(scene):
+    """Independent of the camera code: the centre pixel's depth equals the distance along a ray
+    cast by hand up (down) at 45 degrees, which meets the ceiling (floor)."""
+    sim = Simulator(scene, 33, 33, backend="raycast")
+    room = scene.rooms[1]
+    pose = sim.sample_poses(room.id, np.random.default_rng(3), 1)[0]
+    for pitch, sign in ((math.radians(45), 1), (-math.radians(45), -1)):
+        depth = sim.render(pose, pitch)["depth"][16, 16]
+        direction = np.array([math.cos(pose.yaw), math.sin(pose.yaw), sign]) / math.sqrt(2)
+        _, distance = sim.raycaster.cast(np.array([pose.position]), direction[None])
+        assert depth == pytest.approx(distance[0], abs=0.01)      # axial = along the ray for the centre
+        hit_z = pose.z + sign * distance[0] / math.sqrt(2)
+        if sign > 0:
+            assert hit_z > pose.z + 0.3       # the ceiling (or a wall above the camera)
+        else:
+            assert hit_z < pose.z - 0.3
+    sim.close()
+
+
+def test_depth_off_centre_is_axial_not_euclidean(scene, simulator):
+    room = scene.rooms[1]
+    pose = simulator.sample_poses(room.id, np.random.default_rng(0), 1)[0]
+    camera = Camera(pose.position, yaw=pose.yaw, width=128, height=128)
+    depth = simulator.renderer.render(camera)["depth"]
+    right, up, forward = camera.axes()
+    row, col = 20, 110                           # far from the centre: axial and Euclidean differ
+    ray = camera.pixel_rays()[row, col]          # unit forward component
+    unit = ray / np.linalg.norm(ray)
+    _, distance = simulator.raycaster.cast(np.array([pose.position]), unit[None])
+    axial = distance[0] * float(unit @ forward)
+    assert distance[0] - axial > 0.05
+    assert depth[row, col] == pytest.approx(axial, abs=0.01)
