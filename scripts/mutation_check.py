@@ -1,0 +1,116 @@
+"""Mutation check: put small deliberate bugs ("mutants") into the code one at a time and see which
+test catches each. A mutant no test catches is a hole in the suite.
+
+    .venv/bin/python scripts/mutation_check.py            # every mutant, its own test files (~6 min)
+    .venv/bin/python scripts/mutation_check.py --full     # every mutant against the whole suite
+    .venv/bin/python scripts/mutation_check.py 3 14       # some mutants
+
+Each mutant replaces one exact snippet of one file (restored afterwards, also on Ctrl-C). Exit code
+1 when a mutant survives. Add a mutant here when a review finds a bug the suite missed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+#: (what the bug is, file, original snippet, mutated snippet, test files that should catch it)
+MUTANTS = [
+    ("per-class accuracy over classes with no true room", "eval/metrics.py",
+     "if totals[i] > 0}", "if totals[i] >= 0}", ["tests/test_bench.py"]),
+    ("free-space dilation 5x5 instead of 3x3", "roomenv/sim/freespace.py",
+     "structure=np.ones((3, 3), bool)", "structure=np.ones((5, 5), bool)", ["tests/test_sim.py"]),
+    ("statistical ignores k", "agents/statistical.py",
+     "select(self.object_names(obs), self.k)", "select(self.object_names(obs), None)", ["tests/test_agents.py"]),
+    ("zero-shot-lm ignores calibrate", "agents/zero_shot_lm.py",
+     "            if self.calibrate:", "            if False:", ["tests/test_agents.py"]),
+    ("zero-shot-lm proxy entropy is a constant", "agents/zero_shot_lm.py",
+     "self._proxy_entropy[name] = float(-(p * np.log(p + 1e-12)).sum())", "self._proxy_entropy[name] = 1.0",
+     ["tests/test_agents.py"]),
+    ("graphsage without object-object links", "agents/graphsage.py",
+     "adjacency[1:n + 1, 1:n + 1] = close", "adjacency[1:n + 1, 1:n + 1] = 0", ["tests/test_agents.py"]),
+    ("active env moves backwards", "roomenv/envs/active.py",
+     "x = pose.x + self.forward_step * math.cos(pose.yaw)", "x = pose.x - self.forward_step * math.cos(pose.yaw)",
+     ["tests/test_envs.py"]),
+    ("active env steps 0.5 m", "roomenv/envs/active.py",
+     "forward_step: float = 0.25", "forward_step: float = 0.5", ["tests/test_envs.py"]),
+    ("poses depend on the episode order", "roomenv/envs/base.py",
+     "return np.random.default_rng([self._pose_seed, key])", "return self.np_random", ["tests/test_envs.py"]),
+    ("shuffle ignored", "roomenv/envs/base.py",
+     "self.np_random.permutation(len(self.records)) if self.shuffle", "self.np_random.permutation(len(self.records)) if False",
+     ["tests/test_envs.py"]),
+    (".house P line region0_index unchecked", "roomenv/scene/house_file.py",
+     '        _check_index(line, "region0_index", r0, rooms)\n', "", ["tests/test_house_file.py"]),
+    (".house S line region unchecked", "roomenv/scene/house_file.py",
+     '        _check_index(line, "region_index", region, rooms)\n        surfaces[',
+     "        surfaces[", ["tests/test_house_file.py"]),
+    ("misplaced object goes to the largest region", "roomenv/scene/house_file.py",
+     "best = min(containing, key=", "best = max(containing, key=", ["tests/test_house_file.py"]),
+    ("camera pitch sign flipped", "roomenv/sim/camera.py",
+     "cp * math.sin(self.yaw), sp])", "cp * math.sin(self.yaw), -sp])", ["tests/test_sim.py"]),
+    ("render --views 0 accepted", "eval/render_cli.py",
+     'options.integer("--views", args.views, 1, 100)', 'options.integer("--views", args.views, 0, 100)',
+     ["tests/test_cli.py", "tests/test_hostile_input.py"]),
+    ("mp3d test split overlaps val", "roomenv/rooms.py",
+     '"test": (0.6, 1.0)', '"test": (0.5, 1.0)', ["tests/test_envs.py"]),
+    ("GraphSage network is a local class again (unpicklable)", "agents/graphsage.py",
+     "        return SageNetwork(len(self.object_vocabulary), self.hidden, len(self.room_labels), self.dropout)",
+     "        class Local(SageNetwork):\n            pass\n\n"
+     "        return Local(len(self.object_vocabulary), self.hidden, len(self.room_labels), self.dropout)",
+     ["tests/test_agent_persistence.py"]),
+    ("objects multi-hot cut to max_objects again", "roomenv/envs/base.py",
+     "        names = record.object_labels[self.label_space]\n        if \"objects\"",
+     "        names = record.object_labels[self.label_space][: self.max_objects]\n        if \"objects\"",
+     ["tests/test_hostile_input.py"]),
+    (".house header counts unchecked", "roomenv/scene/house_file.py",
+     "    _check_header_counts(name, header, by_kind)\n", "", ["tests/test_hostile_input.py"]),
+]
+
+
+def run_mutant(number: int, full: bool) -> tuple[str, float]:
+    what, path, old, new, tests = MUTANTS[number - 1]
+    file = REPO / path
+    original = file.read_text()
+    if original.count(old) != 1:
+        return f"SNIPPET NOT FOUND once in {path} (update the mutant)", 0.0
+    start = time.perf_counter()
+    try:
+        file.write_text(original.replace(old, new))
+        command = [sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p", "no:cacheprovider",
+                   *(["tests"] if full else tests)]
+        run = subprocess.run(command, cwd=REPO, capture_output=True, text=True,
+                             env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    finally:
+        file.write_text(original)
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", run.stdout, flags=re.M)
+    if run.returncode == 0:
+        return "SURVIVED", time.perf_counter() - start
+    return "caught by " + (failed[0] if failed else f"pytest exit {run.returncode}"), time.perf_counter() - start
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("mutants", nargs="*", type=int, help="mutant numbers (default: all)")
+    parser.add_argument("--full", action="store_true", help="run the whole suite for each mutant")
+    args = parser.parse_args(argv)
+    chosen = args.mutants or range(1, len(MUTANTS) + 1)
+    survivors = 0
+    for number in chosen:
+        if not 1 <= number <= len(MUTANTS):
+            parser.error(f"no mutant {number}; there are {len(MUTANTS)}")
+        verdict, seconds = run_mutant(number, args.full)
+        survivors += not verdict.startswith("caught")
+        print(f"{number:>2}. {MUTANTS[number - 1][0]:<55} {verdict} ({seconds:.0f} s)", flush=True)
+    print(f"{len(list(chosen)) - survivors} of {len(list(chosen))} mutants caught")
+    return 1 if survivors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
