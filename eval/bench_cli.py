@@ -28,7 +28,12 @@ def add_parser(sub):
     parser.add_argument("--extra-train-label-space", choices=["nyuClass", "mpcat40"],
                         help="object label space of --extra-train (default: the training one); "
                         "nyuClass rooms become mpcat40 rooms through Matterport's category mapping")
-    parser.add_argument("--views", type=int, default=4, help="views per room (rendered sources)")
+    parser.add_argument("--views", type=int, help="views per evaluation room (rendered sources; default: the "
+                        "paper's up to 25 when an agent reads images, else 4)")
+    parser.add_argument("--eval-stride", type=int, help="evaluation views are every n-th sampled pose "
+                        "(default: the paper's 4 when an agent reads images, else 1)")
+    parser.add_argument("--train-views", type=int, default=16, help="views per training room for agents that "
+                        "train on images (the paper's 16)")
     parser.add_argument("--resolution", type=int, default=224)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--holdout-objects", nargs="?", const=",".join(DEFAULT_HOLDOUT),
@@ -80,8 +85,9 @@ def run(args):
         unknown = [o for o in holdout if o not in known]
         if unknown:
             raise ConfigError(f"--holdout-objects: {unknown} not in the {args.label_space} object vocabulary")
-    if args.views < 1 or args.views > 100:
-        raise ConfigError(f"--views must be within 1..100, got {args.views}")
+    for flag, value in (("--views", args.views), ("--eval-stride", args.eval_stride), ("--train-views", args.train_views)):
+        if value is not None and not 1 <= value <= 100:
+            raise ConfigError(f"{flag} must be within 1..100, got {value}")
     if not 8 <= args.resolution <= 4096:
         raise ConfigError(f"--resolution must be within 8..4096 pixels, got {args.resolution}")
     if args.few_objects < 0:
@@ -102,6 +108,7 @@ def run(args):
         source=args.source, train=train, eval=evaluation, train_split=args.train_split,
         eval_split=args.eval_split, label_space=args.label_space,
         train_label_space=args.train_label_space, agents=names, views=args.views,
+        eval_stride=args.eval_stride, train_views=args.train_views,
         resolution=args.resolution, seed=args.seed,
         holdout_objects=holdout,
         few_objects=args.few_objects, extra_train=args.extra_train,

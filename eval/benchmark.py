@@ -11,13 +11,16 @@ import numpy as np
 from tqdm.auto import tqdm
 
 import roomenv  # noqa: F401  (registers the envs)
-from agents import make_agent
+from agents import agent_class, make_agent
 from agents.informativeness import Informativeness
 from roomenv import labels
 from eval.metrics import summarise
+from eval.views import RoomViews, ViewExamples, stream_room_views
+from roomenv.cache import cache_dir
+from roomenv.envs.base import VIEW_KEYS
 from roomenv.errors import RoomenvError
 
-IMAGE_KEYS = {"rgb", "depth", "semantic"}
+IMAGE_KEYS = ("rgb", "depth", "semantic")
 DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
 
 
@@ -35,7 +38,9 @@ class BenchConfig:
     label_space: str = "nyuClass"
     train_label_space: str | None = None   # the paper's mpcat40 -> nyuClass transfer: train here
     agents: tuple[str, ...] = ("majority", "logreg", "statistical")
-    views: int = 4
+    views: int | None = None          # views per evaluation room (None: 25 with image agents, else 4)
+    eval_stride: int | None = None    # every n-th sampled pose is an evaluation view (None: 4 / 1)
+    train_views: int = 16             # views per training room for agents that train on images
     resolution: int = 224
     seed: int = 0
     holdout_objects: tuple[str, ...] = ()
@@ -47,16 +52,29 @@ class BenchConfig:
     progress: bool = True
 
 
-def make_env(config: BenchConfig, which: str):
+def view_settings(config: BenchConfig, image_agents: bool) -> tuple[int, int]:
+    """(views per evaluation room, pose stride): the paper's every fourth of the sampled poses (up
+    to 25 views) when an agent reads images; 4 views otherwise (language agents score one)."""
+    views = config.views if config.views is not None else (25 if image_agents else 4)
+    stride = config.eval_stride if config.eval_stride is not None else (4 if image_agents else 1)
+    return views, stride
+
+
+def make_env(config: BenchConfig, which: str, view_keys=(), image_agents: bool = False):
     path = config.train if which == "train" else config.eval
     split = config.train_split if which == "train" else config.eval_split
     space = (config.train_label_space or config.label_space) if which == "train" else config.label_space
     kwargs = dict(source=config.source, split=split, label_space=space, progress=config.progress)
     if config.source != "builtin":
         kwargs["data_path"] = path
-    if config.source != "rooms-jsonl":
-        kwargs.update(resolution=config.resolution, views_per_room=config.views)
-    return gym.make("RoomClassify-v0", **kwargs)
+    env = gym.make("RoomClassify-v0", **kwargs)
+    if not env.unwrapped.has_images:
+        return env
+    env.close()
+    views, stride = (config.train_views, 1) if which == "train" else view_settings(config, image_agents)
+    keys = tuple(dict.fromkeys([*env.unwrapped.obs_keys, *view_keys]))
+    return gym.make("RoomClassify-v0", **kwargs, resolution=config.resolution, views_per_room=views,
+                    view_stride=stride, obs_keys=keys, view_cache=str(cache_dir("views")))
 
 
 def training_examples(env) -> list[tuple[dict, int]]:
@@ -65,23 +83,33 @@ def training_examples(env) -> list[tuple[dict, int]]:
 
 
 def collect_episodes(env, need_images: bool, progress: bool) -> list[dict]:
-    """Every room of the split once: its label and the observation of each view."""
+    """Every room of the split once: its label, its (language) observation and, for image agents,
+    its views streamed on demand (rendered or read from the view cache)."""
     base = env.unwrapped
     episodes = []
     for index in tqdm(range(len(base.records)), desc="episodes", disable=not progress):
         obs, info = env.reset(seed=None if index else 0, options={"episode_index": index})
-        views = [obs]
+        views = RoomViews(env, index, info["n_views"]) if need_images else None
         if need_images:
-            terminated = False
-            while not terminated:
-                obs, _, terminated, _, _ = env.step(0)
-                if not terminated:
-                    views.append(obs)
-        else:
-            views *= info["n_views"]   # language agents score every view the same
+            for _ in views:   # render each view once now (into the cache), with the progress bar
+                pass
         episodes.append({"label": info["label_index"], "scene_id": info["scene_id"],
-                         "room_id": info["room_id"], "views": views})
+                         "room_id": info["room_id"], "obs": {k: v for k, v in obs.items() if k not in VIEW_KEYS},
+                         "views": views, "n_views": info["n_views"]})
     return episodes
+
+
+def training_views(env, rooms: list[tuple[int, dict, int]], progress: bool) -> ViewExamples:
+    """The views of the training rooms for agents that train on images (rendered once into the
+    view cache here, streamed from it when an agent trains)."""
+    counts = []
+    env.reset(seed=0, options={"episode_index": rooms[0][0]} if rooms else None)
+    for index, _, _ in tqdm(rooms, desc="training views", disable=not progress):
+        count = 0
+        for _ in stream_room_views(env, index):
+            count += 1
+        counts.append(count)
+    return ViewExamples(env, rooms, counts)
 
 
 def joint_vocabulary(eval_vocabulary, train_vocabulary) -> tuple[str, ...]:
@@ -142,12 +170,12 @@ def extra_training_examples(config: "BenchConfig", train_space: str, vocabulary,
 
 def holdout_filter(train, episodes, labels_to_hold, k, vocabulary, n_rooms: int):
     """The paper's generalisation split: rooms whose k most informative objects include a held-out
-    label leave the training set; only such rooms are evaluated."""
+    label leave the training set (the mask of training rooms kept); only such rooms are evaluated."""
     names = lambda obs: [vocabulary[i] for i in np.flatnonzero(obs["objects"])]  # noqa: E731
     info = Informativeness.from_examples([(names(o), y) for o, y in train], vocabulary, n_rooms)
     held = set(labels_to_hold)
     touches = lambda obs: bool(held & set(info.select(names(obs), k)))  # noqa: E731
-    return [(o, y) for o, y in train if not touches(o)], [e for e in episodes if touches(e["views"][0])]
+    return [not touches(o) for o, _ in train], [e for e in episodes if touches(e["obs"])]
 
 
 def few_objects(episodes, max_objects: int, seed: int):
@@ -157,50 +185,48 @@ def few_objects(episodes, max_objects: int, seed: int):
     rng = np.random.default_rng(seed)
     out = []
     for episode in episodes:
-        first = episode["views"][0]
-        if "objects" in first:
-            present = np.flatnonzero(first["objects"])
+        obs = dict(episode["obs"])
+        if "objects" in obs:
+            present = np.flatnonzero(obs["objects"])
         else:
-            present = np.unique(np.asarray(first["object_labels"])[np.asarray(first["object_mask"]).astype(bool)])
+            present = np.unique(np.asarray(obs["object_labels"])[np.asarray(obs["object_mask"]).astype(bool)])
         size = min(len(present), int(rng.integers(1, max_objects + 1)))
         kept = rng.choice(present, size=size, replace=False) if size else present
-        views = []
-        for obs in episode["views"]:
-            obs = dict(obs)
-            if "objects" in obs:
-                hot = np.zeros_like(obs["objects"])
-                hot[kept] = 1
-                obs["objects"] = hot
-            if "object_mask" in obs:
-                mask = np.asarray(obs["object_mask"]).astype(bool) & np.isin(obs["object_labels"], kept)
-                obs["object_mask"] = mask.astype(np.asarray(obs["object_mask"]).dtype)
-            views.append(obs)
-        out.append({**episode, "views": views})
+        if "objects" in obs:
+            hot = np.zeros_like(obs["objects"])
+            hot[kept] = 1
+            obs["objects"] = hot
+        if "object_mask" in obs:
+            mask = np.asarray(obs["object_mask"]).astype(bool) & np.isin(obs["object_labels"], kept)
+            obs["object_mask"] = mask.astype(np.asarray(obs["object_mask"]).dtype)
+        out.append({**episode, "obs": obs})
     return out
 
 
 def run_benchmark(config: BenchConfig) -> dict:
-    train_env, eval_env = make_env(config, "train"), make_env(config, "eval")
+    """sources -> training rooms (and views) / evaluation episodes -> transforms -> agents -> scores."""
+    classes = {name: agent_class(name) for name in config.agents}
+    view_keys = sorted({k for c in classes.values() for k in c.needs if k in VIEW_KEYS})
+    train_env = make_env(config, "train", view_keys)
+    eval_env = make_env(config, "eval", view_keys, image_agents=bool(view_keys))
     base = eval_env.unwrapped
-    train = training_examples(train_env)
     train_vocabulary = train_env.unwrapped.object_vocabulary
     vocabulary = joint_vocabulary(base.object_vocabulary, train_vocabulary)
-    train = [(translate_observation(o, train_vocabulary, vocabulary), y) for o, y in train]
-    train_env.close()
+    train = [(translate_observation(o, train_vocabulary, vocabulary), y) for o, y in training_examples(train_env)]
+    train_index = list(range(len(train)))
     if config.extra_train:
-        train_space = config.train_label_space or config.label_space
-        train += extra_training_examples(config, train_space, vocabulary, train)
+        extra = extra_training_examples(config, config.train_label_space or config.label_space, vocabulary, train)
+        train, train_index = train + extra, train_index + [None] * len(extra)
     agents = {name: make_agent(name, base.room_labels, vocabulary, base.label_space,
                                seed=config.seed, **config.agent_options.get(name, {}))
               for name in config.agents}
-    need_images = any(set(a.needs) & IMAGE_KEYS for a in agents.values())
-    episodes = collect_episodes(eval_env, need_images, config.progress)
-    eval_env.close()
+    episodes = collect_episodes(eval_env, bool(view_keys), config.progress)
     for episode in episodes:
-        episode["views"] = [translate_observation(v, base.object_vocabulary, vocabulary) for v in episode["views"]]
+        episode["obs"] = translate_observation(episode["obs"], base.object_vocabulary, vocabulary)
     if config.holdout_objects:
-        train, episodes = holdout_filter(train, episodes, config.holdout_objects, config.holdout_k,
-                                         vocabulary, len(base.room_labels))
+        keep, episodes = holdout_filter(train, episodes, config.holdout_objects, config.holdout_k,
+                                        vocabulary, len(base.room_labels))
+        train, train_index = [x for x, k in zip(train, keep) if k], [i for i, k in zip(train_index, keep) if k]
     if config.few_objects:
         episodes = few_objects(episodes, config.few_objects, config.seed)
     if not episodes:
@@ -210,27 +236,57 @@ def run_benchmark(config: BenchConfig) -> dict:
     if not train and any(a.trainable for a in agents.values()):
         raise BenchmarkError("no training room left for the trainable agents "
                              f"{[n for n, a in agents.items() if a.trainable]}")
-    results = {}
-    for name, agent in agents.items():
-        start = time.perf_counter()
-        if agent.trainable:
-            agent.fit(train)
-        fit_seconds = time.perf_counter() - start
-        rooms, seconds = [], 0.0
-        for episode in tqdm(episodes, desc=name, disable=not config.progress):
-            start = time.perf_counter()
-            agent.reset()
-            if set(agent.needs) & IMAGE_KEYS:
-                scores = np.stack([agent.scores(obs) for obs in episode["views"]])
-            else:   # a language agent sees the same objects in every view of a room
-                scores = np.tile(agent.scores(episode["views"][0]), (len(episode["views"]), 1))
-            seconds += time.perf_counter() - start
-            rooms.append({"label": episode["label"], "view_scores": scores})
-        summary = summarise(rooms, base.room_labels)
-        summary.update(seconds_per_room=seconds / max(1, len(rooms)), fit_seconds=fit_seconds,
-                       n_train_rooms=len(train))
-        results[name] = summary
+    views = None
+    if any(a.trainable and trains_on_views(a) for a in agents.values()):
+        views = training_views(train_env, [(i, o, y) for (o, y), i in zip(train, train_index) if i is not None],
+                               config.progress)
+    results = {name: score_agent(agent, train, views, episodes, base.room_labels, config.progress)
+               for name, agent in agents.items()}
+    train_env.close()
+    eval_env.close()
     return {"config": _config_dict(config), "room_labels": list(base.room_labels), "agents": results}
+
+
+def trains_on_views(agent) -> bool:
+    """Image agents train on views unless they say they train on whole rooms (``trains_on``)."""
+    return getattr(agent, "trains_on", None) == "views" or (
+        getattr(agent, "trains_on", None) is None and bool(set(agent.needs) & set(IMAGE_KEYS)))
+
+
+def score_agent(agent, train, views, episodes, room_labels, progress: bool) -> dict:
+    """Fit (on rooms or on views), then score every view of every episode; room-wise accuracy
+    sums a room's view scores."""
+    start = time.perf_counter()
+    if agent.trainable:
+        agent.fit(views if trains_on_views(agent) else train)
+    fit_seconds = time.perf_counter() - start
+    reads_views = bool(set(agent.needs) & set(VIEW_KEYS))
+    rooms, seconds, n_images = [], 0.0, 0
+    for episode in tqdm(episodes, desc=agent.name, disable=not progress):
+        agent.reset()
+        if reads_views:
+            images = list(episode["views"])       # one room's views at a time
+            start = time.perf_counter()
+            scores = score_views(agent, [{**episode["obs"], **view} for view in images])
+            n_images += len(images)
+        else:   # a language agent sees the same objects in every view of a room
+            start = time.perf_counter()
+            scores = np.tile(agent.scores(episode["obs"]), (episode["n_views"], 1))
+        seconds += time.perf_counter() - start
+        rooms.append({"label": episode["label"], "view_scores": scores})
+    summary = summarise(rooms, room_labels)
+    summary.update(seconds_per_room=seconds / max(1, len(rooms)), fit_seconds=fit_seconds,
+                   n_train_rooms=len(train))
+    if reads_views:
+        summary["seconds_per_image"] = seconds / max(1, n_images)
+    return summary
+
+
+def score_views(agent, observations: list[dict]) -> np.ndarray:
+    """Scores of a room's views, batched where the agent can (``batch_scores``)."""
+    if hasattr(agent, "batch_scores"):
+        return np.asarray(agent.batch_scores(observations))
+    return np.stack([agent.scores(obs) for obs in observations])
 
 
 def _config_dict(config: BenchConfig) -> dict:

@@ -73,17 +73,17 @@ def test_bench_few_objects_keeps_one_to_n_labels_per_room(jsonl_pair, tmp_path):
     hot[[1, 3, 5, 7]] = 1
     structure = {"objects": hot, "object_labels": np.array([1, 3, 3, 5, 7, 0]),
                  "object_mask": np.array([1, 1, 1, 1, 1, 0], dtype=np.int8)}
-    episodes = [{"label": 0, "views": [structure, structure]} for _ in range(50)]
+    episodes = [{"label": 0, "obs": structure, "views": None, "n_views": 2} for _ in range(50)]
     cut = few_objects(episodes, 2, seed=0)
-    sizes = [int(e["views"][0]["objects"].sum()) for e in cut]
+    sizes = [int(e["obs"]["objects"].sum()) for e in cut]
     assert set(sizes) == {1, 2}
     for episode in cut:
-        first, second = episode["views"]
+        first = episode["obs"]
         kept = set(np.flatnonzero(first["objects"]))
-        assert kept <= {1, 3, 5, 7} and np.array_equal(first["objects"], second["objects"])
+        assert kept <= {1, 3, 5, 7} and episode["n_views"] == 2
         assert set(first["object_labels"][first["object_mask"] == 1]) == kept
-    assert [e["views"][0]["objects"].tolist() for e in few_objects(episodes, 2, seed=0)] == \
-        [e["views"][0]["objects"].tolist() for e in cut]
+    assert [e["obs"]["objects"].tolist() for e in few_objects(episodes, 2, seed=0)] == \
+        [e["obs"]["objects"].tolist() for e in cut]
     assert hot.sum() == 4                      # the input is not changed
     train, evaluation = jsonl_pair
     out = tmp_path / "few"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import warnings
 import zlib
 
@@ -17,8 +18,10 @@ from roomenv.sim.simulator import BACKENDS
 from roomenv.errors import ConfigError
 
 IMAGE_KEYS = ("rgb", "depth", "semantic")
+#: per-view keys computed from the rendered images (not whole-room facts)
+VIEW_KEYS = (*IMAGE_KEYS, "visible_objects")
 STRUCTURE_KEYS = ("room_size", "object_labels", "object_positions", "object_mask")
-ALL_KEYS = (*IMAGE_KEYS, "objects", *STRUCTURE_KEYS)
+ALL_KEYS = (*IMAGE_KEYS, "visible_objects", "objects", *STRUCTURE_KEYS)
 DEFAULT_KEYS = ("rgb", "objects", *STRUCTURE_KEYS)
 LANGUAGE_KEYS = ("objects", "object_labels", "object_mask")
 MAX_DISTANCE = 1000.0  # metres: bound of depth, sizes and positions (the far plane is at 100 m)
@@ -47,7 +50,7 @@ class RoomEnvBase(gym.Env):
                  label_space: str = "nyuClass", resolution=(224, 224), obs_keys=None,
                  hfov_deg: float = 90.0, camera_height: float = 1.5, max_objects: int = 64,
                  backend: str = "opengl", shuffle: bool = False, render_mode: str | None = None,
-                 progress: bool = True):
+                 progress: bool = True, view_cache: str | None = None, visible_min_pixels: int | None = None):
         self.label_space = labels.check_label_space(label_space)
         self.source, self.split = source, split
         self.shuffle = options_.boolean("shuffle", shuffle)
@@ -59,6 +62,11 @@ class RoomEnvBase(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"unsupported render_mode {render_mode!r}; expected None or 'rgb_array'")
         self.backend, self.render_mode = backend, render_mode
+        if view_cache is not None and not isinstance(view_cache, (str, os.PathLike)):
+            raise ConfigError(f"view_cache must be a directory path, got {view_cache!r}")
+        self.view_cache = None if view_cache is None else str(view_cache)
+        self.visible_min_pixels = (max(1, round(self.width * self.height / 2000)) if visible_min_pixels is None
+                                   else options_.integer("visible_min_pixels", visible_min_pixels, 1))
         self.records: list[RoomRecord] = load_records(source, data_path, split, label_space,
                                                       options_.boolean("progress", progress))
         self.has_images = all(r.has_mesh for r in self.records)
@@ -74,10 +82,10 @@ class RoomEnvBase(gym.Env):
         unknown = [k for k in obs_keys if k not in ALL_KEYS]
         if unknown or not obs_keys:
             raise ConfigError(f"unknown observation keys {unknown}; choose from {list(ALL_KEYS)}")
-        missing = [k for k in obs_keys if (k in IMAGE_KEYS and not self.has_images)
+        missing = [k for k in obs_keys if (k in VIEW_KEYS and not self.has_images)
                    or (k in ("room_size", "object_positions") and not self.has_positions)]
         if missing:
-            what = "meshes" if any(k in IMAGE_KEYS for k in missing) else "object positions"
+            what = "meshes" if any(k in VIEW_KEYS for k in missing) else "object positions"
             raise ConfigError(f"source {source!r} has no {what} here, so no {missing} observations; "
                               f"use obs_keys from {list(LANGUAGE_KEYS)}")
         if backend == "raycast" and "rgb" in obs_keys:
@@ -107,6 +115,7 @@ class RoomEnvBase(gym.Env):
             "depth": lambda: spaces.Box(0.0, MAX_DISTANCE, (h, w), np.float32),
             "semantic": lambda: spaces.Box(-1, np.iinfo(np.int32).max, (h, w), np.int32),
             "objects": lambda: spaces.MultiBinary(v),
+            "visible_objects": lambda: spaces.MultiBinary(v),
             "room_size": lambda: spaces.Box(0.0, MAX_DISTANCE, (3,), np.float32),
             "object_labels": lambda: spaces.Box(-1, v - 1, (n,), np.int64),
             "object_positions": lambda: spaces.Box(-MAX_DISTANCE, MAX_DISTANCE, (n, 3), np.float32),
@@ -158,9 +167,21 @@ class RoomEnvBase(gym.Env):
                 from roomenv.sim.renderer import create_egl_context
 
                 self._gl_context = create_egl_context()
+            cache_keys = [k for k in IMAGE_KEYS if k in self.obs_keys]
+            if "visible_objects" in self.obs_keys and "semantic" not in cache_keys:
+                cache_keys.append("semantic")
             self._sim = Simulator(self.record.scene_path, self.width, self.height, self.hfov_deg,
-                                  self.backend, gl_context=self._gl_context)
+                                  self.backend, gl_context=self._gl_context, view_cache=self.view_cache,
+                                  cache_keys=cache_keys)
             self._sim_scene = self.record.scene_id
+            # object id -> vocabulary index (-1: no label in this space), for visible_objects
+            objects = self._sim.scene.objects
+            size = max((o.id for o in objects), default=-1) + 2
+            self._id_to_label = np.full(size, -1, dtype=np.int64)
+            for obj in objects:
+                name = obj.label(self.label_space)
+                if obj.id >= 0 and name in self._vocab_index:
+                    self._id_to_label[obj.id] = self._vocab_index[name]
         return self._sim
 
     # ------------------------------------------------------------------ observations
@@ -215,12 +236,27 @@ class RoomEnvBase(gym.Env):
         return kept
 
     def _view_obs(self, pose: Pose, pitch: float = 0.0) -> dict:
-        wanted = [k for k in IMAGE_KEYS if k in self.obs_keys]
+        wanted = [k for k in VIEW_KEYS if k in self.obs_keys]
         if not wanted and self.render_mode is None:
             return {}
         view = self.simulator().render(pose, pitch)
         self._view = view
-        return {k: view[k] for k in wanted}
+        obs = {k: view[k] for k in wanted if k in IMAGE_KEYS}
+        if "visible_objects" in wanted:
+            obs["visible_objects"] = self.visible_objects(view["semantic"])
+        return obs
+
+    def visible_objects(self, semantic: np.ndarray) -> np.ndarray:
+        """Multi-hot of the labels of objects covering at least ``visible_min_pixels`` pixels."""
+        ids = semantic[semantic >= 0].ravel()
+        hot = np.zeros(len(self.object_vocabulary), dtype=np.int8)
+        if ids.size:
+            counts = np.bincount(ids, minlength=len(self._id_to_label) - 1)
+            seen = np.flatnonzero(counts >= self.visible_min_pixels)
+            seen = seen[seen < len(self._id_to_label)]
+            label = self._id_to_label[seen]
+            hot[label[label >= 0]] = 1
+        return hot
 
     def _observation(self, pose: Pose | None, pitch: float = 0.0) -> dict:
         obs = self._language_obs()

@@ -14,9 +14,10 @@ from roomenv.errors import EnvStateError
 
 
 class RoomClassifyEnv(RoomEnvBase):
-    def __init__(self, views_per_room: int = 8, **kwargs):
+    def __init__(self, views_per_room: int = 8, view_stride: int = 1, **kwargs):
         super().__init__(**kwargs)
         views_per_room = options.integer("views_per_room", views_per_room, 1, 100)
+        self.view_stride = options.integer("view_stride", view_stride, 1, 100)
         self.views_per_room = views_per_room if self.has_images else 1
         self.action_space = spaces.Discrete(len(self.room_labels))
         self.poses = []
@@ -31,7 +32,7 @@ class RoomClassifyEnv(RoomEnvBase):
         if self.has_images:
             sim = self.simulator()
             self.poses = sim.sample_poses(record.room_id, self._episode_rng(), 100, self.camera_height)
-            self.poses = self.poses[: self.views_per_room]
+            self.poses = self.poses[:: self.view_stride][: self.views_per_room]
             self._free = sim.free_space(record.room_id)
         else:
             self.poses = []

@@ -1,7 +1,7 @@
 """The built-in house set: a fixed, versioned set of procedural houses, split by house.
 
-``builtin-v1`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
-Houses are generated on first use into the cache (``$ROOMENV_CACHE/builtin-v1``), not shipped.
+``builtin-v2`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
+Houses are generated on first use into the cache (``$ROOMENV_CACHE/builtin-v2``), not shipped.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from roomenv.cache import cache_dir
 from roomenv.scene.procedural import GENERATOR_VERSION
 from roomenv.errors import RoomenvError
 
-VERSION = "v1"
+VERSION = "v2"
 N_HOUSES = 40
 SPLITS = {"train": range(0, 24), "val": range(24, 32), "test": range(32, 40)}
 SPLIT_NAMES = (*SPLITS, "all")

@@ -26,25 +26,42 @@ MATERIALS: dict[str, tuple[str, tuple[int, int, int], float]] = {
     "paint_rose": ("paint", (230, 200, 195), 1.0),
 }
 
-#: room label -> (floor materials, wall materials) to choose from
-ROOM_MATERIALS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "bathroom": (("tiles_white", "tiles_blue"), ("tiles_white", "tiles_blue", "paint_white")),
-    "kitchen": (("tiles_terracotta", "tiles_white", "wood_oak"), ("paint_white", "paint_cream")),
-    "laundry room": (("tiles_white", "concrete"), ("paint_white",)),
-    "spa": (("tiles_blue", "wood_oak"), ("tiles_white", "paint_sage")),
-    "garage": (("concrete",), ("paint_white", "concrete")),
-    "utility room": (("concrete", "tiles_white"), ("paint_white",)),
-    "bedroom": (("carpet_beige", "carpet_grey", "wood_oak"), ("paint_blue", "paint_rose", "paint_cream")),
-    "closet": (("carpet_beige", "wood_oak"), ("paint_white", "paint_cream")),
-    "gym": (("carpet_grey", "wood_oak"), ("paint_white", "paint_blue")),
+FLOORS = ("tiles_white", "tiles_blue", "tiles_terracotta", "wood_oak", "wood_dark", "carpet_grey",
+          "carpet_beige", "concrete")
+WALLS = ("paint_white", "paint_cream", "paint_sage", "paint_blue", "paint_rose", "tiles_white", "concrete")
+
+#: floor-material weights (in FLOORS order) per group of room types: a prior with overlap, so that
+#: tiles are most likely in wet rooms and kitchens but also appear in halls, and wood or carpet in
+#: most living spaces; no room type owns a material
+FLOOR_PRIOR = {
+    "wet": (0.28, 0.18, 0.14, 0.12, 0.06, 0.05, 0.05, 0.12),
+    "kitchen": (0.16, 0.06, 0.18, 0.22, 0.14, 0.06, 0.06, 0.12),
+    "hall": (0.12, 0.05, 0.13, 0.22, 0.16, 0.12, 0.12, 0.08),
+    "utility": (0.12, 0.06, 0.10, 0.12, 0.08, 0.08, 0.06, 0.38),
+    "living": (0.06, 0.04, 0.06, 0.26, 0.18, 0.18, 0.18, 0.04),
 }
-DEFAULT_MATERIALS = (("wood_oak", "wood_dark", "carpet_grey"),
-                     ("paint_white", "paint_cream", "paint_sage", "paint_blue"))
+#: wall-material weights (in WALLS order): the paint colours are shared by every room type
+WALL_PRIOR = {
+    "wet": (0.22, 0.14, 0.14, 0.14, 0.10, 0.20, 0.06),
+    "kitchen": (0.22, 0.18, 0.16, 0.14, 0.10, 0.14, 0.06),
+    "hall": (0.22, 0.18, 0.18, 0.16, 0.14, 0.06, 0.06),
+    "utility": (0.24, 0.14, 0.12, 0.12, 0.08, 0.10, 0.20),
+    "living": (0.20, 0.20, 0.18, 0.18, 0.16, 0.04, 0.04),
+}
+ROOM_GROUPS = {
+    "bathroom": "wet", "spa": "wet", "laundry room": "wet",
+    "kitchen": "kitchen", "dining room": "kitchen", "bar": "kitchen",
+    "hallway": "hall", "lobby": "hall", "staircase": "hall",
+    "garage": "utility", "utility room": "utility", "gym": "utility",
+}
 CEILING_MATERIAL = "paint_white"
 
 
-def room_materials(label: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    return ROOM_MATERIALS.get(label, DEFAULT_MATERIALS)
+def room_materials(label: str) -> tuple[tuple[tuple[str, ...], np.ndarray], tuple[tuple[str, ...], np.ndarray]]:
+    """((floor names, probabilities), (wall names, probabilities)) for a room type."""
+    group = ROOM_GROUPS.get(label, "living")
+    floors, walls = np.array(FLOOR_PRIOR[group]), np.array(WALL_PRIOR[group])
+    return (FLOORS, floors / floors.sum()), (WALLS, walls / walls.sum())
 
 
 @functools.cache

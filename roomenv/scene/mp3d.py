@@ -50,6 +50,7 @@ def load_scene(path: str | Path) -> Scene:
     scene.semantic_mesh_path = paths["semantic"] if paths["semantic"].is_file() else None
     if paths["metadata"].is_file():
         scene.metadata.update(read_metadata(paths["metadata"]))
+        scene.metadata["house_file"] = str(paths["house"])
     return scene
 
 

@@ -25,7 +25,7 @@ from roomenv.scene import materials
 from roomenv.scene.furniture import CatalogueEntry, FurnitureLibrary, primitive_mesh, primitive_size
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
-GENERATOR_VERSION = "4"
+GENERATOR_VERSION = "5"
 WALL = 0.06          # half-thickness of a wall, inside each room
 DOOR_WIDTH, DOOR_HEIGHT = 0.9, 2.1
 WINDOW_SILL, WINDOW_TOP = 0.9, 2.1
@@ -228,10 +228,10 @@ class HouseGenerator:
         self._add_windows()
 
     def _add_room(self, label, rect, level, z, height) -> PlanRoom:
-        floors, walls = materials.room_materials(label)
+        (floors, p_floor), (walls, p_wall) = materials.room_materials(label)
         room = PlanRoom(len(self.rooms), label, tuple(round(v, 3) for v in rect), level, z, height,
-                        floors[int(self.rng.integers(len(floors)))],
-                        walls[int(self.rng.integers(len(walls)))])
+                        floors[int(self.rng.choice(len(floors), p=p_floor))],
+                        walls[int(self.rng.choice(len(walls), p=p_wall))])
         self.rooms.append(room)
         return room
 

@@ -21,7 +21,8 @@ class Simulator:
     """Loads a scene's mesh once; ``close()`` releases the GL resources (twice is safe)."""
 
     def __init__(self, scene: Scene | str | Path, width: int = 224, height: int = 224,
-                 hfov_deg: float = 90.0, backend: str = "opengl", gl_context=None):
+                 hfov_deg: float = 90.0, backend: str = "opengl", gl_context=None,
+                 view_cache: str | Path | None = None, cache_keys=("rgb", "depth", "semantic")):
         if backend not in BACKENDS:
             raise ConfigError(f"unknown render backend {backend!r}; expected one of {list(BACKENDS)}")
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
@@ -35,12 +36,24 @@ class Simulator:
             closed = self.scene.metadata.get("source") == "procedural"
             self.renderer = Renderer(self.mesh, width, height, ctx=gl_context, cull_textured=closed)
         self._free: dict[int, FreeSpaceGrid] = {}
+        self.view_cache = None
+        if view_cache is not None:
+            from roomenv.sim.view_cache import ViewCache
+
+            keys = [k for k in cache_keys if k != "rgb" or backend == "opengl"]
+            files = [self.scene.metadata.get("house_file"), self.scene.mesh_path, self.scene.semantic_mesh_path]
+            self.view_cache = ViewCache(view_cache, files, width, height, hfov_deg, backend, keys)
 
     def camera(self, pose: Pose, pitch: float = 0.0) -> Camera:
         return Camera(pose.position, pose.yaw, pitch, self.hfov_deg, self.width, self.height)
 
     def render(self, pose: Pose, pitch: float = 0.0) -> dict[str, np.ndarray]:
         """rgb (opengl backend only), depth and semantic for a camera pose."""
+        if self.view_cache is not None:
+            return self.view_cache.get(pose, pitch, lambda: self._render(pose, pitch))
+        return self._render(pose, pitch)
+
+    def _render(self, pose: Pose, pitch: float) -> dict[str, np.ndarray]:
         camera = self.camera(pose, pitch)
         if self.renderer is not None:
             return self.renderer.render(camera)
