@@ -20,6 +20,13 @@ REGISTRY = {
     "zero-shot-embedding": "agents.zero_shot_embedding:ZeroShotEmbeddingAgent",
     "zero-shot-ensemble": "agents.zero_shot_embedding:ZeroShotEnsembleAgent",
     "ensemble": "agents.ensemble:EnsembleAgent",
+    "cnn": "agents.cnn:CNNAgent",
+    "fused": "agents.fused:FusedAgent",
+    "color-histogram": "agents.color_histogram:ColorHistogramAgent",
+    "visible-objects": "agents.visible_objects:VisibleObjectsAgent",
+    "clip": "agents.clip:CLIPAgent",
+    "blip-vqa": "agents.blip_vqa:BlipVQAAgent",
+    "blip2-caption": "agents.blip2_caption:Blip2CaptionAgent",
 }
 #: named variants: agent name -> (registered agent, default options)
 VARIANTS = {
@@ -29,6 +36,7 @@ VARIANTS = {
     "structured-lm-no-positions": ("structured-lm", {"positions": False}),
     "structured-lm-no-size": ("structured-lm", {"room_size": False}),
     "structured-lm-language-only": ("structured-lm", {"positions": False, "room_size": False}),
+    "cnn-scratch": ("cnn", {"weights": "random"}),
 }
 
 

@@ -65,3 +65,24 @@ def class_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:
     full = np.full(n_labels, 1e-9)
     full[model.classes_] = model.predict_proba(x[None])[0]
     return np.log(full)
+
+
+def standardized_logreg(x: np.ndarray, y: np.ndarray, C: float = 1.0, seed: int = 0, n_dense: int | None = None):
+    """A multinomial logistic regression on standardised features (dense image features); with
+    ``n_dense`` only the first ``n_dense`` columns are standardised, the rest (multi-hot labels)
+    pass through unchanged."""
+    from sklearn.compose import ColumnTransformer
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    n_dense = x.shape[1] if n_dense is None else n_dense
+    scale = ColumnTransformer([("dense", StandardScaler(), list(range(n_dense)))], remainder="passthrough")
+    return make_pipeline(scale, LogisticRegression(C=C, max_iter=3000, random_state=seed)).fit(x, y)
+
+
+def batch_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:
+    """Rows of log P(label | x) over all ``n_labels`` (unseen labels get probability 1e-9)."""
+    full = np.full((len(x), n_labels), 1e-9)
+    full[:, model.classes_] = model.predict_proba(x)
+    return np.log(full)

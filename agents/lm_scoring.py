@@ -86,3 +86,12 @@ def continuation_logprobs(model, prompt_ids, continuations) -> np.ndarray:
     if getattr(model.config, "is_encoder_decoder", False):
         return seq2seq_continuation_logprobs(model, prompt_ids, continuations)
     return causal_continuation_logprobs(model, prompt_ids, continuations)
+
+
+def token_logprob_sums(logits, targets, mask):
+    """Sum over positions of log P(targets[:, t] | logits[:, t]) where ``mask`` is 1: ``logits``
+    (B, T, V) already aligned with ``targets`` (B, T) (the logits that predict each target)."""
+    import torch
+
+    logp = torch.log_softmax(logits.float(), dim=-1).gather(-1, targets.unsqueeze(-1)).squeeze(-1)
+    return (logp * mask).sum(dim=-1)

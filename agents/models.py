@@ -116,3 +116,22 @@ def load_sentence_embedder(model: str | None = None):
         return SentenceTransformer(path, device="cpu")
     except OSError as error:
         raise ModelNotAvailableError(f"cannot load sentence embedder {path!r}: {error}") from error
+
+
+def load_vision_language_model(model: str | None, model_class: str, agent: str):
+    """(tokenizer, image processor, model) of a transformers vision-language model from a local
+    directory or a hub id. No registry package carries CLIP, SigLIP, BLIP or BLIP-2 weights, so
+    there is no default: the user supplies them."""
+    import transformers
+
+    if not model:
+        raise ModelNotAvailableError(
+            f"{agent} needs weights: no package reachable here carries them; pass a local directory or hub id, "
+            f"e.g. --agent-options '{{\"{agent}\": {{\"model\": \"/models/...\"}}}}'")
+    try:
+        tokenizer = transformers.AutoTokenizer.from_pretrained(str(model))
+        processor = transformers.AutoImageProcessor.from_pretrained(str(model))
+        network = getattr(transformers, model_class).from_pretrained(str(model))
+    except (OSError, ValueError) as error:
+        raise ModelNotAvailableError(f"{agent}: cannot load {model_class} from {model!r}: {error}") from error
+    return tokenizer, processor, network.eval()

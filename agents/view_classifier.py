@@ -1,0 +1,62 @@
+"""The shape of every trained image agent: per view, a feature vector (``inputs``), and a
+standardised logistic regression over the training views' features. Training views stream in
+(one batch in memory at a time) and each view's scores come in one batch per room."""
+
+from __future__ import annotations
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from agents.base import Agent, NotFittedError
+from agents.baselines import batch_log_probs, standardized_logreg
+from roomenv import options
+
+BATCH = 64
+
+
+class ViewClassifierAgent(Agent):
+    needs = ("rgb",)
+    trainable = True
+    trains_on = "views"
+    #: leading input columns that are dense features, standardised before the linear head (None: all)
+    n_dense: int | None = None
+
+    def __init__(self, *args, C: float = 1.0, progress: bool = True, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.C = options.number("C", C, 1e-6)
+        self.progress = options.boolean("progress", progress)
+        self.head = None
+
+    def inputs(self, observations) -> np.ndarray:
+        """(views, features) for a batch of view observations."""
+        raise NotImplementedError
+
+    def training_arrays(self, examples) -> tuple[np.ndarray, np.ndarray]:
+        rows, labels, batch = [], [], []
+        bar = tqdm(total=len(examples), desc=f"{self.name} training views", disable=not self.progress, leave=False)
+        for obs, label in examples:
+            batch.append(obs)
+            labels.append(label)
+            if len(batch) == BATCH:
+                rows.append(self.inputs(batch))
+                bar.update(len(batch))
+                batch = []
+        if batch:
+            rows.append(self.inputs(batch))
+            bar.update(len(batch))
+        bar.close()
+        return np.concatenate(rows), np.array(labels)
+
+    def fit(self, examples):
+        x, y = self.training_arrays(examples)
+        self.head = standardized_logreg(x, y, self.C, self.seed, n_dense=self.n_dense)
+        return self
+
+    def batch_scores(self, observations) -> np.ndarray:
+        """Log-probabilities over room labels for a batch of views (a room's views in one pass)."""
+        if self.head is None:
+            raise NotFittedError(f"{self.name} needs fit(training views) first")
+        return batch_log_probs(self.head, self.inputs(observations), len(self.room_labels))
+
+    def scores(self, obs) -> np.ndarray:
+        return self.batch_scores([obs])[0]

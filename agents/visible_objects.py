@@ -1,0 +1,39 @@
+"""Per view, the objects actually visible in the image - from the ``visible_objects``
+observation (labels of objects covering enough pixels of the semantic view) - fed to a language
+agent trained on whole rooms (logreg by default, any language agent by option). The
+perception-perfect bound of a detector pipeline: what the camera shows, perfectly recognised."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.base import Agent
+from roomenv.errors import ConfigError
+
+
+class VisibleObjectsAgent(Agent):
+    name = "visible-objects"
+    needs = ("visible_objects",)
+    trainable = True
+    trains_on = "rooms"
+
+    def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0,
+                 agent: str = "logreg", agent_options: dict | None = None):
+        from agents import agent_class, make_agent
+
+        super().__init__(room_labels, object_vocabulary, label_space, seed)
+        inner = agent_class(agent)
+        if set(inner.needs) - {"objects", "object_labels", "object_mask"} or agent == "visible-objects":
+            raise ConfigError(f"visible-objects needs a language agent that reads object labels, got {agent!r} "
+                              f"(it reads {list(inner.needs)})")
+        self.inner = make_agent(agent, room_labels, object_vocabulary, label_space, seed=seed, **(agent_options or {}))
+
+    def fit(self, examples):
+        self.inner.fit(examples)
+        return self
+
+    def reset(self):
+        self.inner.reset()
+
+    def scores(self, obs) -> np.ndarray:
+        return self.inner.scores({"objects": np.asarray(obs["visible_objects"])})
