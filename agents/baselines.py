@@ -64,7 +64,7 @@ def class_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:
     saw in training get probability 1e-9)."""
     full = np.full(n_labels, 1e-9)
     full[model.classes_] = model.predict_proba(x[None])[0]
-    return np.log(full)
+    return np.log(np.maximum(full, 1e-12))
 
 
 def standardized_logreg(x: np.ndarray, y: np.ndarray, C: float = 1.0, seed: int = 0, n_dense: int | None = None):
@@ -85,4 +85,4 @@ def batch_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:
     """Rows of log P(label | x) over all ``n_labels`` (unseen labels get probability 1e-9)."""
     full = np.full((len(x), n_labels), 1e-9)
     full[:, model.classes_] = model.predict_proba(x)
-    return np.log(full)
+    return np.log(np.maximum(full, 1e-12))

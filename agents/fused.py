@@ -1,14 +1,20 @@
 """Images and object labels together (the role of the paper's fine-tuned BLIP VQA with object
-labels, its best vision result): a view's EfficientNet-Lite0 features next to the room's
-multi-hot object labels, one standardised logistic regression over both, trained on the
-training views. Room-wise, the view scores are summed as for every agent."""
+labels, its best vision result), as a product of two experts: the logistic regression on the
+room's multi-hot object labels (trained on the training rooms) and the CNN linear probe on each
+view (trained on the training views). A view scores
+
+    log p(r | objects) + image_weight * (log p(r | view) - log p(r)),
+
+the Bayes combination of two conditionally independent experts, normalised; room-wise the view
+scores are summed as for every agent."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from agents.base import log_softmax
+from agents.baselines import batch_log_probs
 from agents.cnn import CNNAgent
-from agents.image_features import FEATURES
 from roomenv import options
 from roomenv.errors import ConfigError
 
@@ -17,15 +23,37 @@ class FusedAgent(CNNAgent):
     name = "fused"
     needs = ("rgb", "objects")
 
-    def __init__(self, *args, object_weight: float = 1.0, C: float = 0.1, **kwargs):
-        super().__init__(*args, C=C, **kwargs)
+    def __init__(self, *args, image_weight: float = 1.0, object_C: float = 1.0, **kwargs):
+        super().__init__(*args, **kwargs)
         if self.paper:
             raise ConfigError("fused has no paper schedule (the paper fine-tunes BLIP; use blip-vqa for that)")
-        self.object_weight = options.number("object_weight", object_weight, 0.0)
+        self.image_weight = options.number("image_weight", image_weight, 0.0)
+        self.object_C = options.number("object_C", object_C, 1e-6)
+        self.objects_model = None
 
-    n_dense = FEATURES   # image features are standardised; the object labels stay 0 / weight
+    def fit(self, examples):
+        from sklearn.linear_model import LogisticRegression
 
-    def inputs(self, observations) -> np.ndarray:
-        images = super().inputs(observations)
-        objects = np.stack([self.multi_hot(obs) for obs in observations]) * self.object_weight
-        return np.concatenate([images, objects], axis=1)
+        rooms, last = [], None
+        for obs, label in examples:    # views of a room come together: one object example per room
+            key = (label, self.multi_hot(obs).tobytes())
+            if key != last:
+                rooms.append((self.multi_hot(obs), label))
+                last = key
+        super().fit(examples)          # the image expert, on every view
+        x, y = np.stack([r for r, _ in rooms]), np.array([label for _, label in rooms])
+        self.objects_model = LogisticRegression(C=self.object_C, max_iter=2000, random_state=self.seed).fit(x, y)
+        counts = np.bincount(self._train_labels, minlength=len(self.room_labels)) + 1.0
+        self.log_prior = np.log(counts / counts.sum())
+        return self
+
+    def training_arrays(self, examples):
+        x, y = super().training_arrays(examples)
+        self._train_labels = y
+        return x, y
+
+    def batch_scores(self, observations) -> np.ndarray:
+        image = super().batch_scores(observations)
+        objects = batch_log_probs(self.objects_model, np.stack([self.multi_hot(o) for o in observations]),
+                                  len(self.room_labels))
+        return np.stack([log_softmax(row) for row in objects + self.image_weight * (image - self.log_prior)])

@@ -1,6 +1,9 @@
 """Per view, the objects actually visible in the image - from the ``visible_objects``
 observation (labels of objects covering enough pixels of the semantic view) - fed to a language
-agent trained on whole rooms (logreg by default, any language agent by option). The
+agent trained on whole rooms (any language agent by option). The default, subset-logreg, also
+learns from the training rooms' 1-3-object subsets, which is what a single view shows: on the
+built-in test split it reaches 64.0% room-wise against 20.0% for plain logreg (which falls to the
+majority label on small object sets). The
 perception-perfect bound of a detector pipeline: what the camera shows, perfectly recognised."""
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ class VisibleObjectsAgent(Agent):
     trains_on = "rooms"
 
     def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0,
-                 agent: str = "logreg", agent_options: dict | None = None):
+                 agent: str = "subset-logreg", agent_options: dict | None = None):
         from agents import agent_class, make_agent
 
         super().__init__(room_labels, object_vocabulary, label_space, seed)

@@ -55,12 +55,17 @@ ROOM_GROUPS = {
     "garage": "utility", "utility room": "utility", "gym": "utility",
 }
 CEILING_MATERIAL = "paint_white"
+#: how much of a room's material choice follows its group's prior; the rest is uniform over all
+#: materials (so the rendering alone does not give the room away: measured by color-histogram)
+PRIOR_STRENGTH = 0.4
 
 
 def room_materials(label: str) -> tuple[tuple[tuple[str, ...], np.ndarray], tuple[tuple[str, ...], np.ndarray]]:
     """((floor names, probabilities), (wall names, probabilities)) for a room type."""
     group = ROOM_GROUPS.get(label, "living")
     floors, walls = np.array(FLOOR_PRIOR[group]), np.array(WALL_PRIOR[group])
+    floors = PRIOR_STRENGTH * floors / floors.sum() + (1 - PRIOR_STRENGTH) / len(FLOORS)
+    walls = PRIOR_STRENGTH * walls / walls.sum() + (1 - PRIOR_STRENGTH) / len(WALLS)
     return (FLOORS, floors / floors.sum()), (WALLS, walls / walls.sum())
 
 

@@ -1,0 +1,157 @@
+"""The image agents on rendered views of built-in houses (and synthetic images), the view cache
+and the visible_objects observation."""
+
+import numpy as np
+import pytest
+
+import gymnasium as gym
+import roomenv  # noqa: F401
+from agents import make_agent
+from agents.color_histogram import colour_histogram
+from roomenv import labels
+
+pytestmark = pytest.mark.slow
+ROOMS = labels.ROOM_LABELS
+VOCAB = labels.vocabulary("nyuClass")
+KITCHEN, BATHROOM = ROOMS.index("kitchen"), ROOMS.index("bathroom")
+
+
+def coloured_views(n, colour, seed):
+    rng = np.random.default_rng(seed)
+    base = np.array(colour, dtype=np.float64)
+    return [{"rgb": np.clip(base + rng.normal(0, 20, (48, 48, 3)), 0, 255).astype(np.uint8)} for _ in range(n)]
+
+
+def test_colour_histogram_features():
+    red = np.zeros((10, 10, 3), np.uint8)
+    red[..., 0] = 250
+    features = colour_histogram(red)
+    assert features.shape == (64 + 48,) and features.sum() == pytest.approx(4.0)   # joint + 3 channels, fractions
+    assert features[3 * 16] == 1.0           # every pixel in the joint bin (r=3, g=0, b=0)
+
+
+def test_colour_histogram_and_cnn_learn_colour_separated_rooms(tmp_path):
+    train = [(v, KITCHEN) for v in coloured_views(12, (200, 60, 40), 0)] + \
+        [(v, BATHROOM) for v in coloured_views(12, (60, 90, 210), 1)]
+    probes = coloured_views(3, (200, 60, 40), 2) + coloured_views(3, (60, 90, 210), 3)
+    for name in ("color-histogram", "cnn", "cnn-scratch"):
+        agent = make_agent(name, ROOMS, VOCAB, "nyuClass", progress=False).fit(train)
+        scores = agent.batch_scores(probes)
+        assert scores.shape == (6, len(ROOMS))
+        assert list(scores.argmax(axis=1)) == [KITCHEN] * 3 + [BATHROOM] * 3, name
+        np.testing.assert_allclose(agent.scores(probes[0]), scores[0], atol=1e-6)
+        agent.save(tmp_path / f"{name}.pkl")
+        np.testing.assert_allclose(type(agent).load(tmp_path / f"{name}.pkl").batch_scores(probes), scores, atol=1e-5)
+
+
+def test_cnn_pretrained_and_scratch_features_differ_and_are_cached():
+    from agents.image_features import ImageBackbone
+
+    images = [v["rgb"] for v in coloured_views(3, (120, 120, 120), 4)]
+    pretrained, scratch = ImageBackbone("imagenet"), ImageBackbone("random")
+    a, b = pretrained.features(images), scratch.features(images)
+    assert a.shape == b.shape == (3, 1280) and not np.allclose(a, b)
+    np.testing.assert_array_equal(pretrained.features(images[:1]), a[:1])     # from the cache
+
+
+def test_cnn_paper_schedule_fine_tunes_all_weights():
+    agent = make_agent("cnn", ROOMS, VOCAB, "nyuClass", paper=True, epochs=1, batch_size=4, progress=False)
+    train = [(v, KITCHEN) for v in coloured_views(4, (200, 60, 40), 0)]
+    before = {k: v.clone() for k, v in agent.backbone.network.state_dict().items() if "_blocks.0." in k}
+    agent.fit(train)
+    after = agent.network.state_dict()
+    assert any(not np.allclose(before[k].numpy(), after[k].numpy()) for k in before)   # early blocks trained too
+    assert agent.batch_scores(coloured_views(2, (200, 60, 40), 5)).shape == (2, len(ROOMS))
+
+
+def test_fused_reads_images_and_objects():
+    def room(colour, objects, seed, n=12):
+        hot = np.zeros(len(VOCAB), np.int8)
+        hot[[VOCAB.index(o) for o in objects]] = 1
+        return [{**v, "objects": hot} for v in coloured_views(n, colour, seed)]
+
+    def plain(objects, n=12):
+        hot = np.zeros(len(VOCAB), np.int8)
+        hot[[VOCAB.index(o) for o in objects]] = 1
+        return [{"rgb": np.full((48, 48, 3), 128, np.uint8), "objects": hot} for _ in range(n)]
+
+    # the same image in both rooms: only the objects tell them apart
+    train = [(v, KITCHEN) for v in plain(["stove"])] + [(v, BATHROOM) for v in plain(["toilet"])]
+    agent = make_agent("fused", ROOMS, VOCAB, "nyuClass", progress=False).fit(train)
+    assert agent.batch_scores(plain(["stove"], 2)).argmax(axis=1).tolist() == [KITCHEN] * 2
+    assert agent.batch_scores(plain(["toilet"], 2)).argmax(axis=1).tolist() == [BATHROOM] * 2
+    # same objects: only the images tell them apart
+    train = [(v, KITCHEN) for v in room((200, 60, 40), ["door"], 4)] + \
+        [(v, BATHROOM) for v in room((60, 90, 210), ["door"], 5)]
+    agent = make_agent("fused", ROOMS, VOCAB, "nyuClass", progress=False).fit(train)
+    assert agent.batch_scores(room((60, 90, 210), ["door"], 6, 2)).argmax(axis=1).tolist() == [BATHROOM] * 2
+    with pytest.raises(ValueError, match="fused has no paper schedule"):
+        make_agent("fused", ROOMS, VOCAB, "nyuClass", paper=True)
+
+
+def test_visible_objects_observation_agrees_with_the_semantic_image():
+    env = gym.make("RoomClassify-v0", split="test", resolution=64, views_per_room=3,
+                   obs_keys=("semantic", "visible_objects", "objects"), visible_min_pixels=5)
+    base = env.unwrapped
+    obs, _ = env.reset(seed=0, options={"episode_index": 2})
+    for _ in range(3):
+        scene = base.simulator().scene
+        ids, counts = np.unique(obs["semantic"][obs["semantic"] >= 0], return_counts=True)
+        expected = {o.label("nyuClass") for o in scene.objects
+                    if o.id in set(ids[counts >= 5]) and o.label("nyuClass") is not None}
+        assert {VOCAB[i] for i in np.flatnonzero(obs["visible_objects"])} == expected
+        if base.view_index + 1 < base.n_views:
+            obs, *_ = env.step(0)
+    env.close()
+
+
+def test_visible_objects_agent_uses_what_the_view_shows():
+    hot = lambda *names: np.isin(VOCAB, names).astype(np.int8)  # noqa: E731
+    rooms = [({"objects": hot("stove", "sink", "door")}, KITCHEN)] * 5 + [({"objects": hot("toilet", "sink")}, BATHROOM)] * 5
+    agent = make_agent("visible-objects", ROOMS, VOCAB, "nyuClass").fit(rooms)
+    assert agent.trains_on == "rooms"
+    assert agent.act({"visible_objects": hot("stove")}) == KITCHEN
+    assert agent.act({"visible_objects": hot("toilet")}) == BATHROOM
+    with pytest.raises(ValueError, match="needs a language agent"):
+        make_agent("visible-objects", ROOMS, VOCAB, "nyuClass", agent="cnn")
+
+
+def test_view_cache_renders_once_and_gives_the_same_views(tmp_path):
+    kwargs = dict(split="test", resolution=48, views_per_room=2, obs_keys=("rgb", "semantic"),
+                  view_cache=str(tmp_path / "views"))
+    first = gym.make("RoomClassify-v0", **kwargs)
+    obs, _ = first.reset(seed=0, options={"episode_index": 1})
+    views = [obs] + [first.step(0)[0]]
+    assert first.unwrapped.simulator().view_cache.misses == 2
+    files = sorted((tmp_path / "views").rglob("*.npz"))
+    assert len(files) == 2
+    second = gym.make("RoomClassify-v0", **kwargs)
+    obs, _ = second.reset(seed=0, options={"episode_index": 1})
+    again = [obs] + [second.step(0)[0]]
+    cache = second.unwrapped.simulator().view_cache
+    assert (cache.hits, cache.misses) == (2, 0)
+    for a, b in zip(views, again):
+        np.testing.assert_array_equal(a["rgb"], b["rgb"])
+        np.testing.assert_array_equal(a["semantic"], b["semantic"])
+    uncached = gym.make("RoomClassify-v0", **{**kwargs, "view_cache": None})
+    obs, _ = uncached.reset(seed=0, options={"episode_index": 1})
+    np.testing.assert_array_equal(obs["rgb"], views[0]["rgb"])
+    files[0].write_bytes(b"broken")          # a damaged file is rendered again
+    third = gym.make("RoomClassify-v0", **kwargs)
+    third.reset(seed=0, options={"episode_index": 1})
+    third.step(0)
+    assert third.unwrapped.simulator().view_cache.misses == 1
+    for env in (first, second, uncached, third):
+        env.close()
+
+
+def test_view_stride_takes_every_nth_pose():
+    env = gym.make("RoomClassify-v0", split="test", resolution=32, views_per_room=100, obs_keys=("objects",))
+    env.reset(seed=0, options={"episode_index": 0})
+    every = list(env.unwrapped.poses)
+    strided = gym.make("RoomClassify-v0", split="test", resolution=32, views_per_room=5, view_stride=4,
+                       obs_keys=("objects",))
+    strided.reset(seed=0, options={"episode_index": 0})
+    assert list(strided.unwrapped.poses) == every[::4][:5]
+    env.close()
+    strided.close()
