@@ -52,11 +52,16 @@ def agent_class(name: str):
     return getattr(importlib.import_module(module), cls)
 
 
+def agent_options(name: str) -> set[str]:
+    """The option names an agent (or a class it builds on) takes."""
+    cls = agent_class(name)
+    return {n for c in cls.__mro__ if "__init__" in c.__dict__
+            for n in inspect.signature(c.__init__).parameters} - {"self", "args", "kwargs"}
+
+
 def check_options(name: str, options: dict):
     """A clear error for an option the agent (or a class it builds on) does not take."""
-    cls = agent_class(name)
-    accepted = {n for c in cls.__mro__ if "__init__" in c.__dict__
-                for n in inspect.signature(c.__init__).parameters} - {"self", "args", "kwargs"}
+    accepted = agent_options(name)
     unknown = sorted(set(options) - accepted)
     if unknown:
         raise ConfigError(f"agent {name!r} has no option(s) {unknown}; its options: "

@@ -14,6 +14,7 @@ import hashlib
 import itertools
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from agents import language
 from agents.base import Agent, NotFittedError
@@ -75,8 +76,10 @@ class EmbeddingMLPAgent(Agent):
     transient = ("_cache",)
 
     def __init__(self, *args, model: str | None = None, k: int = 3, hidden: int = 256, epochs: int = 60,
-                 lr: float = 1e-3, weight_decay: float = 1e-3, batch_size: int = 512, **kwargs):
+                 lr: float = 1e-3, weight_decay: float = 1e-3, batch_size: int = 512, progress: bool = True,
+                 **kwargs):
         super().__init__(*args, **kwargs)
+        self.progress = bool(progress)
         self.model_name, self.k, self.hidden, self.epochs = model, k, hidden, epochs
         self.lr, self.weight_decay, self.batch_size = lr, weight_decay, batch_size
         self.net = None
@@ -110,7 +113,8 @@ class EmbeddingMLPAgent(Agent):
         schedule = torch.optim.lr_scheduler.StepLR(optimiser, step_size=10, gamma=0.5)
         generator = torch.Generator().manual_seed(self.seed)
         self.net.train()
-        for _ in range(self.epochs):
+        for _ in tqdm(range(self.epochs), desc=f"{self.name} training", disable=not getattr(self, "progress", True),
+                      leave=False):
             order = torch.randperm(len(x), generator=generator)
             for start in range(0, len(x), self.batch_size):
                 batch = order[start:start + self.batch_size]

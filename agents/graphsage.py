@@ -9,6 +9,7 @@ classified. Trained with Adam (lr 5e-3, weight decay 1e-4), 500 full-batch epoch
 from __future__ import annotations
 
 import numpy as np
+from tqdm.auto import tqdm
 import torch
 
 from agents.base import Agent, NotFittedError
@@ -64,8 +65,9 @@ class GraphSageAgent(Agent):
 
     def __init__(self, *args, hidden: int = 16, dropout: float = 0.2, lr: float = 5e-3,
                  weight_decay: float = 1e-4, epochs: int = 500, max_objects: int = 64, radius: float = 1.0,
-                 **kwargs):
+                 progress: bool = True, **kwargs):
         super().__init__(*args, **kwargs)
+        self.progress = bool(progress)
         self.hidden, self.dropout, self.lr, self.weight_decay = hidden, dropout, lr, weight_decay
         self.epochs, self.max_objects, self.radius = epochs, max_objects, radius
         self.net = None
@@ -84,7 +86,8 @@ class GraphSageAgent(Agent):
         self.net = self._network()
         optimiser = torch.optim.Adam(self.net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
         self.net.train()
-        for _ in range(self.epochs):
+        for _ in tqdm(range(self.epochs), desc=f"{self.name} training", disable=not getattr(self, "progress", True),
+                      leave=False):
             loss = torch.nn.functional.cross_entropy(self.net(x, adjacency), y)
             optimiser.zero_grad()
             loss.backward()

@@ -18,6 +18,7 @@ be given by path or hub id.
 from __future__ import annotations
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from agents.base import Agent, NotFittedError, log_softmax
 from agents.lm_scoring import pad_batch, continuation_logprobs
@@ -34,8 +35,9 @@ class StructuredLMAgent(Agent):
 
     def __init__(self, *args, model: str | None = None, room_size: bool = True, positions: bool = True,
                  max_objects: int = 12, epochs: int = 2, lr: float = 2e-4, batch_size: int = 8,
-                 train_layers: int | None = 4, paper: bool = False, **kwargs):
+                 train_layers: int | None = 4, paper: bool = False, progress: bool = True, **kwargs):
         super().__init__(*args, **kwargs)
+        self.progress = bool(progress)
         if paper:
             max_objects, epochs, lr, batch_size, train_layers = 100, 5, 1e-4, 2, None
         self.model_name, self.use_size, self.use_positions = model, room_size, positions
@@ -115,14 +117,18 @@ class StructuredLMAgent(Agent):
         generator = np.random.default_rng(self.seed)
         torch.manual_seed(self.seed)
         model.train()
-        for _ in range(self.epochs):
-            order = generator.permutation(len(data))
-            for start in range(0, len(order), self.batch_size):
-                batch = [data[i] for i in order[start:start + self.batch_size]]
-                loss = _loss(tokenizer, model, batch, self._targets, seq2seq)
-                optimiser.zero_grad()
-                loss.backward()
-                optimiser.step()
+        steps = self.epochs * ((len(data) + self.batch_size - 1) // self.batch_size)
+        with tqdm(total=steps, desc=f"{self.name} fine-tuning", disable=not self.progress, leave=False) as bar:
+            for _ in range(self.epochs):
+                order = generator.permutation(len(data))
+                for start in range(0, len(order), self.batch_size):
+                    batch = [data[i] for i in order[start:start + self.batch_size]]
+                    loss = _loss(tokenizer, model, batch, self._targets, seq2seq)
+                    optimiser.zero_grad()
+                    loss.backward()
+                    optimiser.step()
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{float(loss):.3f}")
         model.eval()
         trainable = {n for n, p in model.named_parameters() if p.requires_grad}
         self.trained_state = {n: p.detach().clone() for n, p in model.state_dict().items() if n in trainable}

@@ -11,7 +11,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 import roomenv  # noqa: F401  (registers the envs)
-from agents import agent_class, make_agent
+from agents import agent_class, agent_options, make_agent
 from agents.informativeness import Informativeness
 from roomenv import labels
 from eval.metrics import summarise
@@ -217,8 +217,10 @@ def run_benchmark(config: BenchConfig) -> dict:
     if config.extra_train:
         extra = extra_training_examples(config, config.train_label_space or config.label_space, vocabulary, train)
         train, train_index = train + extra, train_index + [None] * len(extra)
-    agents = {name: make_agent(name, base.room_labels, vocabulary, base.label_space,
-                               seed=config.seed, **config.agent_options.get(name, {}))
+    quiet = {} if config.progress else {"progress": False}
+    agents = {name: make_agent(name, base.room_labels, vocabulary, base.label_space, seed=config.seed,
+                               **{**(quiet if "progress" in agent_options(name) else {}),
+                                  **config.agent_options.get(name, {})})
               for name in config.agents}
     episodes = collect_episodes(eval_env, bool(view_keys), config.progress)
     for episode in episodes:

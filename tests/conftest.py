@@ -54,3 +54,74 @@ def tiny_lm(tmp_path_factory) -> str:
     LlamaForCausalLM(config).save_pretrained(path)
     tokenizer.save_pretrained(path)
     return str(path)
+
+
+def _tokenizer():
+    from transformers import AutoTokenizer
+
+    from agents.models import minilm_path
+
+    return AutoTokenizer.from_pretrained(minilm_path())
+
+
+VISION = dict(hidden_size=32, intermediate_size=37, num_hidden_layers=2, num_attention_heads=4, image_size=32,
+              patch_size=8)
+
+
+@pytest.fixture(scope="session")
+def tiny_clip(tmp_path_factory):
+    import torch
+    from transformers import CLIPConfig, CLIPImageProcessor, CLIPModel
+
+    path = tmp_path_factory.mktemp("tiny-clip")
+    tokenizer = _tokenizer()
+    torch.manual_seed(0)
+    config = CLIPConfig(text_config=dict(vocab_size=tokenizer.vocab_size, hidden_size=32, intermediate_size=37,
+                                         num_hidden_layers=2, num_attention_heads=4, max_position_embeddings=64,
+                                         eos_token_id=tokenizer.sep_token_id, pad_token_id=tokenizer.pad_token_id),
+                        vision_config=VISION, projection_dim=16)
+    CLIPModel(config).save_pretrained(path)
+    tokenizer.save_pretrained(path)
+    CLIPImageProcessor(size={"shortest_edge": 32}, crop_size={"height": 32, "width": 32}).save_pretrained(path)
+    return str(path)
+
+
+@pytest.fixture(scope="session")
+def tiny_blip(tmp_path_factory):
+    import torch
+    from transformers import BlipConfig, BlipForQuestionAnswering, BlipImageProcessor
+
+    path = tmp_path_factory.mktemp("tiny-blip")
+    tokenizer = _tokenizer()
+    torch.manual_seed(0)
+    config = BlipConfig(text_config=dict(vocab_size=tokenizer.vocab_size, hidden_size=32, intermediate_size=37,
+                                         num_hidden_layers=2, num_attention_heads=4, encoder_hidden_size=32,
+                                         max_position_embeddings=64, pad_token_id=tokenizer.pad_token_id,
+                                         bos_token_id=tokenizer.cls_token_id, sep_token_id=tokenizer.sep_token_id),
+                        vision_config=VISION)
+    BlipForQuestionAnswering(config).save_pretrained(path)
+    tokenizer.save_pretrained(path)
+    BlipImageProcessor(size={"height": 32, "width": 32}).save_pretrained(path)
+    return str(path)
+
+
+@pytest.fixture(scope="session")
+def tiny_blip2(tmp_path_factory):
+    import torch
+    from transformers import Blip2Config, Blip2ForConditionalGeneration, BlipImageProcessor, OPTConfig
+
+    path = tmp_path_factory.mktemp("tiny-blip2")
+    tokenizer = _tokenizer()
+    torch.manual_seed(0)
+    config = Blip2Config(
+        vision_config=VISION,
+        qformer_config=dict(vocab_size=tokenizer.vocab_size, hidden_size=32, intermediate_size=37,
+                            num_hidden_layers=2, num_attention_heads=4, encoder_hidden_size=32),
+        text_config=OPTConfig(vocab_size=tokenizer.vocab_size, hidden_size=32, ffn_dim=37, num_hidden_layers=2,
+                              num_attention_heads=4, word_embed_proj_dim=32, max_position_embeddings=128,
+                              pad_token_id=tokenizer.pad_token_id).to_dict(),
+        num_query_tokens=4)
+    Blip2ForConditionalGeneration(config).save_pretrained(path)
+    tokenizer.save_pretrained(path)
+    BlipImageProcessor(size={"height": 32, "width": 32}).save_pretrained(path)
+    return str(path)

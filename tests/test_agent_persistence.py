@@ -12,13 +12,14 @@ VOCAB = labels.vocabulary("nyuClass")
 
 
 def room(names, spacing=0.5):
+    rgb = np.random.default_rng(len(names) + sum(map(len, names))).integers(0, 255, (32, 32, 3), dtype=np.uint8)
     hot = np.zeros(len(VOCAB), dtype=np.int8)
     hot[[VOCAB.index(n) for n in names]] = 1
     ids = np.full(8, -1)
     ids[: len(names)] = [VOCAB.index(n) for n in names]
     positions = np.zeros((8, 3), np.float32)
     positions[: len(names), 0] = np.arange(len(names)) * spacing
-    return {"objects": hot, "object_labels": ids, "object_mask": (ids >= 0).astype(np.int8),
+    return {"rgb": rgb, "objects": hot, "visible_objects": hot, "object_labels": ids, "object_mask": (ids >= 0).astype(np.int8),
             "object_positions": positions, "room_size": np.array([4.0, 3.0, 2.5], np.float32)}
 
 
@@ -28,15 +29,19 @@ TOY = ([(room(["stove", "refrigerator", "door", "sink"]), ROOMS.index("kitchen")
        + [(room(["door", "picture"]), ROOMS.index("hallway"))] * 6)
 PROBES = [room(["stove", "sink"]), room(["toilet", "towel", "door"], spacing=3.0), room(["bed"])]
 NEEDS_LM = {"zero-shot-lm", "structured-lm", "zero-shot-ensemble"}
+NEEDS_VLM = {"clip": "tiny_clip", "blip-vqa": "tiny_blip", "blip2-caption": "tiny_blip2"}
 FAST = {"graphsage": {"epochs": 20}, "embedding-mlp": {"epochs": 3}, "structured-lm": {"epochs": 1},
+        "blip-vqa": {"epochs": 1, "lr": 1e-3},
         "ensemble": {"member_options": {"embedding-mlp": {"epochs": 3}, "graphsage": {"epochs": 20}}}}
 
 
-def options_for(name, tiny_lm):
+def options_for(name, tiny_lm, request):
     base = VARIANTS.get(name, (name, {}))[0]
     options = dict(FAST.get(base, {}))
     if base in NEEDS_LM:
         options["model"] = tiny_lm
+    if base in NEEDS_VLM:
+        options["model"] = request.getfixturevalue(NEEDS_VLM[base])
     if base == "zero-shot-lm":
         options["dtype"] = "float32"
     return options
@@ -44,8 +49,8 @@ def options_for(name, tiny_lm):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted([*REGISTRY, *VARIANTS]))
-def test_every_agent_round_trips_through_save_and_load(name, tiny_lm, tmp_path):
-    agent = make_agent(name, ROOMS, VOCAB, "nyuClass", **options_for(name, tiny_lm))
+def test_every_agent_round_trips_through_save_and_load(name, tiny_lm, tmp_path, request):
+    agent = make_agent(name, ROOMS, VOCAB, "nyuClass", **options_for(name, tiny_lm, request))
     if agent.trainable:
         agent.fit(TOY)
     path = tmp_path / f"{name}.pkl"
