@@ -16,7 +16,8 @@ import numpy as np  # noqa: E402
 
 from eval.output import atomic_path, atomic_write, prepare_dir  # noqa: E402
 
-COLUMNS = ("accuracy", "image_accuracy", "macro_f1", "n_rooms", "seconds_per_room", "fit_seconds")
+COLUMNS = ("accuracy", "image_accuracy", "macro_f1", "n_rooms", "n_images", "seconds_per_room", "seconds_per_image",
+           "fit_seconds")
 
 
 def write_json(results: dict, out: Path) -> Path:
@@ -29,20 +30,21 @@ def write_csv(results: dict, out: Path) -> Path:
     writer = csv.writer(text)
     writer.writerow(["agent", *COLUMNS])
     for name, row in results["agents"].items():
-        writer.writerow([name, *(row[c] for c in COLUMNS)])
+        writer.writerow([name, *(row.get(c, "") for c in COLUMNS)])
     return atomic_write(out / "results.csv", text.getvalue())
 
 
 def markdown_table(results: dict) -> str:
     config = results["config"]
-    lines = [f"| method | {config['label_space']} room acc. | image acc. | macro-F1 | rooms | s/room |",
-             "|---|---|---|---|---|---|"]
+    lines = [f"| method | {config['label_space']} room acc. | image acc. | macro-F1 | rooms | s/room | s/image | fit s |",
+             "|---|---|---|---|---|---|---|---|"]
     best = max((r["accuracy"] for r in results["agents"].values()), default=0)
     for name, r in results["agents"].items():
         acc = f"{100 * r['accuracy']:.1f}%"
         acc = f"**{acc}**" if r["accuracy"] == best else acc
+        per_image = f"{r['seconds_per_image']:.4f}" if r.get("seconds_per_image") is not None else "-"
         lines.append(f"| {name} | {acc} | {100 * r['image_accuracy']:.1f}% | {r['macro_f1']:.3f} | "
-                     f"{r['n_rooms']} | {r['seconds_per_room']:.4f} |")
+                     f"{r['n_rooms']} | {r['seconds_per_room']:.4f} | {per_image} | {r.get('fit_seconds', 0):.1f} |")
     source = config["source"]
     where = f"{config.get('train')} -> {config.get('eval')}" if source != "builtin" else \
         f"{config['train_split']} -> {config['eval_split']}"
