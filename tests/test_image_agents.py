@@ -155,3 +155,35 @@ def test_view_stride_takes_every_nth_pose():
     assert list(strided.unwrapped.poses) == every[::4][:5]
     env.close()
     strided.close()
+
+
+def test_room_lighting_is_per_room_deterministic_and_bounded():
+    from roomenv.sim.lighting import apply_light, room_light_gain
+
+    a, again, other = (room_light_gain("procedural_000032", r, 0.3) for r in (1, 1, 2))
+    np.testing.assert_array_equal(a, again)
+    assert not np.allclose(a, other)
+    gains = np.stack([room_light_gain("s", r, 0.3) for r in range(200)])
+    assert gains.min() >= 0.7 * 0.85 - 1e-9 and gains.max() <= 1.3 * 1.15 + 1e-9 and gains.std() > 0.05
+    np.testing.assert_array_equal(room_light_gain("s", 0, 0.0), np.ones(3))
+    white = np.full((2, 2, 3), 250, np.uint8)
+    assert apply_light(white, np.array([1.2, 1.0, 0.5])).tolist()[0][0] == [255, 250, 125]
+
+
+def test_env_applies_the_rooms_light_to_rgb_only():
+    from roomenv.sim.lighting import apply_light, room_light_gain
+
+    kwargs = dict(split="test", resolution=48, views_per_room=1, obs_keys=("rgb", "semantic"))
+    plain = gym.make("RoomClassify-v0", lighting_jitter=0.0, **kwargs)
+    lit = gym.make("RoomClassify-v0", **kwargs)
+    assert lit.unwrapped.lighting_jitter == 0.3
+    for index in (0, 3):
+        raw, info = plain.reset(seed=0, options={"episode_index": index})
+        obs, _ = lit.reset(seed=0, options={"episode_index": index})
+        gain = room_light_gain(info["scene_id"], info["room_id"], 0.3)
+        np.testing.assert_array_equal(obs["rgb"], apply_light(raw["rgb"], gain))
+        np.testing.assert_array_equal(obs["semantic"], raw["semantic"])
+    with pytest.raises(ValueError, match="lighting_jitter must be within"):
+        gym.make("RoomClassify-v0", lighting_jitter=2.0, **kwargs)
+    plain.close()
+    lit.close()

@@ -14,6 +14,7 @@ from roomenv import labels
 from roomenv import options as options_
 from roomenv.rooms import DataSourceError, RoomRecord, load_records
 from roomenv.sim.freespace import Pose, draw_free_space
+from roomenv.sim.lighting import apply_light, room_light_gain
 from roomenv.sim.simulator import BACKENDS
 from roomenv.errors import ConfigError
 
@@ -50,7 +51,8 @@ class RoomEnvBase(gym.Env):
                  label_space: str = "nyuClass", resolution=(224, 224), obs_keys=None,
                  hfov_deg: float = 90.0, camera_height: float = 1.5, max_objects: int = 64,
                  backend: str = "opengl", shuffle: bool = False, render_mode: str | None = None,
-                 progress: bool = True, view_cache: str | None = None, visible_min_pixels: int | None = None):
+                 progress: bool = True, view_cache: str | None = None, visible_min_pixels: int | None = None,
+                 lighting_jitter: float = 0.3):
         self.label_space = labels.check_label_space(label_space)
         self.source, self.split = source, split
         self.shuffle = options_.boolean("shuffle", shuffle)
@@ -65,6 +67,7 @@ class RoomEnvBase(gym.Env):
         if view_cache is not None and not isinstance(view_cache, (str, os.PathLike)):
             raise ConfigError(f"view_cache must be a directory path, got {view_cache!r}")
         self.view_cache = None if view_cache is None else str(view_cache)
+        self.lighting_jitter = options_.number("lighting_jitter", lighting_jitter, 0.0, 0.9)
         self.visible_min_pixels = (max(1, round(self.width * self.height / 2000)) if visible_min_pixels is None
                                    else options_.integer("visible_min_pixels", visible_min_pixels, 1))
         self.records: list[RoomRecord] = load_records(source, data_path, split, label_space,
@@ -240,6 +243,9 @@ class RoomEnvBase(gym.Env):
         if not wanted and self.render_mode is None:
             return {}
         view = self.simulator().render(pose, pitch)
+        if "rgb" in view and self.lighting_jitter:
+            gain = room_light_gain(self.record.scene_id, self.record.room_id, self.lighting_jitter)
+            view = {**view, "rgb": apply_light(view["rgb"], gain)}
         self._view = view
         obs = {k: view[k] for k in wanted if k in IMAGE_KEYS}
         if "visible_objects" in wanted:
