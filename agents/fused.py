@@ -6,9 +6,10 @@ view (trained on the training views). A view scores
     log p(r | objects) + image_weight * (log p(r | view) - log p(r)),
 
 the Bayes combination of two conditionally independent experts, normalised; room-wise the view
-scores are summed as for every agent. The image expert is regularised harder than cnn's own probe
-(C = 0.01): chosen on the built-in val split (fused room-wise 75.3% at C = 0.01, 67.5% at 0.1, 63.6%
-at 0.5; objects alone 72.7%), never on test."""
+scores are summed as for every agent. The image expert is regularised harder than cnn's own probe (C = 0.01)
+and weighted 0.3: chosen on the built-in val split with the default per-room lighting (fused
+room-wise at C = 0.01 / 0.1 / 0.5: 71.4 / 68.8 / 67.5% with weight 0.3, 68.8 / 67.5 / 62.3% with
+weight 1; the objects alone 72.7%), never on test."""
 
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ class FusedAgent(CNNAgent):
     name = "fused"
     needs = ("rgb", "objects")
 
-    def __init__(self, *args, image_weight: float = 1.0, object_C: float = 1.0, C: float = 0.01, **kwargs):
+    def __init__(self, *args, image_weight: float = 0.3, object_C: float = 1.0, C: float = 0.01, **kwargs):
         super().__init__(*args, C=C, **kwargs)
         if self.paper:
             raise ConfigError("fused has no paper schedule (the paper fine-tunes BLIP; use blip-vqa for that)")

@@ -128,7 +128,7 @@ class StructuredLMAgent(Agent):
                     loss.backward()
                     optimiser.step()
                     bar.update(1)
-                    bar.set_postfix(loss=f"{float(loss):.3f}")
+                    bar.set_postfix(loss=f"{loss.item():.3f}")
         model.eval()
         trainable = {n for n, p in model.named_parameters() if p.requires_grad}
         self.trained_state = {n: p.detach().clone() for n, p in model.state_dict().items() if n in trainable}
