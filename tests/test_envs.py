@@ -276,7 +276,7 @@ def test_active_env_moves_and_answers():
 
 
 def test_active_env_never_walks_into_occupied_space():
-    env = gym.make("RoomClassifyActive-v0", max_steps=60, obs_keys=("objects",), **SMALL)
+    env = gym.make("RoomClassifyActive-v0", max_steps=60, obs_keys=("steps",), **SMALL)
     env.reset(seed=4)
     rng = np.random.default_rng(0)
     for _ in range(60):
@@ -309,7 +309,7 @@ def _place(env, want_free_ahead: bool, step=0.25):
 
 
 def test_active_env_forward_turn_and_look_exactly():
-    env = gym.make("RoomClassifyActive-v0", look_actions=True, max_steps=30, obs_keys=("objects",), **SMALL)
+    env = gym.make("RoomClassifyActive-v0", look_actions=True, max_steps=30, obs_keys=("steps",), **SMALL)
     env.reset(seed=0)
     start = _place(env, want_free_ahead=True)
     *_, info = env.step(0)
@@ -374,3 +374,27 @@ def test_mp3d_room_split_is_disjoint_and_covers_every_room(small_dataset):
     assert train | val | test == set(parts["all"])
     n = len(parts["all"])
     assert len(train) == round(0.4 * n) and len(val) == round(0.6 * n) - round(0.4 * n)
+
+
+def test_active_env_observes_only_what_the_camera_has_shown():
+    env = gym.make("RoomClassifyActive-v0", max_steps=12, obs_keys=("semantic", "visible_objects", "seen_objects",
+                                                                    "steps"), **SMALL)
+    base = env.unwrapped
+    obs, _ = env.reset(seed=1)
+    union = obs["visible_objects"].copy()
+    assert (obs["seen_objects"] == union).all() and obs["steps"].tolist() == [0]
+    grew = False
+    for step in range(1, 12):
+        obs, *_, truncated, _ = env.step(1)     # turn in place: new views
+        assert env.observation_space.contains(obs)
+        assert obs["steps"].tolist() == [step]
+        union = np.maximum(union, obs["visible_objects"])
+        grew |= obs["seen_objects"].sum() > obs["visible_objects"].sum()
+        np.testing.assert_array_equal(obs["seen_objects"], union)
+    assert grew                                 # something seen earlier is out of view now
+    env.close()
+    default = gym.make("RoomClassifyActive-v0", **SMALL)
+    assert sorted(default.observation_space.spaces) == ["rgb", "seen_objects", "steps", "visible_objects"]
+    default.close()
+    with pytest.raises(ValueError, match=r"has no \['objects'\] observations: the agent knows only what its camera"):
+        gym.make("RoomClassifyActive-v0", obs_keys=("rgb", "objects"), **SMALL)

@@ -228,7 +228,7 @@ def test_episode_index_must_be_an_integer_and_steps_end_with_the_episode():
     with pytest.raises(ConfigError, match="episode_index must be an integer, got 1.5"):
         env.reset(seed=0, options={"episode_index": 1.5})
     env.close()
-    env = gym.make("RoomClassifyActive-v0", split="test", resolution=32, obs_keys=("objects",), max_steps=2)
+    env = gym.make("RoomClassifyActive-v0", split="test", resolution=32, obs_keys=("steps",), max_steps=2)
     env.reset(seed=0)
     *_, terminated, truncated, _ = env.step(env.unwrapped.n_moves)   # answer
     assert terminated

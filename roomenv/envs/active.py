@@ -5,16 +5,23 @@ ends the episode by answering a room label.
 Actions: 0 forward, 1 turn left, 2 turn right, [3 look up, 4 look down when ``look_actions``], then
 one answer action per room label. Reward: +1 for a right answer, 0 for a wrong one, minus
 ``step_cost`` for every step. The episode is truncated after ``max_steps`` steps without an answer.
+
+Observations: the agent knows only what its camera has shown - ``rgb`` (``depth``, ``semantic`` on
+request), ``visible_objects`` (multi-hot of the labels covering enough pixels of the current
+view), ``seen_objects`` (their union over the episode) and ``steps`` (steps taken). The whole
+room's object lists (``objects``, ``object_labels``, ...) are not observations here: with them an
+agent could answer at the first step without looking (RoomClassify-v0 keeps them).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from gymnasium import spaces
 
 from roomenv import options
-from roomenv.envs.base import RoomEnvBase
+from roomenv.envs.base import STRUCTURE_KEYS, RoomEnvBase
 from roomenv.sim.freespace import Pose
 from roomenv.errors import ConfigError, EnvStateError
 
@@ -22,13 +29,20 @@ FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(5)
 
 
 class RoomClassifyActiveEnv(RoomEnvBase):
+    default_obs_keys = ("rgb", "visible_objects", "seen_objects", "steps")
+    extra_obs_keys = ("seen_objects", "steps")
+    excluded_obs_keys = ("objects", *STRUCTURE_KEYS)
+    excluded_reason = ("the agent knows only what its camera has shown (visible_objects, seen_objects); with the "
+                       "whole room's object list it could answer at step 1 without looking (RoomClassify-v0 has them)")
+
     def __init__(self, max_steps: int = 20, step_cost: float = 0.01, forward_step: float = 0.25,
                  turn_deg: float = 30.0, look_actions: bool = False, look_deg: float = 15.0, **kwargs):
+        self.max_steps = options.integer("max_steps", max_steps, 1, 100_000)   # the 'steps' space needs it
         super().__init__(**kwargs)
         self.done = False
+        self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         if not self.has_images:
             raise ConfigError("RoomClassifyActive-v0 needs a source with meshes (builtin, or mp3d with .glb/_semantic.ply)")
-        self.max_steps = options.integer("max_steps", max_steps, 1, 100_000)
         self.step_cost = options.number("step_cost", step_cost, 0.0, 1.0)
         self.forward_step = options.number("forward_step", forward_step, 0.01, 5.0)
         self.turn = math.radians(options.number("turn_deg", turn_deg, 1.0, 180.0))
@@ -49,6 +63,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         self.pitch = 0.0
         self.steps = 0
         self.done = False
+        self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         self.trajectory = [self.pose]
         self._free = sim.free_space(record.room_id)
         self._obs = self._observation(self.pose, self.pitch)
@@ -81,6 +96,27 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         truncated = not terminated and self.steps >= self.max_steps
         self.done = terminated or truncated
         return self._copy_obs(), reward, terminated, truncated, self._info(**extra)
+
+    def _space(self, key: str) -> spaces.Space:
+        if key == "seen_objects":
+            return spaces.MultiBinary(len(self.object_vocabulary))
+        if key == "steps":
+            return spaces.Box(0, self.max_steps, (1,), np.int64)
+        return super()._space(key)
+
+    @property
+    def needs_visible(self) -> bool:
+        return "seen_objects" in self.obs_keys
+
+    def _observation(self, pose, pitch: float = 0.0) -> dict:
+        """The view's keys, ``seen_objects`` (the union of every view's visible objects so far) and
+        ``steps`` (steps taken)."""
+        obs = self._view_obs(pose, pitch)
+        if "visible_objects" in obs:
+            self.seen = np.maximum(self.seen, obs["visible_objects"])
+        obs["seen_objects"] = self.seen.copy()
+        obs["steps"] = np.array([self.steps], dtype=np.int64)
+        return {k: obs[k] for k in self.obs_keys}
 
     def _move(self, action: int) -> bool:
         """Apply a motion; returns True when a forward move was blocked by occupied space."""

@@ -46,6 +46,11 @@ class RoomEnvBase(gym.Env):
     """Loads rooms from a source, builds the observation space and renders views of rooms."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    #: subclasses: their default observation keys (with images), keys of their own, keys they refuse
+    default_obs_keys: tuple[str, ...] | None = None
+    extra_obs_keys: tuple[str, ...] = ()
+    excluded_obs_keys: tuple[str, ...] = ()
+    excluded_reason = ""
 
     def __init__(self, source: str = "builtin", data_path: str | None = None, split: str = "train",
                  label_space: str = "nyuClass", resolution=(224, 224), obs_keys=None,
@@ -77,14 +82,18 @@ class RoomEnvBase(gym.Env):
         if self.has_images:
             _check_camera_height(self.records, self.camera_height)
         if obs_keys is None:
-            obs_keys = DEFAULT_KEYS if self.has_images else \
+            obs_keys = (self.default_obs_keys or DEFAULT_KEYS) if self.has_images else \
                 (("objects", *STRUCTURE_KEYS) if self.has_positions else LANGUAGE_KEYS)
         if isinstance(obs_keys, str) or not all(isinstance(k, str) for k in obs_keys):
             raise ConfigError(f"obs_keys must be a list of key names, got {obs_keys!r}")
         obs_keys = tuple(obs_keys)
-        unknown = [k for k in obs_keys if k not in ALL_KEYS]
+        known = [k for k in (*ALL_KEYS, *self.extra_obs_keys) if k not in self.excluded_obs_keys]
+        excluded = [k for k in obs_keys if k in self.excluded_obs_keys]
+        if excluded and self.has_images:   # (a source without meshes fails in the subclass, more clearly)
+            raise ConfigError(f"{type(self).__name__} has no {excluded} observations: {self.excluded_reason}")
+        unknown = [k for k in obs_keys if k not in known]
         if unknown or not obs_keys:
-            raise ConfigError(f"unknown observation keys {unknown}; choose from {list(ALL_KEYS)}")
+            raise ConfigError(f"unknown observation keys {unknown}; choose from {known}")
         missing = [k for k in obs_keys if (k in VIEW_KEYS and not self.has_images)
                    or (k in ("room_size", "object_positions") and not self.has_positions)]
         if missing:
@@ -171,7 +180,7 @@ class RoomEnvBase(gym.Env):
 
                 self._gl_context = create_egl_context()
             cache_keys = [k for k in IMAGE_KEYS if k in self.obs_keys]
-            if "visible_objects" in self.obs_keys and "semantic" not in cache_keys:
+            if ({"visible_objects", "seen_objects"} & set(self.obs_keys)) and "semantic" not in cache_keys:
                 cache_keys.append("semantic")
             self._sim = Simulator(self.record.scene_path, self.width, self.height, self.hfov_deg,
                                   self.backend, gl_context=self._gl_context, view_cache=self.view_cache,
@@ -239,7 +248,7 @@ class RoomEnvBase(gym.Env):
         return kept
 
     def _view_obs(self, pose: Pose, pitch: float = 0.0) -> dict:
-        wanted = [k for k in VIEW_KEYS if k in self.obs_keys]
+        wanted = [k for k in VIEW_KEYS if k in self.obs_keys or (k == "visible_objects" and self.needs_visible)]
         if not wanted and self.render_mode is None:
             return {}
         view = self.simulator().render(pose, pitch)
@@ -251,6 +260,11 @@ class RoomEnvBase(gym.Env):
         if "visible_objects" in wanted:
             obs["visible_objects"] = self.visible_objects(view["semantic"])
         return obs
+
+    @property
+    def needs_visible(self) -> bool:
+        """Whether views compute ``visible_objects`` even when it is not an observation key."""
+        return False
 
     def visible_objects(self, semantic: np.ndarray) -> np.ndarray:
         """Multi-hot of the labels of objects covering at least ``visible_min_pixels`` pixels."""
@@ -268,7 +282,7 @@ class RoomEnvBase(gym.Env):
         obs = self._language_obs()
         if pose is not None:
             obs.update(self._view_obs(pose, pitch))
-        return {k: obs[k] for k in self.obs_keys}
+        return {k: obs[k] for k in self.obs_keys if k in obs}
 
     def _copy_obs(self) -> dict:
         """A fresh copy of the current observation (callers may keep what they get)."""
