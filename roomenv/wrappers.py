@@ -6,6 +6,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from roomenv.errors import ConfigError
+
 
 class SB3Observation(gym.ObservationWrapper):
     """A flat Dict of spaces SB3 accepts: uint8 images stay, everything else becomes a bounded
@@ -49,3 +51,33 @@ def object_names(observation: dict, env: gym.Env) -> list[str]:
     """The object labels of an observation's multi-hot ``objects`` vector, as words."""
     vocabulary = env.unwrapped.object_vocabulary
     return [vocabulary[i] for i in np.flatnonzero(observation["objects"])]
+
+
+class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
+    """Adds ``belief``: a frozen classifier's log-probabilities over the room labels for what has been
+    seen so far. ``agent`` is any object with ``scores(observation)`` (an agent of ``agents/``, fitted);
+    it reads the observation with ``objects`` set to ``obs[objects_key]`` (default ``seen_objects``,
+    so the belief changes only when the camera shows something new). Log-probabilities are clipped
+    to [-clip, 0] so the space is bounded (SB3 accepts it)."""
+
+    def __init__(self, env: gym.Env, agent, objects_key: str = "seen_objects", clip: float = 30.0):
+        gym.utils.RecordConstructorArgs.__init__(self, agent=agent, objects_key=objects_key, clip=clip)
+        gym.ObservationWrapper.__init__(self, env)
+        if objects_key not in env.observation_space.spaces:
+            raise ConfigError(f"RoomBelief reads {objects_key!r}, which the env does not observe "
+                              f"(it has {sorted(env.observation_space.spaces)})")
+        if not callable(getattr(agent, "scores", None)):
+            raise ConfigError(f"RoomBelief needs an agent with scores(observation), got {type(agent).__name__}")
+        self.agent, self.objects_key, self.clip = agent, objects_key, float(clip)
+        n_labels = len(env.unwrapped.room_labels)
+        self.observation_space = spaces.Dict({**env.observation_space.spaces,
+                                              "belief": spaces.Box(-self.clip, 0.0, (n_labels,), np.float32)})
+        self._cache: dict[bytes, np.ndarray] = {}
+
+    def observation(self, observation):
+        seen = np.asarray(observation[self.objects_key])
+        key = seen.tobytes()
+        if key not in self._cache:
+            scores = self.agent.scores({**observation, "objects": seen})
+            self._cache[key] = np.clip(np.asarray(scores, dtype=np.float32), -self.clip, 0.0)
+        return {**observation, "belief": self._cache[key].copy()}
