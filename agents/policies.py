@@ -44,40 +44,46 @@ class AnswerNowPolicy(Policy):
         return self.answer(obs)
 
 
-class RotatePolicy(Policy):
+class MoveThenAnswerPolicy(Policy):
+    """``budget`` moves chosen by ``move()``, then the belief's answer."""
+
+    def __init__(self, env, budget: int):
+        super().__init__(env)
+        self.budget, self.taken = int(budget), 0
+
+    def reset(self):
+        self.taken = 0
+
+    def move(self) -> int:
+        raise NotImplementedError
+
+    def act(self, obs) -> int:
+        if self.taken < self.budget:
+            self.taken += 1
+            return self.move()
+        return self.answer(obs)
+
+
+class RotatePolicy(MoveThenAnswerPolicy):
     name = "rotate"
 
     def __init__(self, env):
-        super().__init__(env)
-        self.turns = max(1, round(2 * math.pi / self.turn))
-        self.done_turns = 0
+        super().__init__(env, budget=0)
+        self.budget = max(1, round(2 * math.pi / self.turn))   # a full turn in place
 
-    def reset(self):
-        self.done_turns = 0
-
-    def act(self, obs) -> int:
-        if self.done_turns < self.turns:
-            self.done_turns += 1
-            return 1          # turn left
-        return self.answer(obs)
+    def move(self) -> int:
+        return 1          # turn left
 
 
-class RandomWalkPolicy(Policy):
+class RandomWalkPolicy(MoveThenAnswerPolicy):
     name = "random-walk"
 
     def __init__(self, env, budget: int = 12, seed: int = 0):
-        super().__init__(env)
-        self.budget, self.rng = int(budget), np.random.default_rng(seed)
-        self.moves = 0
+        super().__init__(env, budget)
+        self.rng = np.random.default_rng(seed)
 
-    def reset(self):
-        self.moves = 0
-
-    def act(self, obs) -> int:
-        if self.moves < self.budget:
-            self.moves += 1
-            return int(self.rng.choice([0, 0, 1, 2]))   # forward twice as often as each turn
-        return self.answer(obs)
+    def move(self) -> int:
+        return int(self.rng.choice([0, 0, 1, 2]))   # forward twice as often as each turn
 
 
 POLICIES = {"answer-now": AnswerNowPolicy, "rotate": RotatePolicy, "random-walk": RandomWalkPolicy}
