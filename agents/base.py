@@ -25,6 +25,9 @@ class Agent:
     #: observation keys the agent reads
     needs: tuple[str, ...] = ("objects",)
     trainable = False
+    #: what ``fit`` takes: "rooms" (one example per room) or "views" (one per rendered view);
+    #: None: views when the agent reads images, else rooms
+    trains_on: str | None = None
     #: attributes rebuilt on demand and never pickled (loaded models, caches)
     transient: tuple[str, ...] = ()
 

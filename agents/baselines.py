@@ -67,18 +67,13 @@ def class_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:
     return np.log(np.maximum(full, 1e-12))
 
 
-def standardized_logreg(x: np.ndarray, y: np.ndarray, C: float = 1.0, seed: int = 0, n_dense: int | None = None):
-    """A multinomial logistic regression on standardised features (dense image features); with
-    ``n_dense`` only the first ``n_dense`` columns are standardised, the rest (multi-hot labels)
-    pass through unchanged."""
-    from sklearn.compose import ColumnTransformer
+def standardized_logreg(x: np.ndarray, y: np.ndarray, C: float = 1.0, seed: int = 0):
+    """A multinomial logistic regression on standardised features (dense image features)."""
     from sklearn.linear_model import LogisticRegression
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    n_dense = x.shape[1] if n_dense is None else n_dense
-    scale = ColumnTransformer([("dense", StandardScaler(), list(range(n_dense)))], remainder="passthrough")
-    return make_pipeline(scale, LogisticRegression(C=C, max_iter=3000, random_state=seed)).fit(x, y)
+    return make_pipeline(StandardScaler(), LogisticRegression(C=C, max_iter=3000, random_state=seed)).fit(x, y)
 
 
 def batch_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:

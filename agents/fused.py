@@ -37,23 +37,18 @@ class FusedAgent(CNNAgent):
     def fit(self, examples):
         from sklearn.linear_model import LogisticRegression
 
-        rooms, last = [], None
-        for obs, label in examples:    # views of a room come together: one object example per room
-            key = (label, self.multi_hot(obs).tobytes())
-            if key != last:
-                rooms.append((self.multi_hot(obs), label))
-                last = key
-        super().fit(examples)          # the image expert, on every view
+        rooms, last = [], [None]
+
+        def keep_room(obs, label):   # a room's views come together: one object example per room
+            hot = self.multi_hot(obs)
+            if (label, hot.tobytes()) != last[0]:
+                rooms.append((hot, label))
+                last[0] = (label, hot.tobytes())
+
+        self.fit_head(*self.training_arrays(examples, each=keep_room))   # the image expert, on every view
         x, y = np.stack([r for r, _ in rooms]), np.array([label for _, label in rooms])
         self.objects_model = LogisticRegression(C=self.object_C, max_iter=2000, random_state=self.seed).fit(x, y)
-        counts = np.bincount(self._train_labels, minlength=len(self.room_labels)) + 1.0
-        self.log_prior = np.log(counts / counts.sum())
         return self
-
-    def training_arrays(self, examples):
-        x, y = super().training_arrays(examples)
-        self._train_labels = y
-        return x, y
 
     def batch_scores(self, observations) -> np.ndarray:
         image = super().batch_scores(observations)

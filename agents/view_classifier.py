@@ -18,8 +18,6 @@ class ViewClassifierAgent(Agent):
     needs = ("rgb",)
     trainable = True
     trains_on = "views"
-    #: leading input columns that are dense features, standardised before the linear head (None: all)
-    n_dense: int | None = None
 
     def __init__(self, *args, C: float = 1.0, progress: bool = True, **kwargs):
         super().__init__(*args, **kwargs)
@@ -31,10 +29,14 @@ class ViewClassifierAgent(Agent):
         """(views, features) for a batch of view observations."""
         raise NotImplementedError
 
-    def training_arrays(self, examples) -> tuple[np.ndarray, np.ndarray]:
+    def training_arrays(self, examples, each=None) -> tuple[np.ndarray, np.ndarray]:
+        """Inputs and labels of the training views, in one pass over the stream (``each(obs, label)``
+        sees every example on the way, for subclasses that need more of them)."""
         rows, labels, batch = [], [], []
         bar = tqdm(total=len(examples), desc=f"{self.name} training views", disable=not self.progress, leave=False)
         for obs, label in examples:
+            if each is not None:
+                each(obs, label)
             batch.append(obs)
             labels.append(label)
             if len(batch) == BATCH:
@@ -48,8 +50,13 @@ class ViewClassifierAgent(Agent):
         return np.concatenate(rows), np.array(labels)
 
     def fit(self, examples):
-        x, y = self.training_arrays(examples)
-        self.head = standardized_logreg(x, y, self.C, self.seed, n_dense=self.n_dense)
+        return self.fit_head(*self.training_arrays(examples))
+
+    def fit_head(self, x: np.ndarray, y: np.ndarray):
+        """The linear head, and the Laplace-smoothed label prior of the training views."""
+        self.head = standardized_logreg(x, y, self.C, self.seed)
+        counts = np.bincount(y, minlength=len(self.room_labels)) + 1.0
+        self.log_prior = np.log(counts / counts.sum())
         return self
 
     def batch_scores(self, observations) -> np.ndarray:

@@ -17,10 +17,9 @@ from roomenv import labels
 from eval.metrics import summarise
 from eval.views import RoomViews, ViewExamples, stream_room_views
 from roomenv.cache import cache_dir
-from roomenv.envs.base import VIEW_KEYS
+from roomenv.envs.base import DEFAULT_KEYS, IMAGE_KEYS, VIEW_KEYS
 from roomenv.errors import RoomenvError
 
-IMAGE_KEYS = ("rgb", "depth", "semantic")
 DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
 
 
@@ -60,21 +59,21 @@ def view_settings(config: BenchConfig, image_agents: bool) -> tuple[int, int]:
     return views, stride
 
 
-def make_env(config: BenchConfig, which: str, view_keys=(), image_agents: bool = False):
+def make_env(config: BenchConfig, which: str, view_keys=()):
+    """The train or eval env of a benchmark; ``view_keys``: the per-view keys its image agents read."""
     path = config.train if which == "train" else config.eval
     split = config.train_split if which == "train" else config.eval_split
     space = (config.train_label_space or config.label_space) if which == "train" else config.label_space
     kwargs = dict(source=config.source, split=split, label_space=space, progress=config.progress)
     if config.source != "builtin":
         kwargs["data_path"] = path
-    env = gym.make("RoomClassify-v0", **kwargs)
-    if not env.unwrapped.has_images:
-        return env
-    env.close()
-    views, stride = (config.train_views, 1) if which == "train" else view_settings(config, image_agents)
-    keys = tuple(dict.fromkeys([*env.unwrapped.obs_keys, *view_keys]))
-    return gym.make("RoomClassify-v0", **kwargs, resolution=config.resolution, views_per_room=views,
-                    view_stride=stride, obs_keys=keys, view_cache=str(cache_dir("views")))
+    if config.source != "rooms-jsonl":   # rendered sources (mp3d scenes without meshes run language-only)
+        views, stride = (config.train_views, 1) if which == "train" else view_settings(config, bool(view_keys))
+        kwargs.update(resolution=config.resolution, views_per_room=views, view_stride=stride,
+                      view_cache=str(cache_dir("views")))
+        if view_keys:
+            kwargs["obs_keys"] = tuple(dict.fromkeys([*DEFAULT_KEYS, *view_keys]))
+    return gym.make("RoomClassify-v0", **kwargs)
 
 
 def training_examples(env) -> list[tuple[dict, int]]:
@@ -207,8 +206,11 @@ def run_benchmark(config: BenchConfig) -> dict:
     """sources -> training rooms (and views) / evaluation episodes -> transforms -> agents -> scores."""
     classes = {name: agent_class(name) for name in config.agents}
     view_keys = sorted({k for c in classes.values() for k in c.needs if k in VIEW_KEYS})
-    train_env = make_env(config, "train", view_keys)
-    eval_env = make_env(config, "eval", view_keys, image_agents=bool(view_keys))
+    if view_keys and config.source == "rooms-jsonl":
+        readers = [n for n, c in classes.items() if set(c.needs) & set(VIEW_KEYS)]
+        raise BenchmarkError(f"agents {readers} read views ({view_keys}), but source 'rooms-jsonl' has only object "
+                             "lists; use --source builtin or mp3d")
+    train_env, eval_env = make_env(config, "train", view_keys), make_env(config, "eval", view_keys)
     base = eval_env.unwrapped
     train_vocabulary = train_env.unwrapped.object_vocabulary
     vocabulary = joint_vocabulary(base.object_vocabulary, train_vocabulary)
@@ -251,8 +253,9 @@ def run_benchmark(config: BenchConfig) -> dict:
 
 def trains_on_views(agent) -> bool:
     """Image agents train on views unless they say they train on whole rooms (``trains_on``)."""
-    return getattr(agent, "trains_on", None) == "views" or (
-        getattr(agent, "trains_on", None) is None and bool(set(agent.needs) & set(IMAGE_KEYS)))
+    if agent.trains_on is not None:
+        return agent.trains_on == "views"
+    return bool(set(agent.needs) & set(IMAGE_KEYS))
 
 
 def score_agent(agent, train, views, episodes, room_labels, progress: bool) -> dict:

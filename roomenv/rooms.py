@@ -87,12 +87,13 @@ def mp3d_records(path: str | Path, split: str) -> list[RoomRecord]:
     if split not in MP3D_ROOM_SPLIT:
         raise DataSourceError(f"unknown split {split!r}; expected one of {list(MP3D_ROOM_SPLIT)}")
     records, without_mesh = [], []
-    for directory in find_scenes(path):
+    directories = find_scenes(path)
+    for directory in directories:
         scene = load_scene(directory)
         if scene.mesh_path is None and scene.semantic_mesh_path is None:
             without_mesh.append(scene.id)
         records.extend(records_from_scene(scene, directory))
-    if without_mesh and len(without_mesh) < len({r.scene_id for r in records} | set(without_mesh)):
+    if 0 < len(without_mesh) < len(directories):   # some scenes have meshes, some do not
         warnings.warn(f"{path}: {len(without_mesh)} scene(s) have no mesh ({', '.join(without_mesh[:5])}"
                       f"{', ...' if len(without_mesh) > 5 else ''}): episodes are language-only", stacklevel=2)
     if not records:

@@ -395,3 +395,9 @@ def test_every_input_error_class_is_a_roomenv_error():
                 UnknownLabelError, UnknownSplitError, UnknownAgentError, NotFittedError, ModelNotAvailableError,
                 RendererError, ConfigError, EnvStateError):
         assert issubclass(cls, RoomenvError), cls
+
+
+def test_image_agents_on_object_lists_fail_before_any_work(rooms_file, tmp_path, capsys):
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(rooms_file), "--eval", str(rooms_file),
+                 "--agents", "logreg,cnn", "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    _no_traceback(capsys, "agents ['cnn'] read views", "has only object lists")

@@ -252,7 +252,7 @@ class RoomEnvBase(gym.Env):
         if not wanted and self.render_mode is None:
             return {}
         view = self.simulator().render(pose, pitch)
-        if "rgb" in view and self.lighting_jitter:
+        if self.lighting_jitter and "rgb" in view and ("rgb" in wanted or self.render_mode is not None):
             gain = room_light_gain(self.record.scene_id, self.record.room_id, self.lighting_jitter)
             view = {**view, "rgb": apply_light(view["rgb"], gain)}
         self._view = view
