@@ -6,14 +6,26 @@ import json
 
 from eval.benchmark import DEFAULT_HOLDOUT
 from roomenv.errors import ConfigError
+from roomenv.rooms import OBJECT_NAMES, SOURCES
 
 
 def add_parser(sub):
     parser = sub.add_parser("bench", help="benchmark agents (results.json/csv/md + plots)")
-    parser.add_argument("--source", default="builtin", choices=["builtin", "mp3d", "rooms-jsonl"])
-    parser.add_argument("--train", help="rooms-jsonl: training file; mp3d: dataset directory")
-    parser.add_argument("--eval", help="rooms-jsonl: evaluation file; mp3d: dataset directory")
+    parser.add_argument("--source", default="builtin", choices=list(SOURCES),
+                        help="source of the evaluation rooms (and of the training rooms unless --train-source)")
+    parser.add_argument("--train-source", choices=list(SOURCES),
+                        help="train on another source, e.g. Matterport3D room lists (rooms-jsonl) for robot "
+                        "scene graphs (--source dsg)")
+    parser.add_argument("--train", help="rooms-jsonl: training file; mp3d: dataset directory; dsg: graph file(s), "
+                        "comma-separated")
+    parser.add_argument("--eval", help="rooms-jsonl: evaluation file; mp3d: dataset directory; dsg: graph file(s), "
+                        "comma-separated")
     parser.add_argument("--data", help="mp3d: dataset directory for both --train and --eval")
+    parser.add_argument("--object-names", default="labels", choices=list(OBJECT_NAMES),
+                        help="rooms-jsonl evaluation file: 'free' maps free-text object names onto the label "
+                        "space (reported in results.json)")
+    parser.add_argument("--train-object-names", default="labels", choices=list(OBJECT_NAMES),
+                        help="the same for the rooms-jsonl training file")
     parser.add_argument("--train-split", default="train")
     parser.add_argument("--eval-split", default="test")
     parser.add_argument("--label-space", default="nyuClass", choices=["nyuClass", "mpcat40"])
@@ -97,15 +109,25 @@ def run(args):
 
         label_conversion(args.extra_train_label_space or args.train_label_space or args.label_space,
                          args.train_label_space or args.label_space)
-    if args.source == "rooms-jsonl" and not (args.train and args.eval):
-        raise ConfigError("--source rooms-jsonl needs --train TRAIN.jsonl and --eval EVAL.jsonl")
+    train_source = args.train_source or args.source
     train, evaluation = args.train, args.eval
+    if train_source == "mp3d":
+        train = train or args.data
     if args.source == "mp3d":
-        train, evaluation = train or args.data, evaluation or args.data
-        if not train:
-            raise ConfigError("--source mp3d needs --data DIR (or --train/--eval)")
+        evaluation = evaluation or args.data
+    for flag, source, value in (("--train", train_source, train), ("--eval", args.source, evaluation)):
+        if source != "builtin" and not value:
+            what = {"rooms-jsonl": "a room->object JSONL file", "mp3d": "a dataset directory (or --data DIR)",
+                    "dsg": "one or more scene-graph files, comma-separated"}[source]
+            raise ConfigError(f"source {source!r} needs {flag}: {what}")
+    for flag, source, value in (("--train-object-names", train_source, args.train_object_names),
+                                ("--object-names", args.source, args.object_names)):
+        if value != "labels" and source != "rooms-jsonl":
+            raise ConfigError(f"{flag} {value} applies to rooms-jsonl files (source here: {source!r})")
     config = BenchConfig(
         source=args.source, train=train, eval=evaluation, train_split=args.train_split,
+        train_source=args.train_source, object_names=args.object_names,
+        train_object_names=args.train_object_names,
         eval_split=args.eval_split, label_space=args.label_space,
         train_label_space=args.train_label_space, agents=names, views=args.views,
         eval_stride=args.eval_stride, train_views=args.train_views,

@@ -14,13 +14,16 @@ import roomenv  # noqa: F401  (registers the envs)
 from agents import agent_class, agent_options, make_agent
 from agents.informativeness import Informativeness
 from roomenv import labels
-from eval.metrics import summarise
+from eval.metrics import room_prediction, summarise
+from eval.rooms_without_objects import split_rooms_without_objects
 from eval.views import RoomViews, ViewExamples, stream_room_views
 from roomenv.cache import cache_dir
 from roomenv.envs.base import DEFAULT_KEYS, IMAGE_KEYS, VIEW_KEYS
 from roomenv.errors import RoomenvError
 
 DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
+#: sources of object lists only (no mesh: nothing to render)
+LANGUAGE_SOURCES = ("rooms-jsonl", "dsg")
 
 
 class BenchmarkError(RoomenvError, ValueError):
@@ -29,9 +32,12 @@ class BenchmarkError(RoomenvError, ValueError):
 
 @dataclass
 class BenchConfig:
-    source: str = "builtin"
-    train: str | None = None          # rooms-jsonl: training file; mp3d: dataset directory
-    eval: str | None = None           # rooms-jsonl: evaluation file; mp3d: dataset directory
+    source: str = "builtin"           # the evaluation rooms' source (and the training rooms', by default)
+    train: str | None = None          # rooms-jsonl: training file; mp3d: dataset directory; dsg: graph files
+    eval: str | None = None           # rooms-jsonl: evaluation file; mp3d: dataset directory; dsg: graph files
+    train_source: str | None = None   # train on another source than the evaluation one (default: source)
+    object_names: str = "labels"      # rooms-jsonl evaluation file: "free" = free-text names, mapped
+    train_object_names: str = "labels"   # the same for the training file
     train_split: str = "train"
     eval_split: str = "test"
     label_space: str = "nyuClass"
@@ -59,15 +65,21 @@ def view_settings(config: BenchConfig, image_agents: bool) -> tuple[int, int]:
     return views, stride
 
 
+def env_source(config: BenchConfig, which: str) -> str:
+    return (config.train_source or config.source) if which == "train" else config.source
+
+
 def make_env(config: BenchConfig, which: str, view_keys=()):
     """The train or eval env of a benchmark; ``view_keys``: the per-view keys its image agents read."""
     path = config.train if which == "train" else config.eval
     split = config.train_split if which == "train" else config.eval_split
     space = (config.train_label_space or config.label_space) if which == "train" else config.label_space
-    kwargs = dict(source=config.source, split=split, label_space=space, progress=config.progress)
-    if config.source != "builtin":
+    source = env_source(config, which)
+    kwargs = dict(source=source, split=split, label_space=space, progress=config.progress,
+                  object_names=config.train_object_names if which == "train" else config.object_names)
+    if source != "builtin":
         kwargs["data_path"] = path
-    if config.source != "rooms-jsonl":   # rendered sources (mp3d scenes without meshes run language-only)
+    if source not in LANGUAGE_SOURCES:   # rendered sources (mp3d scenes without meshes run language-only)
         views, stride = (config.train_views, 1) if which == "train" else view_settings(config, bool(view_keys))
         kwargs.update(resolution=config.resolution, views_per_room=views, view_stride=stride,
                       view_cache=str(cache_dir("views")))
@@ -92,7 +104,7 @@ def collect_episodes(env, need_images: bool, progress: bool) -> list[dict]:
         if need_images:
             for _ in views:   # render each view once now (into the cache), with the progress bar
                 pass
-        episodes.append({"label": info["label_index"], "scene_id": info["scene_id"],
+        episodes.append({"label": info["label_index"], "labels": info["label_indices"], "scene_id": info["scene_id"],
                          "room_id": info["room_id"], "obs": {k: v for k, v in obs.items() if k not in VIEW_KEYS},
                          "views": views, "n_views": info["n_views"]})
     return episodes
@@ -206,9 +218,10 @@ def run_benchmark(config: BenchConfig) -> dict:
     """sources -> training rooms (and views) / evaluation episodes -> transforms -> agents -> scores."""
     classes = {name: agent_class(name) for name in config.agents}
     view_keys = sorted({k for c in classes.values() for k in c.needs if k in VIEW_KEYS})
-    if view_keys and config.source == "rooms-jsonl":
+    flat = [s for s in dict.fromkeys([config.source, env_source(config, "train")]) if s in LANGUAGE_SOURCES]
+    if view_keys and flat:
         readers = [n for n, c in classes.items() if set(c.needs) & set(VIEW_KEYS)]
-        raise BenchmarkError(f"agents {readers} read views ({view_keys}), but source 'rooms-jsonl' has only object "
+        raise BenchmarkError(f"agents {readers} read views ({view_keys}), but source {flat[0]!r} has only object "
                              "lists; use --source builtin or mp3d")
     train_env, eval_env = make_env(config, "train", view_keys), make_env(config, "eval", view_keys)
     base = eval_env.unwrapped
@@ -233,6 +246,9 @@ def run_benchmark(config: BenchConfig) -> dict:
         train, train_index = [x for x, k in zip(train, keep) if k], [i for i, k in zip(train_index, keep) if k]
     if config.few_objects:
         episodes = few_objects(episodes, config.few_objects, config.seed)
+    without_objects = []
+    if not view_keys:   # object-list agents cannot classify a room with no objects
+        episodes, without_objects = split_rooms_without_objects(episodes, base.room_labels)
     if not episodes:
         raise BenchmarkError("no room left to evaluate" + (
             f": no evaluation room's {config.holdout_k} most informative objects include "
@@ -246,9 +262,13 @@ def run_benchmark(config: BenchConfig) -> dict:
                                config.progress)
     results = {name: score_agent(agent, train, views, episodes, base.room_labels, config.progress)
                for name, agent in agents.items()}
+    names = {which: env.unwrapped.name_report.to_dict() for which, env in (("train", train_env), ("eval", eval_env))
+             if env.unwrapped.name_report}
     train_env.close()
     eval_env.close()
-    return {"config": _config_dict(config), "room_labels": list(base.room_labels), "agents": results}
+    return {"config": _config_dict(config), "room_labels": list(base.room_labels), "agents": results,
+            "rooms_without_objects": without_objects, "n_rooms_without_objects": len(without_objects),
+            **({"object_names": names} if names else {})}
 
 
 def trains_on_views(agent) -> bool:
@@ -278,13 +298,23 @@ def score_agent(agent, train, views, episodes, room_labels, progress: bool) -> d
             start = time.perf_counter()
             scores = np.tile(agent.scores(episode["obs"]), (episode["n_views"], 1))
         seconds += time.perf_counter() - start
-        rooms.append({"label": episode["label"], "view_scores": scores})
+        rooms.append({"label": episode["label"], "labels": episode.get("labels", [episode["label"]]),
+                      "view_scores": scores})
     summary = summarise(rooms, room_labels)
+    summary["rooms"] = [room_answer(episode, room, room_labels) for episode, room in zip(episodes, rooms)]
     summary.update(seconds_per_room=seconds / max(1, len(rooms)), fit_seconds=fit_seconds,
                    n_train_rooms=len(train))
     if reads_views:
         summary["seconds_per_image"] = seconds / max(1, n_images)
     return summary
+
+
+def room_answer(episode: dict, room: dict, room_labels) -> dict:
+    """One room's line in results.json: where it is, its right answers, the agent's answer."""
+    answer = room_prediction(room["view_scores"])
+    return {"scene_id": episode["scene_id"], "room_id": episode["room_id"],
+            "labels": [room_labels[i] for i in room["labels"]], "answer": room_labels[answer],
+            "correct": answer in room["labels"]}
 
 
 def score_views(agent, observations: list[dict]) -> np.ndarray:

@@ -3,7 +3,8 @@
     roomenv houses generate --seed S --count N --out DIR
     roomenv houses preview SCENE --out FILE.png
     roomenv houses builtin [--split all]
-    roomenv scene info PATH [--json]
+    roomenv scene info PATH [--json]          (a habitat-layout scene or a spark-dsg graph)
+    roomenv scene export-dsg SCENE --out FILE.json
     roomenv render SCENE --room ID --views N --out DIR
     roomenv bench ...
 
@@ -32,7 +33,7 @@ def _scene_info(scene) -> dict:
         objects = scene.objects_in(room.id)
         rooms.append({
             "id": room.id, "level": room.level_id, "region_code": room.region_code,
-            "label": room.label,
+            "label": room.label, "labels": list(room.labels),
             "bbox": {"lo": [round(v, 4) for v in room.box.lo.tolist()],
                      "hi": [round(v, 4) for v in room.box.hi.tolist()]},
             "n_objects": len(objects),
@@ -48,33 +49,69 @@ def _scene_info(scene) -> dict:
         "mesh": str(scene.mesh_path) if scene.mesh_path else None,
         "semantic_mesh": str(scene.semantic_mesh_path) if scene.semantic_mesh_path else None,
         "rooms": rooms,
+        **({"object_names": scene.metadata["object_names"]} if "object_names" in scene.metadata else {}),
         "objects": [{"id": o.id, "room": o.room_id, "raw_category": o.raw_category,
                      "nyuClass": o.nyu_class, "mpcat40": o.mpcat40,
                      "position": [round(v, 4) for v in o.position.tolist()]} for o in scene.objects],
     }
 
 
-def cmd_scene_info(args):
+def load_any_scene(path):
+    """A habitat-layout scene (directory or .house) or a spark-dsg scene graph file."""
+    from roomenv.scene.dsg import is_scene_graph, read_scene_graph
     from roomenv.scene.mp3d import load_scene
 
-    info = _scene_info(load_scene(args.path))
+    return read_scene_graph(path) if is_scene_graph(path) else load_scene(path)
+
+
+def cmd_scene_info(args):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        scene = load_any_scene(args.path)
+    info = _scene_info(scene)
     if args.json:
         print(json.dumps(info, indent=1))
         return
+    for warning in caught:
+        print(f"warning: {warning.message}", file=sys.stderr)
     print(f"scene {info['scene']}: {info['n_levels']} level(s), {info['n_regions']} regions, "
           f"{info['n_objects']} objects")
-    if info["mesh"] is None and info["semantic_mesh"] is None:
+    if scene.metadata.get("source") == "spark-dsg":
+        reports = {space: r for space, r in info["object_names"].items() if r["n_names"]}
+        print("  scene graph: no mesh; " + ("object names mapped to labels:" if reports else
+                                           "object labels as roomenv wrote them"))
+        for space, report in reports.items():
+            renamed = ", ".join(f"{m['name']}->{m['label']}" for m in report["mapped"] if m["name"] != m["label"])
+            dropped = ", ".join(d["name"] for d in report["dropped"])
+            print(f"      {space:<8} {report['n_mapped']} mapped{' (' + renamed + ')' if renamed else ''}, "
+                  f"{report['n_dropped']} dropped{': ' + dropped if dropped else ''}")
+    elif info["mesh"] is None and info["semantic_mesh"] is None:
         print("  no mesh (.glb or _semantic.ply): language-only episodes, no views")
     elif info["semantic_mesh"] is None:
         print("  warning: no _semantic.ply: rendered 'semantic' views carry no object ids (all -1)")
     for room in info["rooms"]:
         lo, hi = room["bbox"]["lo"], room["bbox"]["hi"]
         size = " x ".join(f"{h - l:.2f}" for l, h in zip(lo, hi))
-        print(f"  region {room['id']:>3} [{room['region_code']}] {str(room['label']):<16} "
+        label = " / ".join(room["labels"]) or "None"
+        print(f"  region {room['id']:>3} [{room['region_code']}] {label:<16} "
               f"{size} m, {room['n_objects']} objects")
         for space in ("nyuClass", "mpcat40"):
             counts = ", ".join(f"{k} x{v}" if v > 1 else k for k, v in room["object_counts"][space].items())
             print(f"      {space:<8} {counts}")
+
+
+def cmd_scene_export_dsg(args):
+    from roomenv.scene.dsg import GRAPH_SUFFIXES, write_scene_graph
+
+    out = Path(args.out)
+    if out.suffix.lower() not in GRAPH_SUFFIXES:
+        raise ConfigError(f"--out {out}: a scene graph file ends in one of {list(GRAPH_SUFFIXES)} "
+                          "(.json: spark-dsg's JSON; the others: its binary encoding)")
+    scene = load_any_scene(args.scene)
+    prepare_file(out)
+    write_scene_graph(scene, out)
+    print(f"wrote {out}: {len(scene.rooms)} rooms ({len(scene.labelled_rooms())} labelled), "
+          f"{len(scene.objects)} objects, {len(scene.portals)} portals")
 
 
 def cmd_houses_generate(args):
@@ -150,9 +187,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     scene = sub.add_parser("scene", help="inspect scenes").add_subparsers(dest="action", required=True)
     info = scene.add_parser("info", help="rooms, labels, boxes and object counts of a scene")
-    info.add_argument("path", help="scene directory or .house file")
+    info.add_argument("path", help="scene directory, .house file or spark-dsg scene graph (.json, .sparkdsg)")
     info.add_argument("--json", action="store_true", help="machine-readable output")
     info.set_defaults(func=cmd_scene_info)
+    export = scene.add_parser("export-dsg", help="write a scene as a spark-dsg scene graph (Hydra's format)")
+    export.add_argument("scene", help="scene directory or .house file")
+    export.add_argument("--out", required=True, help="FILE.json (spark-dsg JSON) or FILE.sparkdsg (binary)")
+    export.set_defaults(func=cmd_scene_export_dsg)
 
     render_cli.add_parser(sub)
     bench_cli.add_parser(sub)

@@ -34,12 +34,19 @@ def room_prediction(view_scores: np.ndarray) -> int:
     return int(np.argmax(np.asarray(view_scores).sum(axis=0)))
 
 
+def credited_truth(room: dict, predicted: int) -> int:
+    """The room's true label for a prediction: the prediction itself when it is one of the room's
+    right answers (``labels``: a room that is both dining room and kitchen), else ``label``."""
+    return predicted if predicted in room.get("labels", ()) else room["label"]
+
+
 def summarise(rooms: list[dict], names) -> dict:
-    """``rooms``: dicts with ``label`` (index) and ``view_scores`` (views x labels)."""
-    truth = [r["label"] for r in rooms]
+    """``rooms``: dicts with ``label`` (index), ``view_scores`` (views x labels) and optionally
+    ``labels`` (every right answer's index; an answer is right if it is any of them)."""
     room_pred = [room_prediction(r["view_scores"]) for r in rooms]
-    image_truth = [r["label"] for r in rooms for _ in r["view_scores"]]
+    truth = [credited_truth(r, p) for r, p in zip(rooms, room_pred)]
     image_pred = [int(np.argmax(s)) for r in rooms for s in r["view_scores"]]
+    image_truth = [credited_truth(r, p) for r, p in zip((r for r in rooms for _ in r["view_scores"]), image_pred)]
     matrix = confusion_matrix(truth, room_pred, len(names))
     return {
         "accuracy": float(np.mean(np.array(truth) == np.array(room_pred))) if rooms else 0.0,

@@ -15,12 +15,16 @@ from pathlib import Path
 import numpy as np
 
 from roomenv import labels
+from roomenv.name_mapping import NameMapper, NameReport
 from roomenv.scene.builtin import ensure_split, split_seeds
 from roomenv.scene.model import Scene
+from roomenv.scene.dsg import GRAPH_SUFFIXES, is_scene_graph, read_scene_graph
 from roomenv.scene.mp3d import find_scenes, load_scene
 from roomenv.errors import RoomenvError
 
-SOURCES = ("builtin", "mp3d", "rooms-jsonl")
+SOURCES = ("builtin", "mp3d", "rooms-jsonl", "dsg")
+#: how a rooms-jsonl file names objects: vocabulary labels, or free text mapped by roomenv.name_mapping
+OBJECT_NAMES = ("labels", "free")
 #: room-level split of scenes from a Matterport3D directory (the paper's vision protocol: 40/20/40)
 MP3D_ROOM_SPLIT = {"train": (0.0, 0.4), "val": (0.4, 0.6), "test": (0.6, 1.0), "all": (0.0, 1.0)}
 
@@ -41,6 +45,12 @@ class RoomRecord:
     room_size: np.ndarray | None = None
     scene_path: Path | None = None
     extra: dict = field(default_factory=dict)
+    #: other right answers besides ``label`` (scene-graph rooms may carry several ground truths)
+    extra_labels: tuple[str, ...] = ()
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return (self.label, *self.extra_labels)
 
     @property
     def has_mesh(self) -> bool:
@@ -71,7 +81,8 @@ def records_from_scene(scene: Scene, scene_path: Path | None) -> list[RoomRecord
             object_labels[space] = [label for label, _ in items]
             positions[space] = np.array([p for _, p in items], dtype=np.float32).reshape(-1, 3)
         records.append(RoomRecord(scene.id, room.id, room.label, object_labels, positions,
-                                  room.box.size.astype(np.float32), scene_path))
+                                  room.box.size.astype(np.float32), scene_path,
+                                  extra_labels=tuple(room.extra_labels)))
     return records
 
 
@@ -104,12 +115,55 @@ def mp3d_records(path: str | Path, split: str) -> list[RoomRecord]:
     return [records[i] for i in chosen]
 
 
-def jsonl_records(path: str | Path, label_space: str) -> list[RoomRecord]:
-    """``{"id": ..., "room": <room label>, "objects": [<labels>]}`` per line, in ``label_space``."""
+def graph_paths(data_path) -> list[Path]:
+    """Scene-graph files from a path, a comma-separated string of paths, or a list; a directory
+    stands for the graph files in it."""
+    items = data_path.split(",") if isinstance(data_path, str) else list(data_path)
+    paths = []
+    for item in (str(i).strip() for i in items):
+        if not item:
+            continue
+        path = Path(item)
+        if path.is_dir():
+            found = sorted(p for p in path.iterdir() if is_scene_graph(p))
+            if not found:
+                raise DataSourceError(f"no scene-graph files ({', '.join(GRAPH_SUFFIXES)}) in {path}")
+            paths += found
+        elif not path.is_file():
+            raise DataSourceError(f"scene graph file not found: {path}")
+        else:
+            paths.append(path)
+    if not paths:
+        raise DataSourceError(f"source 'dsg' needs one or more scene-graph files, got {data_path!r}")
+    return paths
+
+
+def dsg_records(data_path, label_space: str, report: NameReport | None = None,
+                embedding: bool = True) -> list[RoomRecord]:
+    """Every labelled room of one or more spark-dsg graphs (object positions, room sizes, no mesh)."""
+    mappers = {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
+    records = []
+    for path in graph_paths(data_path):
+        records.extend(records_from_scene(read_scene_graph(path, mappers=mappers), None))
+    if report is not None:
+        report.merge(mappers[label_space].report)
+    if not records:
+        raise DataSourceError(f"{data_path}: no room with a room label in any scene graph")
+    return records
+
+
+def jsonl_records(path: str | Path, label_space: str, object_names: str = "labels",
+                  report: NameReport | None = None) -> list[RoomRecord]:
+    """``{"id": ..., "room": <room label>, "objects": [<labels>]}`` per line, in ``label_space``;
+    with ``object_names="free"`` the objects are free-text names, mapped into ``label_space`` (names
+    that map to no label are dropped and counted in ``report``)."""
     path = Path(path)
     if not path.is_file():
         raise DataSourceError(f"room-object file not found: {path}")
     labels.check_label_space(label_space)
+    if object_names not in OBJECT_NAMES:
+        raise DataSourceError(f"object_names must be one of {list(OBJECT_NAMES)}, got {object_names!r}")
+    mapper = NameMapper(label_space) if object_names == "free" else None
     vocab = set(labels.vocabulary(label_space))
     records, ids = [], {}
     for number, raw in enumerate(path.read_bytes().splitlines(), start=1):
@@ -135,10 +189,14 @@ def jsonl_records(path: str | Path, label_space: str) -> list[RoomRecord]:
             raise DataSourceError(f"{where}: field 'objects' must be a list of label strings, got {row['objects']!r:.80}")
         if "id" in row and not isinstance(row["id"], (str, int)):
             raise DataSourceError(f"{where}: field 'id' must be a string or an integer, got {row['id']!r:.80}")
-        objects = [labels.normalize_object_label(o, label_space) for o in row["objects"]]
+        if mapper is not None:
+            objects = [m for m in map(mapper, row["objects"]) if m is not None]
+        else:
+            objects = [labels.normalize_object_label(o, label_space) for o in row["objects"]]
         unknown = sorted(set(objects) - vocab)
         if unknown:
-            raise DataSourceError(f"{where}: field 'objects' has labels outside {label_space}: {unknown}")
+            raise DataSourceError(f"{where}: field 'objects' has labels outside {label_space}: {unknown} "
+                                  "(free-text object names: object_names='free' / --object-names free)")
         room_id = str(row.get("id", f"{path.stem}-{number}"))
         ids.setdefault(room_id, []).append(number)
         records.append(RoomRecord(room_id, number - 1, room, {label_space: sorted(objects)}))
@@ -149,11 +207,19 @@ def jsonl_records(path: str | Path, label_space: str) -> list[RoomRecord]:
         shown = "; ".join(f"{i!r} on lines {', '.join(map(str, lines))}" for i, lines in list(repeated.items())[:5])
         warnings.warn(f"{path}: {len(repeated)} room id(s) appear more than once and each copy is a room of its own: "
                       f"{shown}{' ...' if len(repeated) > 5 else ''}", stacklevel=2)
+    if mapper is not None and report is not None:
+        report.merge(mapper.report)
     return records
 
 
 def load_records(source: str, data_path: str | Path | None = None, split: str = "train",
-                 label_space: str = "nyuClass", progress: bool = True) -> list[RoomRecord]:
+                 label_space: str = "nyuClass", progress: bool = True, object_names: str = "labels",
+                 report: NameReport | None = None) -> list[RoomRecord]:
+    """The rooms of a source. ``report`` (if given) collects what free-text object names became
+    (scene graphs, and rooms-jsonl files with ``object_names="free"``)."""
+    if object_names != "labels" and source != "rooms-jsonl":
+        raise DataSourceError(f"object_names={object_names!r} applies to source 'rooms-jsonl' (scene graphs are "
+                              f"always mapped; {source!r} rooms carry Matterport labels)")
     if source == "builtin":
         return builtin_records(split, progress)
     if source == "mp3d":
@@ -163,5 +229,9 @@ def load_records(source: str, data_path: str | Path | None = None, split: str = 
     if source == "rooms-jsonl":
         if data_path is None:
             raise DataSourceError("source 'rooms-jsonl' needs data_path: a room->object JSONL file")
-        return jsonl_records(data_path, label_space)
+        return jsonl_records(data_path, label_space, object_names, report)
+    if source == "dsg":
+        if data_path is None:
+            raise DataSourceError("source 'dsg' needs data_path: one or more spark-dsg graph files (comma-separated)")
+        return dsg_records(data_path, label_space, report)
     raise DataSourceError(f"unknown data source {source!r}; expected one of {list(SOURCES)}")

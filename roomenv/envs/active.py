@@ -58,6 +58,8 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         super().reset(seed=seed)
         record = self._start_episode(seed, options)
         self.label_index = self.room_labels.index(record.label)
+        #: every right answer (a scene-graph room may be both dining room and kitchen)
+        self.label_indices = tuple(self.room_labels.index(label) for label in record.labels)
         sim = self.simulator()
         self.pose = sim.sample_poses(record.room_id, self._episode_rng(), 1, self.camera_height)[0]
         self.pitch = 0.0
@@ -72,6 +74,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
     def _info(self, **extra) -> dict:
         return {"scene_id": self.record.scene_id, "room_id": self.record.room_id,
                 "label": self.record.label, "label_index": self.label_index,
+                "labels": list(self.record.labels), "label_indices": list(self.label_indices),
                 "episode_index": self.episode_index, "steps": self.steps,
                 "pose": (self.pose.x, self.pose.y, self.pose.z, self.pose.yaw), "pitch": self.pitch,
                 **extra}
@@ -86,7 +89,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         reward, terminated, extra = -self.step_cost, False, {}
         if action >= self.n_moves:
             answer = action - self.n_moves
-            correct = answer == self.label_index
+            correct = answer in self.label_indices
             reward += float(correct)
             terminated = True
             extra = {"answer": answer, "correct": correct}

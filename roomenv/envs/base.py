@@ -12,7 +12,8 @@ from gymnasium import spaces
 
 from roomenv import labels
 from roomenv import options as options_
-from roomenv.rooms import DataSourceError, RoomRecord, load_records
+from roomenv.name_mapping import NameReport
+from roomenv.rooms import OBJECT_NAMES, DataSourceError, RoomRecord, load_records
 from roomenv.sim.freespace import Pose, draw_free_space
 from roomenv.sim.lighting import apply_light, room_light_gain
 from roomenv.sim.simulator import BACKENDS
@@ -57,7 +58,7 @@ class RoomEnvBase(gym.Env):
                  hfov_deg: float = 90.0, camera_height: float = 1.5, max_objects: int = 64,
                  backend: str = "opengl", shuffle: bool = False, render_mode: str | None = None,
                  progress: bool = True, view_cache: str | None = None, visible_min_pixels: int | None = None,
-                 lighting_jitter: float = 0.3):
+                 lighting_jitter: float = 0.3, object_names: str = "labels"):
         self.label_space = labels.check_label_space(label_space)
         self.source, self.split = source, split
         self.shuffle = options_.boolean("shuffle", shuffle)
@@ -75,8 +76,12 @@ class RoomEnvBase(gym.Env):
         self.lighting_jitter = options_.number("lighting_jitter", lighting_jitter, 0.0, 0.9)
         self.visible_min_pixels = (max(1, round(self.width * self.height / 2000)) if visible_min_pixels is None
                                    else options_.integer("visible_min_pixels", visible_min_pixels, 1))
+        #: what free-text object names became (scene graphs, rooms-jsonl with object_names="free")
+        self.name_report = NameReport(self.label_space)
         self.records: list[RoomRecord] = load_records(source, data_path, split, label_space,
-                                                      options_.boolean("progress", progress))
+                                                      options_.boolean("progress", progress),
+                                                      options_.choice("object_names", object_names, OBJECT_NAMES),
+                                                      self.name_report)
         self.has_images = all(r.has_mesh for r in self.records)
         self.has_positions = all(r.has_positions for r in self.records)
         if self.has_images:

@@ -27,6 +27,8 @@ class RoomClassifyEnv(RoomEnvBase):
         super().reset(seed=seed)
         record = self._start_episode(seed, options)
         self.label_index = self.room_labels.index(record.label)
+        #: every right answer (a scene-graph room may be both dining room and kitchen)
+        self.label_indices = tuple(self.room_labels.index(label) for label in record.labels)
         self.view_index = 0
         self._view = None
         if self.has_images:
@@ -50,6 +52,7 @@ class RoomClassifyEnv(RoomEnvBase):
         pose = self._pose()
         return {"scene_id": self.record.scene_id, "room_id": self.record.room_id,
                 "label": self.record.label, "label_index": self.label_index,
+                "labels": list(self.record.labels), "label_indices": list(self.label_indices),
                 "episode_index": self.episode_index, "view_index": self.view_index,
                 "n_views": self.n_views, "pose": None if pose is None else
                 (pose.x, pose.y, pose.z, pose.yaw), **extra}
@@ -60,7 +63,7 @@ class RoomClassifyEnv(RoomEnvBase):
         if self.view_index >= self.n_views:
             raise EnvStateError("episode is over: call reset()")
         answer = self._check_action(action)
-        correct = answer == self.label_index
+        correct = answer in self.label_indices
         info = self._info(answer=answer, correct=correct)
         self.view_index += 1
         terminated = self.view_index >= self.n_views

@@ -113,6 +113,13 @@ class Room:
     height: float
     floor_polygon: np.ndarray | None = None   # (N, 2) counter-clockwise xy vertices
     object_ids: list[int] = field(default_factory=list)
+    #: other right answers besides ``label`` (a scene-graph room that is both dining room and kitchen)
+    extra_labels: tuple[str, ...] = ()
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Every right answer for this room (empty for excluded regions)."""
+        return () if self.label is None else (self.label, *self.extra_labels)
 
     @property
     def floor_z(self) -> float:

@@ -1,0 +1,308 @@
+"""3D scene graphs of spark-dsg (the format Hydra writes) in and out of roomenv's :class:`Scene`.
+
+Reading (:func:`read_scene_graph`), with spark-dsg's own loader (JSON, or its binary form):
+
+* rooms: the ROOMS layer; objects: the OBJECTS layer; an object belongs to the room above it
+  (its parent, or its parent's parent through places), else to the smallest room box holding its
+  position, else to no room (counted in a warning);
+* object names: the objects layer's labelspace (``metadata["labelspaces"]["_l2p0"]``) applied to
+  ``semantic_label``, else the node's name; they become nyuClass and mpcat40 labels through
+  :mod:`roomenv.name_mapping` (graphs roomenv wrote carry both labels in node metadata);
+* room ground truth: the node's ``metadata["gt_labels"]`` list where present (several labels: any
+  of them is a right answer; an empty list: unlabelled), else its labelspace name, else its name,
+  each through :func:`roomenv.labels.map_room_name` (unknown or outdoor names: unlabelled);
+* a room's box: its bounding box, else the box of its objects' positions.
+
+Writing (:func:`write_scene_graph`): a building node, rooms with boxes and labels, objects with
+positions, boxes and labels, room-object and portal edges, labelspaces in the metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from roomenv import labels
+from roomenv.errors import MissingFileError, RoomenvError
+from roomenv.name_mapping import NameMapper
+from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
+
+#: file suffixes of spark-dsg graphs (JSON, or spark-dsg's binary encoding)
+GRAPH_SUFFIXES = (".json", ".sparkdsg", ".dsg")
+ROOT_ID = 0
+
+
+class SceneGraphError(RoomenvError, ValueError):
+    """A scene-graph file that spark-dsg cannot read or that holds no rooms or objects."""
+
+
+def is_scene_graph(path: str | Path) -> bool:
+    """Whether ``path`` names a scene-graph file (rather than a habitat-layout scene)."""
+    path = Path(path)
+    return path.suffix.lower() in GRAPH_SUFFIXES and not path.is_dir()
+
+
+def _spark_dsg():
+    import spark_dsg
+
+    return spark_dsg
+
+
+def _metadata(attributes) -> dict:
+    try:
+        return json.loads(json.dumps(dict(attributes.metadata.get()), default=list))
+    except (TypeError, ValueError):
+        return {}
+
+
+def _labelspace(graph, layer: str) -> dict[int, str]:
+    dsg = _spark_dsg()
+    try:
+        return dict(graph.get_labelspace(graph.get_layer(getattr(dsg.DsgLayers, layer)).id, 0).labels_to_names)
+    except Exception:   # noqa: BLE001  (spark-dsg raises bare RuntimeErrors for a missing labelspace)
+        return {}
+
+
+def _vector(values) -> np.ndarray:
+    """A copy: spark-dsg hands out views of the graph's memory, freed with the graph."""
+    return np.array(values, dtype=np.float64, copy=True)
+
+
+def _box(attributes) -> Box | None:
+    box = attributes.bounding_box
+    if not box.is_valid():
+        return None
+    center, size = _vector(box.world_P_center), _vector(box.dimensions)
+    return Box(center - size / 2, center + size / 2)
+
+
+def load_graph(path: str | Path):
+    """A spark-dsg ``DynamicSceneGraph`` from a file; one-line errors for what spark-dsg refuses."""
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"scene graph file not found: {path}")
+    try:
+        return _spark_dsg().DynamicSceneGraph.load(str(path))
+    except Exception as error:   # noqa: BLE001  (spark-dsg raises RuntimeError with parser messages)
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise SceneGraphError(f"{path}: spark-dsg cannot read this scene graph ({reason})") from None
+
+
+def read_scene_graph(path: str | Path, embedding: bool = True, mappers: dict | None = None) -> Scene:
+    """A :class:`Scene` (no mesh) from a spark-dsg graph file. ``mappers``: a
+    :class:`~roomenv.name_mapping.NameMapper` per label space, to share reports across files."""
+    dsg, path = _spark_dsg(), Path(path)
+    graph = load_graph(path)
+    mappers = mappers or {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
+    layers = {}
+    for layer in ("ROOMS", "OBJECTS"):
+        key = getattr(dsg.DsgLayers, layer)
+        if not graph.has_layer(key) or graph.get_layer(key).num_nodes() == 0:
+            raise SceneGraphError(f"{path}: the scene graph has no {layer} layer (or it has no nodes); "
+                                  f"layers with nodes: {[l.id for l in graph.layers if l.num_nodes()]}")
+        layers[layer] = graph.get_layer(key)
+    notes: list[str] = []
+    rooms, room_of_node = _read_rooms(graph, layers["ROOMS"], notes)
+    objects = _read_objects(graph, layers, rooms, room_of_node, mappers, notes)
+    for room in rooms:
+        members = [o for o in objects if o.room_id == room.id]
+        room.object_ids = [o.id for o in members]
+        if room.box is None:
+            points = np.array([o.position for o in members]).reshape(-1, 3)
+            room.box = Box(points.min(0), points.max(0)) if len(points) else Box(room.position, room.position)
+            room.height = float(room.box.size[2])
+    empty = [r for r in rooms if not r.object_ids]
+    if empty:
+        notes.append(f"{len(empty)} room(s) have no objects: {', '.join(str(r.id) for r in empty[:8])}")
+    portals = _read_portals(graph, layers["ROOMS"], room_of_node)
+    metadata = _metadata(graph)
+    scene_id = metadata.get("scene") if isinstance(metadata.get("scene"), str) else path.name.split(".")[0]
+    lo = np.min([r.box.lo for r in rooms], axis=0)
+    hi = np.max([r.box.hi for r in rooms], axis=0)
+    scene = Scene(scene_id, [Level(0, Box(lo, hi))], rooms, objects, portals, Box(lo, hi),
+                  metadata={"source": "spark-dsg", "graph_file": str(path),
+                            "object_names": {s: m.report.to_dict() for s, m in mappers.items()},
+                            "graph_notes": notes})
+    for note in notes:
+        warnings.warn(f"{path}: {note}", stacklevel=2)
+    return scene
+
+
+def _room_labels(attributes, labelspace: dict[int, str]) -> tuple[tuple[str, ...], str]:
+    """(room labels, where they came from)."""
+    metadata = _metadata(attributes)
+    if "gt_labels" in metadata:
+        names = metadata["gt_labels"] if isinstance(metadata["gt_labels"], list) else [metadata["gt_labels"]]
+        where = "gt_labels"
+    elif attributes.semantic_label in labelspace:
+        names, where = [labelspace[attributes.semantic_label]], "labelspace"
+    else:
+        names, where = [attributes.name], "name"
+    mapped = [labels.map_room_name(str(n)) for n in names]
+    return tuple(dict.fromkeys(m for m in mapped if m is not None)), where
+
+
+def _read_rooms(graph, layer, notes) -> tuple[list[Room], dict[int, int]]:
+    labelspace = _labelspace(graph, "ROOMS")
+    rooms, room_of_node, used, unlabelled = [], {}, set(), []
+    for index, node in enumerate(sorted(layer.nodes, key=lambda n: n.id.value)):
+        attributes = node.attributes
+        room_id = node.id.category_id if node.id.category_id not in used else max(used) + 1
+        used.add(room_id)
+        room_labels, _ = _room_labels(attributes, labelspace)
+        metadata = _metadata(attributes)
+        label = room_labels[0] if room_labels else None
+        if label is None:
+            unlabelled.append(f"{node.id.str() if hasattr(node.id, 'str') else node.id} ({attributes.name!r})")
+        box = _box(attributes)
+        height = float(metadata["height"]) if isinstance(metadata.get("height"), (int, float)) else \
+            (float(box.size[2]) if box is not None else 0.0)
+        code = metadata.get("region_code") if isinstance(metadata.get("region_code"), str) else \
+            labels.ROOM_LABEL_CODES.get(label, "-")
+        rooms.append(Room(room_id, int(metadata.get("level_id", 0)) if isinstance(metadata.get("level_id"), int) else 0,
+                          code, label, box, _vector(attributes.position), height,
+                          extra_labels=tuple(room_labels[1:])))
+        room_of_node[node.id.value] = room_id
+    if unlabelled:
+        notes.append(f"{len(unlabelled)} room(s) have no room label (left out of the accuracy): "
+                     f"{', '.join(unlabelled[:8])}")
+    return rooms, room_of_node
+
+
+def _room_above(graph, node, room_of_node: dict[int, int]) -> int | None:
+    """The room a node hangs under: its parent, or a parent's parent (objects -> places -> rooms)."""
+    frontier, seen = [node], set()
+    for _ in range(8):
+        parents = []
+        for current in frontier:
+            for parent in current.parents():
+                if parent in room_of_node:
+                    return room_of_node[parent]
+                if parent not in seen and graph.has_node(parent):
+                    seen.add(parent)
+                    parents.append(graph.get_node(parent))
+        if not parents:
+            return None
+        frontier = parents
+    return None
+
+
+def _read_objects(graph, layers, rooms, room_of_node, mappers, notes) -> list[Object]:
+    labelspace = _labelspace(graph, "OBJECTS")
+    boxes = sorted(((float(np.prod(np.maximum(r.box.size, 1e-6))), r) for r in rooms if r.box is not None),
+                   key=lambda item: item[0])
+    objects, outside_labelspace, by_box, homeless = [], 0, 0, []
+    for index, node in enumerate(sorted(layers["OBJECTS"].nodes, key=lambda n: n.id.value)):
+        attributes, metadata = node.attributes, _metadata(node.attributes)
+        position = _vector(attributes.position)
+        if "room_id" in metadata and isinstance(metadata["room_id"], int):   # written by roomenv
+            room_id = metadata["room_id"]
+        else:
+            room_id = _room_above(graph, node, room_of_node)
+            if room_id is None:
+                room_id = next((r.id for _, r in boxes if r.box.contains(position)), None)
+                by_box += room_id is not None
+            if room_id is None:
+                homeless.append(attributes.name or str(node.id))
+                room_id = -1
+        if labelspace and attributes.semantic_label in labelspace:
+            name = labelspace[attributes.semantic_label]
+        else:
+            outside_labelspace += bool(labelspace) and attributes.semantic_label != attributes.NO_SEMANTIC_LABEL
+            name = attributes.name
+        if "nyuClass" in metadata and "mpcat40" in metadata:   # labels roomenv wrote
+            nyu, mpcat = metadata["nyuClass"], metadata["mpcat40"]
+            name = metadata.get("raw_category", name)
+        else:
+            nyu, mpcat = mappers["nyuClass"](name), mappers["mpcat40"](name)
+        objects.append(Object(index, room_id, int(metadata.get("category_index", -1)), str(name), nyu, mpcat,
+                              _obb(attributes, metadata, position)))
+    if outside_labelspace:
+        notes.append(f"{outside_labelspace} object(s) have a semantic_label outside the objects labelspace; "
+                     "their node names were used")
+    if by_box:
+        notes.append(f"{by_box} object(s) have no room edge and were placed by room box")
+    if homeless:
+        notes.append(f"{len(homeless)} object(s) are in no room (no room edge, no room box holds them): "
+                     f"{', '.join(map(repr, homeless[:8]))}")
+    return objects
+
+
+def _obb(attributes, metadata, position) -> OrientedBox:
+    stored = metadata.get("obb")
+    if isinstance(stored, dict) and all(k in stored for k in ("center", "axis0", "axis1", "radii")):
+        return OrientedBox(stored["center"], stored["axis0"], stored["axis1"], stored["radii"])
+    box = attributes.bounding_box
+    radii = _vector(box.dimensions) / 2 if box.is_valid() else np.zeros(3)
+    center = _vector(box.world_P_center) if box.is_valid() else position
+    return OrientedBox(center, [1, 0, 0], [0, 1, 0], radii)
+
+
+def _read_portals(graph, layer, room_of_node) -> list[Portal]:
+    portals = []
+    for edge in layer.edges:
+        if edge.source in room_of_node and edge.target in room_of_node:
+            a, b = room_of_node[edge.source], room_of_node[edge.target]
+            portals.append(Portal(len(portals), a, b, "door", Box(np.zeros(3), np.zeros(3))))
+    return portals
+
+
+# ---------------------------------------------------------------------- writing
+def scene_to_graph(scene: Scene):
+    """A spark-dsg graph of a scene: building B0, rooms R<id>, objects O<id>; labelspaces: nyuClass
+    for objects, the room labels for rooms; each object's nyuClass and mpcat40 labels, raw category
+    and oriented box in its node metadata, so reading it back loses nothing."""
+    dsg = _spark_dsg()
+    graph = dsg.DynamicSceneGraph()
+    nyu = labels.nyu_vocabulary()
+    nyu_index = {name: i for i, name in enumerate(nyu)}
+    box = scene.box or Box(np.min([r.box.lo for r in scene.rooms], 0), np.max([r.box.hi for r in scene.rooms], 0))
+    building = dsg.SemanticNodeAttributes()
+    building.name = scene.id
+    building.position = box.center
+    graph.add_node(dsg.DsgLayers.BUILDINGS, dsg.NodeSymbol("B", ROOT_ID), building)
+    for room in scene.rooms:
+        attributes = dsg.RoomNodeAttributes()
+        attributes.name = room.label or labels.REGION_CODES.get(room.region_code, ("", None))[0]
+        attributes.semantic_label = labels.ROOM_LABELS.index(room.label) if room.label else attributes.NO_SEMANTIC_LABEL
+        attributes.position = room.box.center
+        attributes.bounding_box = dsg.BoundingBox(room.box.size, room.box.center)
+        attributes.metadata.set({"gt_labels": list(room.labels), "region_code": room.region_code,
+                                 "level_id": int(room.level_id), "height": float(room.height)})
+        graph.add_node(dsg.DsgLayers.ROOMS, dsg.NodeSymbol("R", room.id), attributes)
+        graph.insert_edge(dsg.NodeSymbol("B", ROOT_ID), dsg.NodeSymbol("R", room.id))
+    room_ids = {r.id for r in scene.rooms}
+    for obj in scene.objects:
+        attributes = dsg.ObjectNodeAttributes()
+        attributes.name = obj.raw_category
+        attributes.semantic_label = nyu_index.get(obj.nyu_class, attributes.NO_SEMANTIC_LABEL)
+        attributes.position = obj.position
+        aabb = obj.obb.aabb()
+        attributes.bounding_box = dsg.BoundingBox(aabb.size, aabb.center)
+        attributes.metadata.set({
+            "nyuClass": obj.nyu_class, "mpcat40": obj.mpcat40, "raw_category": obj.raw_category,
+            "category_index": int(obj.category_index), "room_id": int(obj.room_id) if obj.room_id in room_ids else -1,
+            "obb": {k: getattr(obj.obb, k).tolist() for k in ("center", "axis0", "axis1", "radii")}})
+        graph.add_node(dsg.DsgLayers.OBJECTS, dsg.NodeSymbol("O", obj.id), attributes)
+        if obj.room_id in room_ids:
+            graph.insert_edge(dsg.NodeSymbol("R", obj.room_id), dsg.NodeSymbol("O", obj.id))
+    for portal in scene.portals:
+        if portal.room0 in room_ids and portal.room1 in room_ids and portal.room0 != portal.room1:
+            graph.insert_edge(dsg.NodeSymbol("R", portal.room0), dsg.NodeSymbol("R", portal.room1))
+    graph.set_labelspace(dsg.Labelspace(dict(enumerate(nyu))), graph.get_layer(dsg.DsgLayers.OBJECTS).id, 0)
+    graph.set_labelspace(dsg.Labelspace(dict(enumerate(labels.ROOM_LABELS))), graph.get_layer(dsg.DsgLayers.ROOMS).id, 0)
+    graph.metadata.add({"scene": scene.id, "source": f"roomenv ({scene.metadata.get('source', 'scene')})",
+                        "object_labelspace": "nyuClass"})
+    return graph
+
+
+def write_scene_graph(scene: Scene, path: str | Path) -> Path:
+    """Write ``scene`` as a spark-dsg graph (JSON for ``.json``, spark-dsg's binary otherwise)."""
+    path = Path(path)
+    if path.suffix.lower() not in GRAPH_SUFFIXES:
+        raise SceneGraphError(f"{path}: a scene graph file ends in one of {list(GRAPH_SUFFIXES)}")
+    scene_to_graph(scene).save(str(path), include_mesh=False)
+    return path
