@@ -92,7 +92,7 @@ def singular(words: str) -> str:
     head, _, last = words.rpartition(" ")
     for plural, single in (("ves", "f"), ("ies", "y"), ("ches", "ch"), ("shes", "sh"), ("sses", "ss"),
                            ("xes", "x"), ("s", "")):
-        if last.endswith(plural) and not last.endswith("ss") and len(last) > len(plural) + 2:
+        if last.endswith(plural) and not last.endswith("ss") and len(last) > max(3, len(plural) + 1):
             last = last[: -len(plural)] + single
             break
     return f"{head} {last}".strip()

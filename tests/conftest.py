@@ -7,6 +7,7 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
 REAL_HOUSE = SHARED_DATA / "mp3d_house" / "example_mp3d_scene.house"
 ROOM_OBJECTS = SHARED_DATA / "mp3d_room_objects"
+REAL_DSG = SHARED_DATA / "real_dsg" / "uh2_apartment.dsg.json"
 
 os.environ.setdefault("ROOMENV_CACHE", str(REPO / ".cache" / "roomenv"))
 
@@ -23,6 +24,13 @@ def room_objects() -> Path:
     if not ROOM_OBJECTS.is_dir():
         pytest.skip("../shared/data/mp3d_room_objects is absent")
     return ROOM_OBJECTS
+
+
+@pytest.fixture
+def real_dsg() -> Path:
+    if not REAL_DSG.is_file():
+        pytest.skip("../shared/data/real_dsg is absent")
+    return REAL_DSG
 
 
 @pytest.fixture(scope="session")

@@ -28,6 +28,15 @@ def test_room_wise_sums_scores_not_votes():
     assert summary["accuracy"] == 1.0 and summary["image_accuracy"] == pytest.approx(1 / 3)
 
 
+def test_a_room_with_several_ground_truths_accepts_any_of_them():
+    # a scene-graph room that is both dining room (0) and kitchen (1); a bedroom (2) answered kitchen
+    scores = np.log(np.array([[0.1, 0.8, 0.1]]))
+    rooms = [{"label": 0, "labels": [0, 1], "view_scores": scores}, {"label": 2, "labels": [2], "view_scores": scores}]
+    summary = summarise(rooms, ["dining room", "kitchen", "bedroom"])
+    assert summary["accuracy"] == 0.5 and summary["image_accuracy"] == 0.5
+    assert summary["confusion"] == [[0, 0, 0], [0, 1, 0], [0, 1, 0]]   # credited to the label it got right
+
+
 def test_macro_f1_and_confusion():
     matrix = confusion_matrix([0, 0, 1, 1], [0, 1, 1, 1], 3)
     assert matrix.tolist() == [[1, 1, 0], [0, 2, 0], [0, 0, 0]]
@@ -147,7 +156,7 @@ def test_bench_errors(jsonl_pair, tmp_path, capsys):
                  "--out", str(tmp_path)]) == 1
     assert "cannot convert mpcat40 object labels to nyuClass" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--out", str(tmp_path)]) == 1
-    assert "needs --train TRAIN.jsonl and --eval EVAL.jsonl" in capsys.readouterr().err
+    assert "source 'rooms-jsonl' needs --eval: a room->object JSONL file" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(tmp_path / "x.jsonl"),
                  "--agents", "majority", "--out", str(tmp_path)]) == 1
     assert "room-object file not found" in capsys.readouterr().err
