@@ -267,6 +267,7 @@ def run_benchmark(config: BenchConfig) -> dict:
     train_env.close()
     eval_env.close()
     return {"config": _config_dict(config), "room_labels": list(base.room_labels), "agents": results,
+            "rooms": [evaluated_room(e, base.room_labels, vocabulary) for e in episodes],
             "rooms_without_objects": without_objects, "n_rooms_without_objects": len(without_objects),
             **({"object_names": names} if names else {})}
 
@@ -307,6 +308,17 @@ def score_agent(agent, train, views, episodes, room_labels, progress: bool) -> d
     if reads_views:
         summary["seconds_per_image"] = seconds / max(1, n_images)
     return summary
+
+
+def evaluated_room(episode: dict, room_labels, vocabulary) -> dict:
+    """One evaluated room in results.json: where it is, its right answers, its object labels."""
+    obs = episode["obs"]
+    if "objects" in obs:
+        objects = [vocabulary[i] for i in np.flatnonzero(obs["objects"])]
+    else:
+        objects = sorted({vocabulary[i] for i, m in zip(obs.get("object_labels", ()), obs.get("object_mask", ())) if m})
+    return {"scene_id": episode["scene_id"], "room_id": episode["room_id"],
+            "labels": [room_labels[i] for i in episode["labels"]], "objects": objects}
 
 
 def room_answer(episode: dict, room: dict, room_labels) -> dict:

@@ -54,6 +54,25 @@ def markdown_table(results: dict) -> str:
     return f"{header}\n\n" + "\n".join(lines) + "\n"
 
 
+def markdown_rooms(results: dict) -> str:
+    """Per-room table: ground truth, the room's object labels, each agent's answer (a right answer
+    in bold); rooms without objects follow, unscored."""
+    agents = results["agents"]
+    lines = [f"| room | ground truth | objects ({results['config']['label_space']}) | " + " | ".join(agents) + " |",
+             "|---|---|---|" + "---|" * len(agents)]
+    for i, room in enumerate(results.get("rooms", [])):
+        answers = []
+        for row in agents.values():
+            answer = row["rooms"][i]
+            answers.append(f"**{answer['answer']}**" if answer["correct"] else answer["answer"])
+        lines.append(f"| {room['scene_id']}/{room['room_id']} | {' / '.join(room['labels'])} | "
+                     f"{', '.join(room['objects'])} | " + " | ".join(answers) + " |")
+    for room in results.get("rooms_without_objects", []):
+        lines.append(f"| {room['scene_id']}/{room['room_id']} | {' / '.join(room['labels'])} | (none: not scored) | "
+                     + " | ".join("-" for _ in agents) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def plot_per_class(results: dict, out: Path) -> Path:
     agents = results["agents"]
     classes = sorted({c for r in agents.values() for c in r["per_class"]})
@@ -107,7 +126,8 @@ def _save(fig, path: Path):
 def write_all(results: dict, out: str | Path) -> list[Path]:
     """Tables and plots into ``out``; results.json last, so its presence means a complete run."""
     out = prepare_dir(out)
-    paths = [write_csv(results, out), atomic_write(out / "results.md", markdown_table(results))]
+    paths = [write_csv(results, out), atomic_write(out / "results.md", markdown_table(results)),
+             atomic_write(out / "rooms.md", markdown_rooms(results))]
     paths.append(plot_per_class(results, out))
     paths.extend(plot_confusion(results, name, out) for name in results["agents"])
     paths.insert(0, write_json(results, out))
