@@ -11,7 +11,7 @@ import pytest
 import roomenv  # noqa: F401
 from eval.cli import main
 from roomenv import labels
-from roomenv.errors import MissingFileError
+from roomenv.errors import ConfigError, MissingFileError
 from roomenv.rooms import DataSourceError
 from roomenv.scene.dsg import SceneGraphError, read_scene_graph, write_scene_graph
 from roomenv.scene.mp3d import load_scene
@@ -90,6 +90,9 @@ def test_dsg_source_in_the_env_and_multi_label_rooms(real_dsg):
     assert env.step(base.room_labels.index("bedroom"))[1] == 0.0
     from gymnasium.utils.env_checker import check_env
     check_env(base)
+    # the active env observes only rendered views: a graph without meshes is refused, saying why
+    with pytest.raises(ConfigError, match="observes only what its camera shows.*source 'dsg' has only object lists"):
+        gym.make("RoomClassifyActive-v0", source="dsg", data_path=str(real_dsg))
 
 
 @pytest.mark.parametrize("suffix", [".json", ".sparkdsg"])

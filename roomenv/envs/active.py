@@ -32,6 +32,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
     default_obs_keys = ("rgb", "visible_objects", "seen_objects", "steps")
     extra_obs_keys = ("seen_objects", "steps")
     excluded_obs_keys = ("objects", *STRUCTURE_KEYS)
+    needs_meshes = True
     excluded_reason = ("the agent knows only what its camera has shown (visible_objects, seen_objects); with the "
                        "whole room's object list it could answer at step 1 without looking (RoomClassify-v0 has them)")
 
@@ -41,8 +42,6 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         super().__init__(**kwargs)
         self.done = False
         self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
-        if not self.has_images:
-            raise ConfigError("RoomClassifyActive-v0 needs a source with meshes (builtin, or mp3d with .glb/_semantic.ply)")
         self.step_cost = options.number("step_cost", step_cost, 0.0, 1.0)
         self.forward_step = options.number("forward_step", forward_step, 0.01, 5.0)
         self.turn = math.radians(options.number("turn_deg", turn_deg, 1.0, 180.0))

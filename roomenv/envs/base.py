@@ -52,6 +52,8 @@ class RoomEnvBase(gym.Env):
     extra_obs_keys: tuple[str, ...] = ()
     excluded_obs_keys: tuple[str, ...] = ()
     excluded_reason = ""
+    #: the env observes only rendered views (a source without meshes is refused)
+    needs_meshes = False
 
     def __init__(self, source: str = "builtin", data_path: str | None = None, split: str = "train",
                  label_space: str = "nyuClass", resolution=(224, 224), obs_keys=None,
@@ -84,6 +86,10 @@ class RoomEnvBase(gym.Env):
                                                       self.name_report)
         self.has_images = all(r.has_mesh for r in self.records)
         self.has_positions = all(r.has_positions for r in self.records)
+        if self.needs_meshes and not self.has_images:
+            raise ConfigError(f"{type(self).__name__} observes only what its camera shows, so it needs a source with "
+                              f"meshes (builtin, or mp3d with .glb/_semantic.ply); source {source!r} has only object "
+                              "lists here: use RoomClassify-v0")
         if self.has_images:
             _check_camera_height(self.records, self.camera_height)
         if obs_keys is None:
