@@ -56,6 +56,12 @@ def add_parser(sub):
                         "rooms: Matterport3D test rooms can have 1-3 objects)")
     parser.add_argument("--agent-options", default="{}",
                         help='JSON per agent, e.g. \'{"zero-shot-lm": {"model": "/path/to/lm"}}\'')
+    parser.add_argument("--workers", type=int, default=0, metavar="N",
+                        help="render and score as Ray tasks, N at a time (one scene per task; needs "
+                        "roomenv[ray]); results equal the serial run's")
+    parser.add_argument("--ray-address", metavar="ADDR",
+                        help="with --workers: join this Ray cluster ('auto' or HOST:PORT, from `ray start "
+                        "--head`); default: start Ray on this machine")
     parser.add_argument("--out", required=True)
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     parser.set_defaults(func=run)
@@ -100,6 +106,10 @@ def run(args):
     for flag, value in (("--views", args.views), ("--eval-stride", args.eval_stride), ("--train-views", args.train_views)):
         if value is not None and not 1 <= value <= 100:
             raise ConfigError(f"{flag} must be within 1..100, got {value}")
+    if args.workers < 0 or args.workers > 10_000:
+        raise ConfigError(f"--workers must be 0 (no Ray) or a positive number of workers, got {args.workers}")
+    if args.ray_address and not args.workers:
+        raise ConfigError("--ray-address needs --workers N (how many tasks to run at a time)")
     if not 8 <= args.resolution <= 4096:
         raise ConfigError(f"--resolution must be within 8..4096 pixels, got {args.resolution}")
     if args.few_objects < 0:
@@ -135,7 +145,7 @@ def run(args):
         holdout_objects=holdout,
         few_objects=args.few_objects, extra_train=args.extra_train,
         extra_train_label_space=args.extra_train_label_space,
-        agent_options=options, progress=not args.quiet)
+        agent_options=options, progress=not args.quiet, workers=args.workers, ray_address=args.ray_address)
     prepare_dir(args.out)   # an unwritable --out fails now, not after hours of work
     results = run_benchmark(config)
     paths = write_all(results, args.out)

@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
-from tqdm.auto import tqdm
 
 import roomenv  # noqa: F401  (registers the envs)
 from agents import agent_class, agent_options, make_agent
@@ -16,7 +15,8 @@ from agents.informativeness import Informativeness
 from roomenv import labels
 from eval.metrics import room_prediction, summarise
 from eval.rooms_without_objects import split_rooms_without_objects
-from eval.views import RoomViews, ViewExamples, stream_room_views
+from eval.execution import ENV_ID, SerialExecutor
+from eval.views import ViewExamples
 from roomenv.cache import cache_dir
 from roomenv.envs.base import DEFAULT_KEYS, IMAGE_KEYS, VIEW_KEYS
 from roomenv.errors import RoomenvError
@@ -55,6 +55,8 @@ class BenchConfig:
     few_objects: int = 0               # > 0: evaluate each room on a random 1..N of its object labels
     agent_options: dict = field(default_factory=dict)
     progress: bool = True
+    workers: int = 0                   # > 0: rendering and scoring as Ray tasks on this many workers
+    ray_address: str | None = None     # join this Ray cluster (default: start Ray on this machine)
 
 
 def view_settings(config: BenchConfig, image_agents: bool) -> tuple[int, int]:
@@ -71,6 +73,11 @@ def env_source(config: BenchConfig, which: str) -> str:
 
 def make_env(config: BenchConfig, which: str, view_keys=()):
     """The train or eval env of a benchmark; ``view_keys``: the per-view keys its image agents read."""
+    return gym.make(ENV_ID, **env_kwargs(config, which, view_keys))
+
+
+def env_kwargs(config: BenchConfig, which: str, view_keys=()) -> dict:
+    """The keyword arguments of the train or eval env (workers build the same env from them)."""
     path = config.train if which == "train" else config.eval
     split = config.train_split if which == "train" else config.eval_split
     space = (config.train_label_space or config.label_space) if which == "train" else config.label_space
@@ -85,7 +92,7 @@ def make_env(config: BenchConfig, which: str, view_keys=()):
                       view_cache=str(cache_dir("views")))
         if view_keys:
             kwargs["obs_keys"] = tuple(dict.fromkeys([*DEFAULT_KEYS, *view_keys]))
-    return gym.make("RoomClassify-v0", **kwargs)
+    return kwargs
 
 
 def training_examples(env) -> list[tuple[dict, int]]:
@@ -93,33 +100,10 @@ def training_examples(env) -> list[tuple[dict, int]]:
     return [(base.language_observation(i), base.room_labels.index(r.label)) for i, r in enumerate(base.records)]
 
 
-def collect_episodes(env, need_images: bool, progress: bool) -> list[dict]:
-    """Every room of the split once: its label, its (language) observation and, for image agents,
-    its views streamed on demand (rendered or read from the view cache)."""
-    base = env.unwrapped
-    episodes = []
-    for index in tqdm(range(len(base.records)), desc="episodes", disable=not progress):
-        obs, info = env.reset(seed=None if index else 0, options={"episode_index": index})
-        views = RoomViews(env, index, info["n_views"]) if need_images else None
-        if need_images:
-            for _ in views:   # render each view once now (into the cache), with the progress bar
-                pass
-        episodes.append({"label": info["label_index"], "labels": info["label_indices"], "scene_id": info["scene_id"],
-                         "room_id": info["room_id"], "obs": {k: v for k, v in obs.items() if k not in VIEW_KEYS},
-                         "views": views, "n_views": info["n_views"]})
-    return episodes
-
-
-def training_views(env, rooms: list[tuple[int, dict, int]], progress: bool) -> ViewExamples:
+def training_views(executor, env, config: BenchConfig, view_keys, rooms: list[tuple[int, dict, int]]) -> ViewExamples:
     """The views of the training rooms for agents that train on images (rendered once into the
     view cache here, streamed from it when an agent trains)."""
-    counts = []
-    env.reset(seed=0, options={"episode_index": rooms[0][0]} if rooms else None)
-    for index, _, _ in tqdm(rooms, desc="training views", disable=not progress):
-        count = 0
-        for _ in stream_room_views(env, index):
-            count += 1
-        counts.append(count)
+    counts = executor.render_views(env, env_kwargs(config, "train", view_keys), [index for index, _, _ in rooms])
     return ViewExamples(env, rooms, counts)
 
 
@@ -223,6 +207,14 @@ def run_benchmark(config: BenchConfig) -> dict:
         readers = [n for n, c in classes.items() if set(c.needs) & set(VIEW_KEYS)]
         raise BenchmarkError(f"agents {readers} read views ({view_keys}), but source {flat[0]!r} has only object "
                              "lists; use --source builtin or mp3d")
+    executor = make_executor(config)
+    try:
+        return benchmark_pipeline(config, view_keys, executor)
+    finally:
+        executor.close()
+
+
+def benchmark_pipeline(config: BenchConfig, view_keys: list[str], executor) -> dict:
     train_env, eval_env = make_env(config, "train", view_keys), make_env(config, "eval", view_keys)
     base = eval_env.unwrapped
     train_vocabulary = train_env.unwrapped.object_vocabulary
@@ -237,7 +229,7 @@ def run_benchmark(config: BenchConfig) -> dict:
                                **{**(quiet if "progress" in agent_options(name) else {}),
                                   **config.agent_options.get(name, {})})
               for name in config.agents}
-    episodes = collect_episodes(eval_env, bool(view_keys), config.progress)
+    episodes = executor.collect_episodes(eval_env, env_kwargs(config, "eval", view_keys), bool(view_keys))
     for episode in episodes:
         episode["obs"] = translate_observation(episode["obs"], base.object_vocabulary, vocabulary)
     if config.holdout_objects:
@@ -258,9 +250,10 @@ def run_benchmark(config: BenchConfig) -> dict:
                              f"{[n for n, a in agents.items() if a.trainable]}")
     views = None
     if any(a.trainable and trains_on_views(a) for a in agents.values()):
-        views = training_views(train_env, [(i, o, y) for (o, y), i in zip(train, train_index) if i is not None],
-                               config.progress)
-    results = {name: score_agent(agent, train, views, episodes, base.room_labels, config.progress)
+        views = training_views(executor, train_env, config, view_keys,
+                               [(i, o, y) for (o, y), i in zip(train, train_index) if i is not None])
+    scoring = (executor, eval_env, env_kwargs(config, "eval", view_keys))
+    results = {name: score_agent(agent, train, views, episodes, base.room_labels, scoring)
                for name, agent in agents.items()}
     names = {which: env.unwrapped.name_report.to_dict() for which, env in (("train", train_env), ("eval", eval_env))
              if env.unwrapped.name_report}
@@ -279,28 +272,27 @@ def trains_on_views(agent) -> bool:
     return bool(set(agent.needs) & set(IMAGE_KEYS))
 
 
-def score_agent(agent, train, views, episodes, room_labels, progress: bool) -> dict:
-    """Fit (on rooms or on views), then score every view of every episode; room-wise accuracy
-    sums a room's view scores."""
+def make_executor(config: BenchConfig):
+    """Serial in this process, or Ray tasks with ``config.workers`` (Ray is imported only then)."""
+    if not config.workers:
+        return SerialExecutor(config.progress)
+    from eval.ray_executor import RayExecutor
+
+    return RayExecutor(config.workers, config.ray_address, config.progress)
+
+
+def score_agent(agent, train, views, episodes, room_labels, scoring) -> dict:
+    """Fit (on rooms or on views), then score every view of every episode (``scoring``: the
+    executor, the eval env and its keyword arguments); room-wise accuracy sums a room's view scores."""
+    executor, env, kwargs = scoring
     start = time.perf_counter()
     if agent.trainable:
         agent.fit(views if trains_on_views(agent) else train)
     fit_seconds = time.perf_counter() - start
     reads_views = bool(set(agent.needs) & set(VIEW_KEYS))
-    rooms, seconds, n_images = [], 0.0, 0
-    for episode in tqdm(episodes, desc=agent.name, disable=not progress):
-        agent.reset()
-        if reads_views:
-            images = list(episode["views"])       # one room's views at a time
-            start = time.perf_counter()
-            scores = score_views(agent, [{**episode["obs"], **view} for view in images])
-            n_images += len(images)
-        else:   # a language agent sees the same objects in every view of a room
-            start = time.perf_counter()
-            scores = np.tile(agent.scores(episode["obs"]), (episode["n_views"], 1))
-        seconds += time.perf_counter() - start
-        rooms.append({"label": episode["label"], "labels": episode.get("labels", [episode["label"]]),
-                      "view_scores": scores})
+    scores, seconds, n_images = executor.score(agent, env, kwargs, episodes, reads_views)
+    rooms = [{"label": e["label"], "labels": e.get("labels", [e["label"]]), "view_scores": s}
+             for e, s in zip(episodes, scores)]
     summary = summarise(rooms, room_labels)
     summary["rooms"] = [room_answer(episode, room, room_labels) for episode, room in zip(episodes, rooms)]
     summary.update(seconds_per_room=seconds / max(1, len(rooms)), fit_seconds=fit_seconds,
@@ -318,7 +310,8 @@ def evaluated_room(episode: dict, room_labels, vocabulary) -> dict:
     else:
         objects = sorted({vocabulary[i] for i, m in zip(obs.get("object_labels", ()), obs.get("object_mask", ())) if m})
     return {"scene_id": episode["scene_id"], "room_id": episode["room_id"],
-            "labels": [room_labels[i] for i in episode["labels"]], "objects": objects}
+            "labels": [room_labels[i] for i in episode["labels"]], "objects": objects,
+            **({"poses": episode["poses"]} if episode.get("poses") else {})}
 
 
 def room_answer(episode: dict, room: dict, room_labels) -> dict:
@@ -327,13 +320,6 @@ def room_answer(episode: dict, room: dict, room_labels) -> dict:
     return {"scene_id": episode["scene_id"], "room_id": episode["room_id"],
             "labels": [room_labels[i] for i in room["labels"]], "answer": room_labels[answer],
             "correct": answer in room["labels"]}
-
-
-def score_views(agent, observations: list[dict]) -> np.ndarray:
-    """Scores of a room's views, batched where the agent can (``batch_scores``)."""
-    if hasattr(agent, "batch_scores"):
-        return np.asarray(agent.batch_scores(observations))
-    return np.stack([agent.scores(obs) for obs in observations])
 
 
 def _config_dict(config: BenchConfig) -> dict:
