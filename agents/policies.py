@@ -5,6 +5,12 @@ policies answer with the argmax of the observation's ``belief`` (see ``roomenv.w
 * ``answer-now``: answer from the first view.
 * ``rotate``: turn left in place through 360 degrees (12 turns of 30 degrees by default), then answer.
 * ``random-walk``: ``budget`` random moves (forward, left, right; seeded), then answer.
+* ``greedy`` (oracle-free: it reads only the observation's belief and depth): turn through 360
+  degrees remembering how far the camera sees in each heading, then turn toward the heading with
+  the most free space ahead (the deepest view: most of the room not yet seen up close), walk
+  forward while the way ahead is clear (up to ``walk`` steps), and answer; it answers early when the
+  belief's top probability reaches ``confident``.
+* ``ppo``: a stable-baselines3 PPO model (``agents.ppo``), loaded from its zip.
 """
 
 from __future__ import annotations
@@ -86,10 +92,81 @@ class RandomWalkPolicy(MoveThenAnswerPolicy):
         return int(self.rng.choice([0, 0, 1, 2]))   # forward twice as often as each turn
 
 
-POLICIES = {"answer-now": AnswerNowPolicy, "rotate": RotatePolicy, "random-walk": RandomWalkPolicy}
+class GreedyPolicy(Policy):
+    name = "greedy"
+
+    def __init__(self, env, confident: float = 0.9, walk: int = 4, clear: float = 1.0):
+        super().__init__(env)
+        if "depth" not in env.observation_space.spaces:
+            raise ConfigError("greedy reads 'depth' (how far it sees each way): add it to the env's obs_keys")
+        self.confident, self.walk, self.clear = float(confident), int(walk), float(clear)
+        self.n_turns = max(1, round(2 * math.pi / self.turn))
+        self.max_steps = int(env.unwrapped.max_steps)
+        self.reset()
+
+    def reset(self):
+        self.depths, self.plan, self.steps = [], None, 0
+
+    @staticmethod
+    def ahead(obs) -> float:
+        """Median depth of the middle third of the view: how far the way ahead is clear."""
+        depth = np.asarray(obs["depth"])
+        h, w = depth.shape
+        return float(np.median(depth[h // 3: 2 * h // 3, w // 3: 2 * w // 3]))
+
+    def act(self, obs) -> int:
+        self.steps += 1
+        belief = np.exp(np.asarray(obs["belief"], dtype=np.float64))
+        if belief.max() / belief.sum() >= self.confident or self.steps >= self.max_steps:
+            return self.answer(obs)
+        if len(self.depths) < self.n_turns:            # look around first
+            self.depths.append(self.ahead(obs))
+            return 1
+        if self.plan is None:                          # then face the deepest heading (shortest way)
+            best = int(np.argmax(self.depths))         # heading k: k left turns from the start
+            turns = best if best <= self.n_turns // 2 else best - self.n_turns
+            self.plan = [1] * turns if turns >= 0 else [2] * -turns
+            self.walked = 0
+        if self.plan:
+            return self.plan.pop(0)
+        if self.walked < self.walk and self.ahead(obs) > self.clear:
+            self.walked += 1
+            return 0
+        return self.answer(obs)
+
+
+class PPOPolicy(Policy):
+    """A trained stable-baselines3 PPO model (the zip ``roomenv policy train`` writes); it acts
+    deterministically on :func:`roomenv.wrappers.policy_features` of the observation."""
+
+    name = "ppo"
+
+    def __init__(self, env, path: str):
+        super().__init__(env)
+        from agents.ppo import load_model
+
+        self.model, self.space = load_model(path)
+        self.max_steps = float(env.unwrapped.max_steps)
+        missing = [k for k in ("depth", "rgb") if k in self.space.spaces and k not in env.observation_space.spaces]
+        if missing:
+            raise ConfigError(f"the PPO model {path} reads {missing}: add them to the env's obs_keys")
+
+    def act(self, obs) -> int:
+        from roomenv.wrappers import policy_features
+
+        action, _ = self.model.predict(policy_features(obs, self.max_steps, self.space), deterministic=True)
+        action = int(action)
+        return action if action < self.n_moves else self.answer(obs)
+
+
+POLICIES = {"answer-now": AnswerNowPolicy, "rotate": RotatePolicy, "random-walk": RandomWalkPolicy,
+            "greedy": GreedyPolicy}
 
 
 def make_policy(name: str, env, **options) -> Policy:
+    """A scripted policy by name, or a PPO model by the path of its zip."""
+    if name.endswith(".zip"):
+        return PPOPolicy(env, name, **options)
     if name not in POLICIES:
-        raise ConfigError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}")
+        raise ConfigError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}, or a PPO model's .zip")
     return POLICIES[name](env, **options)

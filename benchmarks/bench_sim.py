@@ -1,10 +1,12 @@
 """Simulator and environment throughput (prints a table; not a test).
 
-    python benchmarks/bench_sim.py [--frames 200] [--resolution 224]
+    python benchmarks/bench_sim.py [--frames 200] [--resolution 224] [--active-only]
 
 Measures frames/s and peak memory of: the moderngl renderer and the embree ray-caster on a built-in
 house; env.step for one RoomClassify-v0 env and for 2 async envs; the renderer on a ~1M-triangle
-mesh (a grid of built-in houses) with frustum + occlusion culling, frustum culling only, and none.
+mesh (a grid of built-in houses) with frustum + occlusion culling, frustum culling only, and none;
+and RoomClassifyActive-v0 wrapped in RoomBelief at 128x128 on one core (a child process pinned to
+CPU 0 with LP_NUM_THREADS=1), driven by the rotate policy, resets included.
 """
 
 from __future__ import annotations
@@ -62,13 +64,61 @@ def tiled_mesh(mesh, copies: int, spacing: float, textured: bool = True):
     return SceneMesh(parts)
 
 
+def active_steps_per_second(frames: int) -> float:
+    """RoomClassifyActive-v0 + RoomBelief (logreg belief) at 128x128, rotate policy, resets included."""
+    import gymnasium as gym
+
+    import roomenv  # noqa: F401
+    from agents.baselines import LogRegAgent
+    from agents.policies import make_policy
+    from eval.policy_eval import make_active_env
+
+    rooms = gym.make("RoomClassify-v0", split="train", obs_keys=("objects",), progress=False)
+    base = rooms.unwrapped
+    belief = LogRegAgent.for_env(rooms).fit([(base.language_observation(i), base.room_labels.index(r.label))
+                                             for i, r in enumerate(base.records)])
+    env = make_active_env("test", belief)
+    policy = make_policy("rotate", env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):   # warm-up: the first scene's mesh and shaders
+        obs, *_ = env.step(1)
+    obs, _ = env.reset(seed=0)
+    steps, start = 0, time.perf_counter()
+    while steps < frames:
+        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+        steps += 1
+        if terminated or truncated:
+            obs, _ = env.reset()
+            policy.reset()
+    rate = steps / (time.perf_counter() - start)
+    env.close()
+    return rate
+
+
+def active_row(frames: int):
+    """The active-env rate measured in a child process on one core."""
+    import os
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, __file__, "--active-only", "--frames", str(frames)], check=True,
+                         capture_output=True, text=True, env={**os.environ, "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+                         preexec_fn=lambda: os.sched_setaffinity(0, {0}))
+    return ("RoomClassifyActive-v0 + RoomBelief, 128x128, 1 core (rotate policy, resets included)",
+            float(out.stdout.strip().splitlines()[-1]), float("nan"))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=200)
     parser.add_argument("--resolution", type=int, default=224)
     parser.add_argument("--house", type=int, default=32, help="built-in house seed (default: a test house)")
+    parser.add_argument("--active-only", action="store_true", help="only the active-env rate (steps/s), in this process")
     args = parser.parse_args()
     res = args.resolution
+    if args.active_only:
+        print(f"{active_steps_per_second(max(args.frames, 300)):.2f}")
+        return
 
     import gymnasium as gym
 
@@ -127,6 +177,7 @@ def main():
     rows.append(("RoomClassify-v0 env.step, 2 async envs (total steps/s)",
                  steps / (time.perf_counter() - start), rss_mb()))
     envs.close()
+    rows.append(active_row(args.frames))
 
     print(f"\n{'what':<72} {'per s':>9} {'peak RSS MB':>12}")
     for name, rate, rss in rows:

@@ -7,6 +7,8 @@
     roomenv scene export-dsg SCENE --out FILE.json
     roomenv render SCENE --room ID --views N --out DIR
     roomenv bench ...
+    roomenv policy train --algo ppo --timesteps N --out DIR
+    roomenv policy eval --policy rotate,greedy,DIR/model.zip --split test --out DIR
 
 Exit codes: 0 success, 1 bad input or failure (message on stderr), 2 usage error.
 """
@@ -22,7 +24,7 @@ import time
 import warnings
 from pathlib import Path
 
-from eval import bench_cli, render_cli
+from eval import bench_cli, policy_cli, render_cli
 from eval.output import prepare_dir, prepare_file
 from roomenv.errors import ConfigError, RoomenvError
 
@@ -197,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     render_cli.add_parser(sub)
     bench_cli.add_parser(sub)
+    policy_cli.add_parser(sub)
     return parser
 
 

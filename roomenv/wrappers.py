@@ -81,3 +81,90 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
             scores = self.agent.scores({**observation, "objects": seen})
             self._cache[key] = np.clip(np.asarray(scores, dtype=np.float32), -self.clip, 0.0)
         return {**observation, "belief": self._cache[key].copy()}
+
+
+class AnswerFromBelief(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
+    """The active env's motions plus one ``answer`` action that answers the belief's argmax: a
+    policy learns where to look and when to answer; the frozen classifier says what. Needs
+    :class:`RoomBelief` inside. Actions: the env's motions (0 .. n_moves-1), then ``answer``."""
+
+    def __init__(self, env: gym.Env):
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.ActionWrapper.__init__(self, env)
+        base = env.unwrapped
+        if not hasattr(base, "n_moves") or "belief" not in env.observation_space.spaces:
+            raise ConfigError("AnswerFromBelief wraps RoomClassifyActive-v0 inside RoomBelief")
+        self.n_moves = base.n_moves
+        self.action_space = spaces.Discrete(self.n_moves + 1)
+        self._belief = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._belief = obs["belief"]
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        self._belief = obs["belief"]
+        return obs, reward, terminated, truncated, info
+
+    def action(self, action):
+        action = int(np.asarray(action))
+        if not 0 <= action <= self.n_moves:
+            raise ConfigError(f"invalid action {action!r}: expected an integer in [0, {self.n_moves}]")
+        return action if action < self.n_moves else self.n_moves + int(np.argmax(self._belief))
+
+
+class PolicyFeatures(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
+    """What a learned policy reads, as bounded float32 boxes SB3's MultiInputPolicy takes: ``belief``
+    (probabilities over room labels), ``confidence`` (top probability, its margin over the second),
+    ``seen`` (distinct labels seen so far / 10), ``steps`` (steps / max_steps), ``depth`` (median
+    depth of 8 vertical strips of the view's middle third / 10 m, where the env observes depth) and
+    optionally ``rgb`` downscaled to ``rgb_size`` pixels."""
+
+    DEPTH_BINS = 8
+
+    def __init__(self, env: gym.Env, rgb_size: int | None = None):
+        gym.utils.RecordConstructorArgs.__init__(self, rgb_size=rgb_size)
+        gym.ObservationWrapper.__init__(self, env)
+        keys = env.observation_space.spaces
+        if "belief" not in keys or "seen_objects" not in keys or "steps" not in keys:
+            raise ConfigError(f"PolicyFeatures reads belief, seen_objects and steps; the env has {sorted(keys)}")
+        if rgb_size is not None and "rgb" not in keys:
+            raise ConfigError("PolicyFeatures(rgb_size=...) needs 'rgb' in the env's observations")
+        self.max_steps = float(env.unwrapped.max_steps)
+        self.rgb_size = rgb_size
+        n_labels = keys["belief"].shape[0]
+        space = {"belief": spaces.Box(0.0, 1.0, (n_labels,), np.float32),
+                 "confidence": spaces.Box(0.0, 1.0, (2,), np.float32),
+                 "seen": spaces.Box(0.0, 10.0, (1,), np.float32),
+                 "steps": spaces.Box(0.0, 1.0, (1,), np.float32)}
+        if "depth" in keys:
+            space["depth"] = spaces.Box(0.0, 1.0, (self.DEPTH_BINS,), np.float32)
+        if rgb_size is not None:
+            space["rgb"] = spaces.Box(0, 255, (rgb_size, rgb_size, 3), np.uint8)
+        self.observation_space = spaces.Dict(space)
+
+    def observation(self, observation):
+        return policy_features(observation, self.max_steps, self.observation_space)
+
+
+def policy_features(observation: dict, max_steps: float, space: spaces.Dict) -> dict:
+    """:class:`PolicyFeatures`' transform, usable outside the wrapper (a loaded policy acting)."""
+    belief = np.exp(np.asarray(observation["belief"], dtype=np.float64))
+    belief = (belief / belief.sum()).astype(np.float32)
+    top = np.sort(belief)[::-1]
+    out = {"belief": belief, "confidence": np.array([top[0], top[0] - top[1]], dtype=np.float32),
+           "seen": np.array([min(10.0, np.count_nonzero(observation["seen_objects"]) / 10)], dtype=np.float32),
+           "steps": np.array([min(1.0, float(np.asarray(observation["steps"]).ravel()[0]) / max_steps)], dtype=np.float32)}
+    if "depth" in space.spaces:
+        depth = np.asarray(observation["depth"])
+        band = depth[depth.shape[0] // 3: 2 * depth.shape[0] // 3]
+        strips = np.array_split(band, PolicyFeatures.DEPTH_BINS, axis=1)
+        out["depth"] = np.clip([np.median(s) / 10.0 for s in strips], 0.0, 1.0).astype(np.float32)
+    if "rgb" in space.spaces:
+        size = space["rgb"].shape[0]
+        from PIL import Image
+
+        out["rgb"] = np.asarray(Image.fromarray(observation["rgb"]).resize((size, size), Image.BILINEAR))
+    return out

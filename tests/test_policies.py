@@ -1,5 +1,7 @@
 """The belief wrapper and the scripted policies of the active env."""
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -89,3 +91,91 @@ def test_scripted_policies(belief_agent):
     with pytest.raises(ValueError, match="wrap the env in RoomBelief"):
         make_policy("answer-now", plain).act(plain.reset(seed=0)[0])
     plain.close()
+
+
+def test_greedy_looks_around_then_walks_toward_the_deepest_heading(belief_agent):
+    env = make_env(belief_agent, max_steps=20, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
+    policy = make_policy("greedy", env, confident=1.1)   # never confident: the whole plan runs
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    actions, depths, done = [], [], False
+    while not done:
+        action = policy.act(obs)
+        if len(actions) < 12:
+            depths.append(policy.ahead(obs))
+        actions.append(action)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    assert actions[:12] == [1] * 12                                 # a full turn first, remembering depths
+    best = int(np.argmax(depths))
+    turns = best if best <= 6 else best - 12
+    rest = actions[12:-1]
+    expected_turns = [1] * turns if turns >= 0 else [2] * -turns
+    assert rest[:len(expected_turns)] == expected_turns             # then face the deepest heading
+    assert set(rest[len(expected_turns):]) <= {0} and len(rest) - len(expected_turns) <= 4   # walk forward
+    assert actions[-1] >= env.unwrapped.n_moves and len(actions) <= 20
+    confident = make_policy("greedy", env, confident=0.0)           # confident at once: answers now
+    obs, _ = env.reset(seed=0)
+    assert confident.act(obs) >= env.unwrapped.n_moves
+    with pytest.raises(ValueError, match="greedy reads 'depth'"):
+        make_policy("greedy", make_env(belief_agent))
+    env.close()
+
+
+def test_answer_from_belief_and_policy_features(belief_agent):
+    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures
+
+    env = PolicyFeatures(AnswerFromBelief(make_env(belief_agent, obs_keys=("visible_objects", "seen_objects",
+                                                                           "steps", "depth"))))
+    assert env.action_space.n == env.unwrapped.n_moves + 1
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    assert set(obs) == {"belief", "confidence", "seen", "steps", "depth"}
+    assert obs["belief"].sum() == pytest.approx(1.0, abs=1e-5) and obs["confidence"][0] == obs["belief"].max()
+    inner = env.env   # AnswerFromBelief
+    inner.reset(seed=0)
+    expected = env.unwrapped.n_moves + int(np.argmax(inner._belief))
+    assert inner.action(env.unwrapped.n_moves) == expected            # "answer" answers the belief's argmax
+    with pytest.raises(ValueError, match="invalid action"):
+        inner.action(env.unwrapped.n_moves + 1)
+    env.close()
+
+
+def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_path):
+    from agents.ppo import train_ppo
+
+    summary = train_ppo(belief_agent, tmp_path / "ppo", timesteps=256, n_envs=1, seed=0, split="test",
+                        progress=False, checkpoints=1, resolution=32)
+    assert (tmp_path / "ppo" / "model.zip").is_file() and (tmp_path / "ppo" / "training.png").is_file()
+    assert summary["curve"] and summary["curve"][-1]["timesteps"] >= 1
+    assert json.loads((tmp_path / "ppo" / "training.json").read_text())["timesteps"] == 256
+    env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
+    first = [run(env, make_policy(str(tmp_path / "ppo" / "model.zip"), env), seed=s)[0] for s in (0, 1)]
+    again = [run(env, make_policy(str(tmp_path / "ppo" / "model.zip"), env), seed=s)[0] for s in (0, 1)]
+    assert first == again and all(a[-1] >= env.unwrapped.n_moves or len(a) == 20 for a in first)
+    with pytest.raises(Exception, match="not a stable-baselines3 PPO model"):
+        (tmp_path / "bad.zip").write_bytes(b"not a zip")
+        make_policy(str(tmp_path / "bad.zip"), env)
+    env.close()
+
+
+def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
+    from eval.cli import main
+
+    args = ["policy", "eval", "--policy", "answer-now,rotate,greedy", "--split", "test", "--starts", "1",
+            "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0
+    a = json.loads((tmp_path / "a" / "results.json").read_text())
+    b = json.loads((tmp_path / "b" / "results.json").read_text())
+    assert a == b
+    rows = a["policies"]
+    assert set(rows) == {"answer-now", "rotate", "greedy"}
+    assert rows["answer-now"]["mean_steps"] == 1.0 and rows["rotate"]["mean_steps"] == 13.0
+    for row in rows.values():
+        assert set(row) >= {"accuracy", "mean_steps", "mean_return", "n_episodes", "episodes"}
+        assert row["n_episodes"] == a["config"]["n_rooms"]
+    assert [e["room_id"] for e in rows["rotate"]["episodes"]] == [e["room_id"] for e in rows["greedy"]["episodes"]]
+    assert (tmp_path / "a" / "accuracy_vs_steps.png").is_file() and (tmp_path / "a" / "trajectories.png").is_file()
+    assert main(["policy", "eval", "--policy", "spin", "--out", str(tmp_path / "c"), "--quiet"]) == 1
+    assert "unknown policy 'spin'" in capsys.readouterr().err

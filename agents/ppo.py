@@ -1,0 +1,185 @@
+"""A learned active-view-selection policy: stable-baselines3 PPO (MultiInputPolicy) on
+``RoomClassifyActive-v0`` wrapped in :class:`~roomenv.wrappers.RoomBelief` (a frozen classifier's
+belief over room labels), :class:`~roomenv.wrappers.AnswerFromBelief` (motions plus one "answer
+now" action: the policy learns where to look and when to answer) and
+:class:`~roomenv.wrappers.PolicyFeatures` (belief, confidence, seen-object count, step count, depth
+strips, optionally a downscaled rgb). Trained on the built-in train houses with vectorised envs
+(one process each: every process creates its own EGL context), each episode a random room and a
+random start pose drawn from the run's seed (a house's rooms for a while, then the next house).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from roomenv.errors import ConfigError, MissingFileError
+
+#: defaults chosen to train within 30 minutes on 2 CPU cores (see docs/results.md)
+DEFAULT_TIMESTEPS = 60_000
+PPO_SETTINGS = dict(n_steps=512, batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
+
+
+class RandomStarts(gym.Wrapper):
+    """Every reset draws a random room and a random start pose from this wrapper's generator
+    (reproducible from ``seed``): ``per_scene`` episodes in the rooms of one random house, then the
+    next house, so a house's mesh is loaded once per ``per_scene`` episodes, not at every reset."""
+
+    def __init__(self, env: gym.Env, seed: int, per_scene: int = 32):
+        super().__init__(env)
+        self.rng, self.per_scene, self.count = np.random.default_rng(seed), int(per_scene), 0
+        scenes: dict[str, list[int]] = {}
+        for index, record in enumerate(env.unwrapped.records):
+            scenes.setdefault(record.scene_id, []).append(index)
+        self.scenes, self.rooms = list(scenes.values()), []
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self.rng, self.count = np.random.default_rng(seed), 0
+        if self.count % self.per_scene == 0:
+            self.rooms = self.scenes[int(self.rng.integers(len(self.scenes)))]
+        self.count += 1
+        index = self.rooms[int(self.rng.integers(len(self.rooms)))]
+        return self.env.reset(seed=int(self.rng.integers(2**31)), options={**(options or {}), "episode_index": index})
+
+
+class BeliefShaping(gym.Wrapper):
+    """Training reward shaping: ``coef`` x the change of the belief's probability of the right
+    answer, potential-based (the potential is 0 once the episode ends), so it leaves the best policy
+    unchanged while telling the policy early that looking around pays."""
+
+    def __init__(self, env: gym.Env, coef: float = 1.0):
+        super().__init__(env)
+        self.coef, self.potential, self.labels = float(coef), 0.0, []
+
+    def _potential(self, obs) -> float:
+        return float(np.sum(np.asarray(obs["belief"])[self.labels]))
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.labels = list(info["label_indices"])
+        self.potential = self._potential(obs)
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        new = 0.0 if (terminated or truncated) else self._potential(obs)
+        reward += self.coef * (new - self.potential)
+        self.potential = new
+        return obs, reward, terminated, truncated, info
+
+
+def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_size: int | None = None,
+                 shaping: float = 1.0, **env_kwargs):
+    """One training env: the active env, its belief, the answer action and the policy features."""
+    from eval.policy_eval import POLICY_ENV
+    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures, RoomBelief
+
+    keys = ["visible_objects", "seen_objects", "steps"] + (["depth"] if depth else []) + (["rgb"] if rgb_size else [])
+    env = gym.make("RoomClassifyActive-v0", split=split, obs_keys=tuple(keys),
+                   **{**POLICY_ENV, "progress": False, **env_kwargs})
+    env = PolicyFeatures(AnswerFromBelief(RoomBelief(env, belief_agent)), rgb_size=rgb_size)
+    return RandomStarts(BeliefShaping(env, shaping) if shaping else env, seed)
+
+
+def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS, n_envs: int = 2, seed: int = 0,
+              split: str = "train", depth: bool = True, rgb_size: int | None = None, progress: bool = True,
+              checkpoints: int = 4, **env_kwargs) -> dict:
+    """Train PPO; write ``model.zip`` (SB3's checkpoint), ``checkpoint_<steps>.zip`` along the way,
+    ``training.json`` (settings, the curve of mean episode return and length) and ``training.png``."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    if timesteps < 1 or n_envs < 1:
+        raise ConfigError(f"timesteps and n_envs must be positive, got {timesteps} and {n_envs}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}", env_kwargs)
+                 for i in range(n_envs)]
+    # processes are started fresh (forkserver), never forked from a process that has rendered
+    vec = SubprocVecEnv(factories, start_method="forkserver") if n_envs > 1 else DummyVecEnv(factories)
+    try:
+        model = PPO("MultiInputPolicy", vec, seed=seed, verbose=0, device="cpu", **PPO_SETTINGS)
+        every = max(PPO_SETTINGS["n_steps"], timesteps // max(1, checkpoints) // n_envs)
+        model.learn(total_timesteps=timesteps, progress_bar=progress,
+                    callback=CheckpointCallback(every, str(out), name_prefix="checkpoint"))
+        model.save(out / "model.zip")
+    finally:
+        vec.close()
+    curve = training_curve(out, n_envs)
+    summary = {"timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
+               "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "env": env_kwargs, "curve": curve}
+    (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
+    plot_training(curve, out / "training.png")
+    return summary
+
+
+def _factory(split, belief_agent, seed, depth, rgb_size, monitor, env_kwargs):
+    def make():
+        from stable_baselines3.common.monitor import Monitor
+
+        return Monitor(training_env(split, belief_agent, seed, depth, rgb_size, **env_kwargs), str(monitor))
+    return make
+
+
+def training_curve(out: Path, n_envs: int, window: int = 200) -> list[dict]:
+    """Mean return and length over windows of ``window`` episodes, in the order they ended."""
+    rows = []
+    for i in range(n_envs):
+        path = Path(f"{out / f'monitor_{i}'}.monitor.csv")
+        if path.is_file():
+            lines = path.read_text().splitlines()[2:]
+            rows += [tuple(map(float, line.split(",")[:3])) for line in lines if line]
+    rows.sort(key=lambda r: r[2])   # (return, length, time)
+    curve, steps = [], 0
+    for start in range(0, len(rows), window):
+        chunk = rows[start:start + window]
+        steps += sum(r[1] for r in chunk)
+        curve.append({"timesteps": int(steps), "episodes": start + len(chunk),
+                      "mean_return": float(np.mean([r[0] for r in chunk])),
+                      "mean_length": float(np.mean([r[1] for r in chunk]))})
+    return curve
+
+
+def plot_training(curve: list[dict], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from eval.output import atomic_path
+
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    x = [c["timesteps"] for c in curve]
+    ax.plot(x, [c["mean_return"] for c in curve], "-o", markersize=3, label="mean episode return")
+    ax.set_xlabel("timesteps")
+    ax.set_ylabel("return (1 right answer - 0.01 per step)")
+    twin = ax.twinx()
+    twin.plot(x, [c["mean_length"] for c in curve], "--", color="C1", label="mean episode length")
+    twin.set_ylabel("steps")
+    ax.set_title("PPO training")
+    fig.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=120, format="png")
+    plt.close(fig)
+    return path
+
+
+def load_model(path: str | Path):
+    """(PPO model, its observation space) from a zip that ``train_ppo`` wrote."""
+    from stable_baselines3 import PPO
+
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"PPO model not found: {path}")
+    try:
+        model = PPO.load(path, device="cpu")
+    except Exception as error:   # noqa: BLE001  (SB3 raises zipfile, pickle and key errors alike)
+        raise ConfigError(f"{path}: not a stable-baselines3 PPO model ({type(error).__name__}: {error})") from None
+    return model, model.observation_space

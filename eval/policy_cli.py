@@ -1,0 +1,115 @@
+"""``roomenv policy``: train a PPO policy for RoomClassifyActive-v0, and evaluate policies.
+
+    roomenv policy train --algo ppo --timesteps N --out DIR [--n-envs 2] [--seed 0]
+    roomenv policy eval --policy rotate,random-walk,answer-now,greedy,DIR/model.zip --split test --out DIR
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from roomenv.errors import ConfigError
+
+
+def add_parser(sub):
+    policy = sub.add_parser("policy", help="active view selection: train and evaluate policies").add_subparsers(
+        dest="action", required=True)
+    train = policy.add_parser("train", help="train a PPO policy on the built-in train houses")
+    train.add_argument("--algo", default="ppo", choices=["ppo"])
+    from agents.ppo import DEFAULT_TIMESTEPS
+
+    train.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS,
+                       help=f"environment steps (default {DEFAULT_TIMESTEPS:,}: about 10 minutes on 2 cores)")
+    train.add_argument("--n-envs", type=int, default=2, help="vectorised envs, one process each")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--split", default="train", choices=["train", "val", "test"])
+    train.add_argument("--rgb-size", type=int, help="also feed the policy the view downscaled to N x N (N >= 36)")
+    train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
+    train.add_argument("--belief", default="logreg", help="the belief's agent (trained on the train split's rooms)")
+    train.add_argument("--out", required=True)
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(func=run_train)
+
+    ev = policy.add_parser("eval", help="evaluate policies on the same rooms and start poses")
+    ev.add_argument("--policy", required=True,
+                    help="comma-separated: answer-now, rotate, random-walk, greedy, or a PPO model's .zip")
+    ev.add_argument("--split", default="test", choices=["train", "val", "test"])
+    ev.add_argument("--starts", type=int, default=2, help="start poses per room (seeds SEED, SEED+1, ...)")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--belief", default="logreg", help="the belief's agent (trained on the train split's rooms)")
+    ev.add_argument("--out", required=True)
+    ev.add_argument("--quiet", action="store_true", help="no progress bars")
+    ev.set_defaults(func=run_eval)
+
+
+def run_train(args):
+    from agents.ppo import train_ppo
+    from eval.output import prepare_dir
+    from eval.policy_eval import fit_belief_agent
+
+    if args.timesteps < 1 or args.n_envs < 1:
+        raise ConfigError(f"--timesteps and --n-envs must be positive, got {args.timesteps} and {args.n_envs}")
+    if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
+        raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
+    out = prepare_dir(args.out)
+    belief = fit_belief_agent(args.belief, progress=not args.quiet)
+    summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
+                        rgb_size=args.rgb_size, progress=not args.quiet)
+    last = summary["curve"][-1] if summary["curve"] else {}
+    print(f"trained PPO for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
+          f"{last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
+    print(f"wrote {out / 'model.zip'}, {out / 'training.json'}, {out / 'training.png'}")
+
+
+def run_eval(args):
+    from agents.policies import make_policy
+    from eval.output import atomic_write, prepare_dir
+    from eval.policy_eval import (episode_plan, evaluate_policy, fit_belief_agent, make_active_env,
+                                  plot_accuracy_vs_steps, plot_trajectories)
+
+    names = [n.strip() for n in args.policy.split(",") if n.strip()]
+    if not names:
+        raise ConfigError(f"--policy names no policy: {args.policy!r}")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"--policy names a policy more than once: {names}")
+    if not 1 <= args.starts <= 100:
+        raise ConfigError(f"--starts must be within 1..100, got {args.starts}")
+    for name in names:
+        if name.endswith(".zip") and not Path(name).is_file():
+            raise ConfigError(f"--policy {name}: no such PPO model file")
+    out = prepare_dir(args.out)
+    belief = fit_belief_agent(args.belief, progress=not args.quiet)
+    wants_rgb = any(name.endswith(".zip") and _reads_rgb(name) for name in names)
+    env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet)
+    policies = {name: make_policy(name, env) for name in names}   # unknown names fail before any episode
+    plan = episode_plan(env, args.starts, args.seed)
+    results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
+                          "n_rooms": len(env.unwrapped.records)},
+               "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
+                            for name, policy in policies.items()}}
+    paths = [plot_accuracy_vs_steps(results, out / "accuracy_vs_steps.png"),
+             plot_trajectories(env, results, out / "trajectories.png")]
+    env.close()
+    table = policy_table(results)
+    paths.insert(0, atomic_write(out / "results.md", table))
+    paths.insert(0, atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n"))
+    print(table)
+    print("wrote " + ", ".join(str(p) for p in paths))
+
+
+def _reads_rgb(path: str) -> bool:
+    from agents.ppo import load_model
+
+    return "rgb" in load_model(path)[1].spaces
+
+
+def policy_table(results: dict) -> str:
+    config = results["config"]
+    lines = [f"Active view selection, split `{config['split']}`: {config['n_rooms']} rooms x {config['starts']} "
+             f"start poses, belief `{config['belief']}`", "",
+             "| policy | room acc. | mean steps | mean return | episodes |", "|---|---|---|---|---|"]
+    for name, row in results["policies"].items():
+        lines.append(f"| {name} | {100 * row['accuracy']:.1f}% | {row['mean_steps']:.2f} | {row['mean_return']:.3f} | "
+                     f"{row['n_episodes']} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,154 @@
+"""Evaluate active-view-selection policies on ``RoomClassifyActive-v0``: every policy on the same
+rooms and start poses (each room of the split from ``starts`` seeded start poses), with per-episode
+records, the accuracy the belief would have if the agent answered after t steps (the "anytime"
+curve), a plot of accuracy against steps, and top-down trajectory pictures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+import roomenv  # noqa: F401  (registers the envs)
+from eval.output import atomic_path
+from roomenv.wrappers import RoomBelief
+
+ENV_ID = "RoomClassifyActive-v0"
+#: the active env's settings for policies (128x128: the speed target's resolution)
+POLICY_ENV = dict(resolution=128, max_steps=20, step_cost=0.01)
+
+
+def make_active_env(split: str, belief_agent, rgb: bool = False, **kwargs):
+    """The active env of a split, wrapped in :class:`RoomBelief`; ``depth`` for the policies that
+    judge free space by it (rendered in the same pass), ``rgb`` only when a policy reads it."""
+    keys = ("visible_objects", "seen_objects", "steps", "depth") + (("rgb",) if rgb else ())
+    env = gym.make(ENV_ID, split=split, obs_keys=keys, **{**POLICY_ENV, **kwargs})
+    return RoomBelief(env, belief_agent)
+
+
+def fit_belief_agent(name: str = "logreg", split: str = "train", progress: bool = True, **options):
+    """The frozen classifier of the belief: an agent of ``agents/`` trained on the whole rooms of
+    ``split`` (default: a logistic regression on their objects)."""
+    from agents import make_agent
+
+    rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=progress)
+    base = rooms.unwrapped
+    agent = make_agent(name, base.room_labels, base.object_vocabulary, base.label_space, **options)
+    if agent.trainable:
+        agent.fit([(base.language_observation(i), base.room_labels.index(r.label)) for i, r in enumerate(base.records)])
+    rooms.close()
+    return agent
+
+
+def episode_plan(env, starts: int, seed: int) -> list[tuple[int, int]]:
+    """(episode index, reset seed) of every evaluation episode: each room, ``starts`` start poses."""
+    return [(index, seed + k) for k in range(starts) for index in range(len(env.unwrapped.records))]
+
+
+def run_episode(env, policy, index: int, seed: int) -> dict:
+    """One episode; ``belief_correct[t]``: whether the belief's argmax after t steps is right."""
+    obs, info = env.reset(seed=seed, options={"episode_index": index})
+    policy.reset()
+    labels = set(info["label_indices"])
+    belief_correct = [int(np.argmax(obs["belief"])) in labels]
+    total, done, answer = 0.0, False, None
+    while not done:
+        action = int(policy.act(obs))
+        obs, reward, terminated, truncated, step_info = env.step(action)
+        total += reward
+        done = terminated or truncated
+        if terminated:
+            answer = step_info["answer"]
+        else:
+            belief_correct.append(int(np.argmax(obs["belief"])) in labels)
+    base = env.unwrapped
+    return {"scene_id": info["scene_id"], "room_id": info["room_id"], "seed": seed, "labels": info["labels"],
+            "answer": None if answer is None else base.room_labels[answer],
+            "correct": bool(answer is not None and answer in labels), "steps": int(step_info["steps"]),
+            "return": round(float(total), 6), "belief_correct": belief_correct,
+            "trajectory": [[round(p.x, 4), round(p.y, 4), round(p.yaw, 4)] for p in base.trajectory]}
+
+
+def evaluate_policy(env, policy, plan, progress: bool = True, desc: str | None = None) -> dict:
+    episodes = [run_episode(env, policy, index, seed)
+                for index, seed in tqdm(plan, desc=desc or policy.name, disable=not progress)]
+    return {"accuracy": float(np.mean([e["correct"] for e in episodes])),
+            "mean_steps": float(np.mean([e["steps"] for e in episodes])),
+            "mean_return": float(np.mean([e["return"] for e in episodes])),
+            "n_episodes": len(episodes), "anytime_accuracy": anytime_accuracy(episodes), "episodes": episodes}
+
+
+def anytime_accuracy(episodes: list[dict]) -> list[float]:
+    """Accuracy of the belief's argmax after t = 0, 1, ... steps (an episode that ended keeps its
+    last belief), up to the longest episode."""
+    length = max(len(e["belief_correct"]) for e in episodes)
+    return [float(np.mean([e["belief_correct"][min(t, len(e["belief_correct"]) - 1)] for e in episodes]))
+            for t in range(length)]
+
+
+def plot_accuracy_vs_steps(results: dict, path: Path) -> Path:
+    """Each policy's anytime curve (belief accuracy after t steps) and its (mean steps, accuracy) point."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for i, (name, row) in enumerate(results["policies"].items()):
+        color = f"C{i}"
+        curve = row["anytime_accuracy"]
+        ax.plot(range(len(curve)), curve, color=color, alpha=0.6, label=f"{name}: belief after t steps")
+        ax.scatter([row["mean_steps"]], [row["accuracy"]], color=color, s=60, marker="o", edgecolor="black",
+                   zorder=3, label=f"{name}: answered ({row['accuracy']:.2f} at {row['mean_steps']:.1f} steps)")
+    ax.set_xlabel("steps")
+    ax.set_ylabel("room accuracy")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title("Active view selection: accuracy against steps")
+    fig.tight_layout()
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=120, format="png")
+    plt.close(fig)
+    return path
+
+
+def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Path:
+    """Top-down free space of the first ``n_episodes`` rooms with every policy's path drawn on it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    policies = list(results["policies"].items())
+    first = policies[0][1]["episodes"][:n_episodes]
+    fig, axes = plt.subplots(1, len(first), figsize=(3.2 * len(first), 3.4), squeeze=False)
+    base = env.unwrapped
+    for ax, episode in zip(axes[0], first):
+        index = next(i for i, r in enumerate(base.records)
+                     if r.scene_id == episode["scene_id"] and r.room_id == episode["room_id"])
+        env.reset(seed=episode["seed"], options={"episode_index": index})
+        free = base._free
+        height, width = free.shape   # rows are y, columns x
+        ax.imshow(free.free, origin="lower", cmap="Greys_r", alpha=0.35,
+                  extent=(free.origin[0], free.origin[0] + width * free.cell,
+                          free.origin[1], free.origin[1] + height * free.cell))
+        for i, (name, row) in enumerate(policies):
+            same = next(e for e in row["episodes"] if (e["scene_id"], e["room_id"], e["seed"]) ==
+                        (episode["scene_id"], episode["room_id"], episode["seed"]))
+            xy = np.array([p[:2] for p in same["trajectory"]])
+            ax.plot(xy[:, 0], xy[:, 1], "-o", color=f"C{i}", markersize=2, linewidth=1,
+                    label=f"{name} ({same['answer']}, {same['steps']} steps)")
+            x, y, yaw = same["trajectory"][-1]
+            ax.arrow(x, y, 0.3 * np.cos(yaw), 0.3 * np.sin(yaw), color=f"C{i}", width=0.02)
+        ax.set_title(f"{episode['scene_id']}/{episode['room_id']}: {' / '.join(episode['labels'])}", fontsize=8)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=6)
+        ax.legend(fontsize=5, loc="upper left")
+    fig.tight_layout()
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=120, format="png")
+    plt.close(fig)
+    return path
