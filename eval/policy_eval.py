@@ -88,6 +88,14 @@ def anytime_accuracy(episodes: list[dict]) -> list[float]:
             for t in range(length)]
 
 
+def short_name(policy: str) -> str:
+    """A policy's name for plots: a model path as its folder/file ("run1/model")."""
+    if policy.endswith(".zip"):
+        path = Path(policy)
+        return f"{path.parent.name}/{path.stem}" if path.parent.name else path.stem
+    return policy
+
+
 def plot_accuracy_vs_steps(results: dict, path: Path) -> Path:
     """Each policy's anytime curve (belief accuracy after t steps) and its (mean steps, accuracy) point."""
     import matplotlib
@@ -95,18 +103,19 @@ def plot_accuracy_vs_steps(results: dict, path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(10, 4.5))
     for i, (name, row) in enumerate(results["policies"].items()):
-        color = f"C{i}"
+        color = f"C{i % 10}"
         curve = row["anytime_accuracy"]
-        ax.plot(range(len(curve)), curve, color=color, alpha=0.6, label=f"{name}: belief after t steps")
-        ax.scatter([row["mean_steps"]], [row["accuracy"]], color=color, s=60, marker="o", edgecolor="black",
-                   zorder=3, label=f"{name}: answered ({row['accuracy']:.2f} at {row['mean_steps']:.1f} steps)")
-    ax.set_xlabel("steps")
+        ax.plot(range(len(curve)), curve, color=color, alpha=0.5, linewidth=1)
+        ax.scatter([row["mean_steps"]], [row["accuracy"]], color=color, s=70, edgecolor="black", zorder=3,
+                   label=f"{short_name(name)}: {100 * row['accuracy']:.1f}% at {row['mean_steps']:.1f} steps")
+    ax.set_xlabel("steps (lines: the belief's accuracy had the agent answered after t steps)")
     ax.set_ylabel("room accuracy")
     ax.set_ylim(0, 1)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="answered (mean steps)",
+              title_fontsize=8)
     ax.set_title("Active view selection: accuracy against steps")
     fig.tight_layout()
     with atomic_path(path) as temporary:
@@ -124,7 +133,7 @@ def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Pa
 
     policies = list(results["policies"].items())
     first = policies[0][1]["episodes"][:n_episodes]
-    fig, axes = plt.subplots(1, len(first), figsize=(3.2 * len(first), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(first), figsize=(3.4 * len(first), 4.2), squeeze=False)
     base = env.unwrapped
     for ax, episode in zip(axes[0], first):
         index = next(i for i, r in enumerate(base.records)
@@ -139,15 +148,19 @@ def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Pa
             same = next(e for e in row["episodes"] if (e["scene_id"], e["room_id"], e["seed"]) ==
                         (episode["scene_id"], episode["room_id"], episode["seed"]))
             xy = np.array([p[:2] for p in same["trajectory"]])
-            ax.plot(xy[:, 0], xy[:, 1], "-o", color=f"C{i}", markersize=2, linewidth=1,
-                    label=f"{name} ({same['answer']}, {same['steps']} steps)")
+            ax.plot(xy[:, 0], xy[:, 1], "-o", color=f"C{i % 10}", markersize=2.5, linewidth=1.2,
+                    label=short_name(name) if ax is axes[0][0] else None)
             x, y, yaw = same["trajectory"][-1]
-            ax.arrow(x, y, 0.3 * np.cos(yaw), 0.3 * np.sin(yaw), color=f"C{i}", width=0.02)
+            ax.annotate("", xy=(x + 0.35 * np.cos(yaw), y + 0.35 * np.sin(yaw)), xytext=(x, y),
+                        arrowprops=dict(arrowstyle="->", color=f"C{i % 10}"))
+        x0, y0, _ = episode["trajectory"][0]
+        ax.plot([x0], [y0], "k*", markersize=9)
         ax.set_title(f"{episode['scene_id']}/{episode['room_id']}: {' / '.join(episode['labels'])}", fontsize=8)
         ax.set_aspect("equal")
         ax.tick_params(labelsize=6)
-        ax.legend(fontsize=5, loc="upper left")
-    fig.tight_layout()
+    fig.legend(loc="lower center", ncol=min(6, len(policies)), fontsize=7, title="start: black star; arrow: last heading",
+               title_fontsize=7)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     with atomic_path(path) as temporary:
         fig.savefig(temporary, dpi=120, format="png")
     plt.close(fig)

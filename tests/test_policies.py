@@ -127,8 +127,11 @@ def test_answer_from_belief_and_policy_features(belief_agent):
 
     env = PolicyFeatures(AnswerFromBelief(make_env(belief_agent, obs_keys=("visible_objects", "seen_objects",
                                                                            "steps", "depth"))))
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
     assert env.action_space.n == env.unwrapped.n_moves + 1
     check_env(env, skip_render_check=True)
+    sb3_check_env(env, warn=True)
     obs, _ = env.reset(seed=0)
     assert set(obs) == {"belief", "confidence", "seen", "steps", "depth"}
     assert obs["belief"].sum() == pytest.approx(1.0, abs=1e-5) and obs["confidence"][0] == obs["belief"].max()
@@ -179,3 +182,15 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
     assert (tmp_path / "a" / "accuracy_vs_steps.png").is_file() and (tmp_path / "a" / "trajectories.png").is_file()
     assert main(["policy", "eval", "--policy", "spin", "--out", str(tmp_path / "c"), "--quiet"]) == 1
     assert "unknown policy 'spin'" in capsys.readouterr().err
+
+
+def test_policy_train_cli_with_two_processes(tmp_path, capsys):
+    from eval.cli import main
+
+    out = tmp_path / "run"
+    assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "test",
+                 "--out", str(out), "--quiet"]) == 0
+    assert (out / "model.zip").is_file() and (out / "training.png").is_file()
+    assert "trained PPO for 128 steps" in capsys.readouterr().out
+    assert main(["policy", "train", "--timesteps", "0", "--out", str(out), "--quiet"]) == 1
+    assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
