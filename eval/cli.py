@@ -5,6 +5,8 @@
     roomenv houses builtin [--split all]
     roomenv scene info PATH [--json]          (a habitat-layout scene or a spark-dsg graph)
     roomenv scene export-dsg SCENE --out FILE.json
+    roomenv scene import-sh3d HOME.sh3d [--resources PATH] --out DIR
+    roomenv houses import-sh3d-examples --out DIR
     roomenv render SCENE --room ID --views N --out DIR
     roomenv bench ...
     roomenv policy train --algo ppo --timesteps N --out DIR
@@ -116,6 +118,39 @@ def cmd_scene_export_dsg(args):
           f"{len(scene.objects)} objects, {len(scene.portals)} portals")
 
 
+def _print_caught(caught):
+    for warning in caught:
+        print(f"warning: {warning.message}", file=sys.stderr)
+
+
+def cmd_scene_import_sh3d(args):
+    from roomenv.scene.mp3d import write_generated
+    from roomenv.scene.sh3d import import_home, summary_lines
+
+    out = prepare_dir(args.out)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        home = import_home(args.home, args.resources, embedding=not args.no_embedding)
+    _print_caught(caught)
+    directory = write_generated(home, out)
+    print("\n".join(summary_lines(home.summary)))
+    print(f"wrote {directory}")
+
+
+def cmd_houses_import_sh3d_examples(args):
+    from roomenv.scene.sh3d import import_examples, summary_lines
+
+    out = prepare_dir(args.out)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        results = import_examples(out, embedding=not args.no_embedding)
+    _print_caught(caught)
+    for _, summary in results:
+        print("\n".join(summary_lines(summary)))
+    rooms = sum(len(s["rooms_kept"]) for _, s in results)
+    print(f"imported {len(results)} example home(s), {rooms} labelled rooms -> {out}")
+
+
 def cmd_houses_generate(args):
     from tqdm.auto import tqdm
 
@@ -186,6 +221,10 @@ def build_parser() -> argparse.ArgumentParser:
     bi = houses.add_parser("builtin", help="generate (or check) the built-in house set")
     bi.add_argument("--split", default="all", choices=["train", "val", "test", "all"])
     bi.set_defaults(func=cmd_houses_builtin)
+    ex = houses.add_parser("import-sh3d-examples", help="import the example homes of Debian's sweethome3d package")
+    ex.add_argument("--out", required=True, help="output directory (one habitat-layout scene per home)")
+    ex.add_argument("--no-embedding", action="store_true", help="map object names by tables and rules only")
+    ex.set_defaults(func=cmd_houses_import_sh3d_examples)
 
     scene = sub.add_parser("scene", help="inspect scenes").add_subparsers(dest="action", required=True)
     info = scene.add_parser("info", help="rooms, labels, boxes and object counts of a scene")
@@ -196,6 +235,13 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("scene", help="scene directory or .house file")
     export.add_argument("--out", required=True, help="FILE.json (spark-dsg JSON) or FILE.sparkdsg (binary)")
     export.set_defaults(func=cmd_scene_export_dsg)
+    sh3d = scene.add_parser("import-sh3d", help="import a Sweet Home 3D home into the habitat layout")
+    sh3d.add_argument("home", help="a .sh3d file, or a Home.xml whose model paths resolve against --resources")
+    sh3d.add_argument("--resources", help="a folder, jar or zip the model paths resolve against "
+                      "(default: the home's own zip, then Debian's sweethome3d.jar)")
+    sh3d.add_argument("--out", required=True, help="output directory (the scene is written in OUT/<scene>/)")
+    sh3d.add_argument("--no-embedding", action="store_true", help="map object names by tables and rules only")
+    sh3d.set_defaults(func=cmd_scene_import_sh3d)
 
     render_cli.add_parser(sub)
     bench_cli.add_parser(sub)

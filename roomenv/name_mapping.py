@@ -18,6 +18,7 @@ design program) mapped onto roomenv's vocabularies. Every importer uses these tw
 
 from __future__ import annotations
 
+import difflib
 import functools
 import re
 from collections import Counter
@@ -45,6 +46,7 @@ OBJECT_SYNONYMS = {
     "bookcase": "bookshelf", "book case": "bookshelf", "counter top": "countertop", "worktop": "countertop",
     "floor lamp": "lamp", "desk lamp": "lamp", "table lamp": "lamp",
     "ceiling light": "light", "painting": "picture", "poster": "picture", "frame": "picture",
+    "uplight": "lamp", "spotlight": "light", "downlight": "light",
     "cooker": "stove", "air con": "air conditioner", "sectional": "sofa", "futon": "bed", "cot": "bed",
 }
 
@@ -267,6 +269,7 @@ def place_room_name(name: str | None) -> tuple[str | None, str]:
     if OUTDOOR_WORDS & set(normalised.split()) or OUTDOOR_WORDS & {singular(w) for w in normalised.split()}:
         return None, "outdoor"
     descriptions = _region_descriptions()
+    known = {**{label: label for label in labels.ROOM_LABELS}, **ROOM_SYNONYMS, **descriptions}
     for candidate in candidates(normalised):
         for form in (candidate, f"{candidate} room"):
             if form in labels.ROOM_LABELS:
@@ -275,6 +278,10 @@ def place_room_name(name: str | None) -> tuple[str | None, str]:
                 return ROOM_SYNONYMS[form], "synonym"
             if form in descriptions:
                 return descriptions[form], "region description"
+    for candidate in candidates(normalised):   # a misspelling ("Bedrom #3"): one close known name
+        close = difflib.get_close_matches(candidate, list(known), n=1, cutoff=0.85)
+        if close and len(candidate) >= 5:
+            return known[close[0]], f"close spelling ({close[0]!r})"
     return None, "no room label"
 
 

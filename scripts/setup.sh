@@ -24,6 +24,23 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
+
+# Sweet Home 3D's example homes and their models: Debian's sweethome3d jar, fetched without
+# installing the package (or Java) and unpacked into the venv; skipped where apt cannot fetch it.
+JAR=.venv/share/sweethome3d/sweethome3d.jar
+if [ ! -f "$JAR" ] && [ ! -f /usr/share/sweethome3d/sweethome3d.jar ]; then
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  tmp=$(mktemp -d); chmod 755 "$tmp"
+  if (cd "$tmp" && { apt-get download sweethome3d >/dev/null 2>&1 \
+        || { $SUDO apt-get update >/dev/null 2>&1 && apt-get download sweethome3d >/dev/null 2>&1; }; }); then
+    dpkg-deb -x "$tmp"/sweethome3d_*.deb "$tmp/x"
+    mkdir -p "$(dirname "$JAR")" && cp "$tmp/x/usr/share/sweethome3d/sweethome3d.jar" "$JAR"
+    echo "setup: Sweet Home 3D examples in $JAR"
+  else
+    echo "setup: cannot fetch Debian's sweethome3d package: its example homes will be skipped"
+  fi
+  rm -rf "$tmp"
+fi
 PIP=(.venv/bin/python -m pip --disable-pip-version-check -q)
 
 stamp=.venv/.roomenv-setup

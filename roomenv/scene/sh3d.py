@@ -1,0 +1,565 @@
+"""Sweet Home 3D homes (``.sh3d`` zips or ``Home.xml`` files) imported into the habitat layout.
+
+Geometry: Sweet Home 3D's units are centimetres with the plan's y pointing down; here x stays,
+y flips (world y = -plan y) and z is up, in metres. Levels give elevations and heights; walls are
+extruded with their thickness and height (round walls in 8 straight pieces), with openings cut
+where doors and windows stand; room polygons give floors, ceilings and region boxes; each piece of
+furniture is its OBJ model (from the home's zip, a folder or a jar) turned by ``modelRotation``,
+mirrored by ``modelMirrored``, scaled to ``width`` x ``depth`` x ``height``, turned by ``angle``
+and set at ``x``, ``y``, ``elevation``, coloured by its ``color``, its ``<material>`` colours or the
+model's own materials. Each piece is one object, in the room whose polygon holds it on its level.
+
+Names: rooms through :func:`roomenv.labels.map_room_name`, objects through
+:func:`roomenv.labels.map_object_names`; unnamed rooms, outdoor spaces and names that map to no
+room label stay unlabelled (out of the accuracy). :func:`import_home` returns a summary of what was
+kept and dropped, with reasons.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import sys
+import tempfile
+import warnings
+import xml.etree.ElementTree as ET
+import zipfile
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from roomenv import labels
+from roomenv.errors import MissingFileError, RoomenvError
+from roomenv.name_mapping import NameMapper, place_room_name
+from roomenv.scene.model import Box, Level, Object, OrientedBox, Room, Scene
+
+#: where setup.sh unpacks Debian's sweethome3d.jar (the examples and their models)
+JAR_NAME = "sweethome3d.jar"
+EXAMPLES = "com/eteks/sweethome3d/io/resources/examples/"
+WALL_COLOR = (235, 232, 225, 255)
+FLOOR_COLOR = (180, 160, 130, 255)
+CEILING_COLOR = (250, 250, 250, 255)
+
+
+class HomeFormatError(RoomenvError, ValueError):
+    """A Sweet Home 3D file that cannot be imported; the message names the file and element."""
+
+
+def debian_jar() -> Path | None:
+    """Debian's sweethome3d.jar: installed by the package, or unpacked by setup.sh into the venv."""
+    for path in (Path("/usr/share/sweethome3d") / JAR_NAME, Path(sys.prefix) / "share" / "sweethome3d" / JAR_NAME):
+        if path.is_file():
+            return path
+    return None
+
+
+class Resources:
+    """Model files by their path in Home.xml, looked up in zips (a .sh3d, a jar) and folders."""
+
+    def __init__(self, sources):
+        self.sources = []
+        for source in sources:
+            source = Path(source)
+            if source.is_dir():
+                self.sources.append(source)
+            elif source.is_file() and zipfile.is_zipfile(source):
+                self.sources.append(zipfile.ZipFile(source))
+            else:
+                raise MissingFileError(f"resources not found (a folder, a jar or a .sh3d zip): {source}")
+
+    def read(self, name: str) -> bytes | None:
+        for source in self.sources:
+            if isinstance(source, zipfile.ZipFile):
+                try:
+                    return source.read(name)
+                except KeyError:
+                    continue
+            elif (source / name).is_file():
+                return (source / name).read_bytes()
+        return None
+
+
+# ---------------------------------------------------------------------- parsing
+@dataclass
+class Piece:
+    name: str
+    model: str
+    x: float
+    y: float
+    elevation: float
+    angle: float
+    width: float
+    depth: float
+    height: float
+    level: str | None
+    door_or_window: bool
+    color: int | None = None
+    materials: dict = field(default_factory=dict)
+    mirrored: bool = False
+    model_rotation: np.ndarray | None = None
+    creator: str = ""
+
+
+def _float(element, name: str, where: str, default=None) -> float:
+    value = element.get(name)
+    if value is None:
+        if default is None:
+            raise HomeFormatError(f"{where}: <{element.tag}> has no {name!r} attribute")
+        return float(default)
+    try:
+        number = float(value)
+    except ValueError:
+        raise HomeFormatError(f"{where}: <{element.tag}> attribute {name!r} = {value!r} is not a number") from None
+    if not math.isfinite(number) or abs(number) > 1e6:
+        raise HomeFormatError(f"{where}: <{element.tag}> attribute {name!r} = {value!r} is out of range")
+    return number
+
+
+def _color(value: str | None) -> int | None:
+    return None if value is None else int(value, 16)
+
+
+def read_home_xml(path: Path) -> tuple[ET.Element, Resources, str]:
+    """(the <home> element, the resources its model paths resolve against, a name for messages)."""
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"Sweet Home 3D file not found: {path}")
+    if zipfile.is_zipfile(path):
+        with zipfile.ZipFile(path) as archive:
+            if "Home.xml" not in archive.namelist():
+                raise HomeFormatError(f"{path}: no Home.xml in this .sh3d file (saved by Sweet Home 3D before 5.3?)")
+            text = archive.read("Home.xml")
+        where, sources = f"{path}!Home.xml", [path]
+    else:
+        text, where, sources = path.read_bytes(), str(path), []
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as error:
+        raise HomeFormatError(f"{where}:{error.position[0]}: not valid XML ({error})") from None
+    if root.tag != "home":
+        raise HomeFormatError(f"{where}: the root element is <{root.tag}>, not <home>")
+    return root, sources, where
+
+
+def _pieces(element, where: str, level=None) -> list[Piece]:
+    out = []
+    for child in element:
+        if child.tag == "furnitureGroup":
+            out += _pieces(child, where, child.get("level", level))
+        elif child.tag in ("pieceOfFurniture", "doorOrWindow", "light"):
+            if child.get("visible") == "false":
+                continue
+            rotation = child.get("modelRotation")
+            out.append(Piece(
+                child.get("name", ""), child.get("model", ""), _float(child, "x", where), _float(child, "y", where),
+                _float(child, "elevation", where, 0.0), _float(child, "angle", where, 0.0),
+                _float(child, "width", where), _float(child, "depth", where), _float(child, "height", where),
+                child.get("level", level), child.tag == "doorOrWindow", _color(child.get("color")),
+                {m.get("name"): _color(m.get("color")) for m in child.findall("material") if m.get("color")},
+                child.get("modelMirrored") == "true",
+                np.array([float(v) for v in rotation.split()]).reshape(3, 3) if rotation else None,
+                child.get("creator", "")))
+    return out
+
+
+# ---------------------------------------------------------------------- geometry
+def _world(points) -> np.ndarray:
+    """Plan centimetres (y down) -> world metres (y up)."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2) / 100.0
+    return np.column_stack([points[:, 0], -points[:, 1]])
+
+
+def _colored(mesh: trimesh.Trimesh, rgba) -> trimesh.Trimesh:
+    mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.tile(np.array(rgba, np.uint8), (len(mesh.vertices), 1)))
+    return mesh
+
+
+def _argb(value: int) -> tuple[int, int, int, int]:
+    return ((value >> 16) & 255, (value >> 8) & 255, value & 255, 255)
+
+
+def _wall_pieces(wall, openings, default_height: float) -> list[trimesh.Trimesh]:
+    """A straight wall as boxes, with the openings (t0, t1, z0, z1 along the wall, cm) cut out."""
+    x0, y0, x1, y1, thickness, height, z_base = wall
+    length = math.hypot(x1 - x0, y1 - y0)
+    if length < 1e-6:
+        return []
+    cuts = sorted((max(0, a), min(length, b), lo, hi) for a, b, lo, hi in openings if b > 0 and a < length)
+    spans, t = [], 0.0   # (t0, t1, z0, z1) solid boxes
+    for a, b, lo, hi in cuts:
+        if a > t:
+            spans.append((t, a, 0.0, height))
+        spans += [(max(a, t), b, 0.0, lo), (max(a, t), b, hi, height)]
+        t = max(t, b)
+    if t < length:
+        spans.append((t, length, 0.0, height))
+    angle = math.atan2(-(y1 - y0), x1 - x0)   # in the world frame (y flipped)
+    start = _world([[x0, y0]])[0]
+    boxes = []
+    for a, b, lo, hi in spans:
+        if b - a < 0.5 or hi - lo < 0.5:
+            continue
+        extent = np.array([(b - a) / 100, thickness / 100, (hi - lo) / 100])
+        center_local = np.array([(a + b) / 200, 0.0])
+        rotation = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+        center = start + rotation @ center_local
+        transform = trimesh.transformations.rotation_matrix(angle, [0, 0, 1])
+        transform[:3, 3] = [center[0], center[1], z_base / 100 + (lo + hi) / 200]
+        boxes.append(trimesh.creation.box(extent, transform))
+    return boxes
+
+
+def _openings(wall, doors) -> list[tuple[float, float, float, float]]:
+    """Where doors and windows of the wall's level cross it: (t0, t1, z0, z1) along the wall, cm."""
+    x0, y0, x1, y1, thickness, height, _ = wall
+    length = math.hypot(x1 - x0, y1 - y0)
+    direction = np.array([x1 - x0, y1 - y0]) / max(length, 1e-9)
+    normal = np.array([-direction[1], direction[0]])
+    out = []
+    for piece in doors:
+        offset = np.array([piece.x - x0, piece.y - y0])
+        along, across = float(offset @ direction), float(offset @ normal)
+        half_along = abs(piece.width * math.cos(piece.angle - math.atan2(direction[1], direction[0]))) / 2 \
+            + abs(piece.depth * math.sin(piece.angle - math.atan2(direction[1], direction[0]))) / 2
+        if abs(across) <= thickness / 2 + piece.depth / 2 and -half_along < along < length + half_along:
+            out.append((along - half_along, along + half_along, piece.elevation, piece.elevation + piece.height))
+    return out
+
+
+def _polygon_mesh(xy: np.ndarray, z: float, up: bool) -> trimesh.Trimesh | None:
+    import shapely
+
+    polygon = shapely.Polygon(xy)
+    triangles = shapely.constrained_delaunay_triangles(polygon)
+    vertices, faces = [], []
+    for triangle in shapely.get_parts(triangles):
+        corners = np.asarray(triangle.exterior.coords)[:3]
+        base = len(vertices)
+        (ax, ay), (bx, by) = corners[1] - corners[0], corners[2] - corners[0]
+        ordered = corners if (ax * by - ay * bx > 0) == up else corners[::-1]
+        vertices += [[x, y, z] for x, y in ordered]
+        faces.append([base, base + 1, base + 2])
+    if not faces:
+        return None
+    return trimesh.Trimesh(np.array(vertices), np.array(faces), process=False)
+
+
+def _model_mesh(piece: Piece, resources: Resources, where: str, notes: Counter) -> trimesh.Trimesh | None:
+    """The piece's model in the world frame, coloured; None (with a counted note) if it has none."""
+    data = resources.read(piece.model) if piece.model else None
+    if data is None:
+        notes[f"model {piece.model!r} not found in the resources (piece {piece.name!r}): drawn as a box"] += 1
+        mesh = trimesh.creation.box([1.0, 1.0, 1.0])
+        mesh.apply_translation([0, 0.5, 0])   # model frame: y up, bottom at 0
+        parts = [_colored(mesh, (150, 150, 150, 255))]
+    else:
+        parts = _load_obj(piece, data, resources, notes)
+    vertices = np.concatenate([p.vertices for p in parts])
+    if piece.model_rotation is not None:
+        vertices = vertices @ piece.model_rotation.T
+    lo, hi = vertices.min(0), vertices.max(0)
+    size = np.maximum(hi - lo, 1e-9)
+    scale = np.array([piece.width, piece.height, piece.depth]) / size / 100.0
+    local = (vertices - [(lo[0] + hi[0]) / 2, lo[1], (lo[2] + hi[2]) / 2]) * scale   # metres, model frame
+    if piece.mirrored:
+        local[:, 0] *= -1
+    # model x -> plan x, model z -> plan y (down), model y -> up; then the plan angle
+    cos, sin = math.cos(piece.angle), math.sin(piece.angle)
+    plan_x = piece.x / 100 + local[:, 0] * cos - local[:, 2] * sin
+    plan_y = piece.y / 100 + local[:, 0] * sin + local[:, 2] * cos
+    world = np.column_stack([plan_x, -plan_y, local[:, 1]])
+    faces, colors, offset = [], [], 0
+    for part in parts:
+        faces.append(part.faces + offset)
+        colors.append(np.asarray(part.visual.vertex_colors, dtype=np.uint8))
+        offset += len(part.vertices)
+    faces = np.concatenate(faces)
+    if not piece.mirrored:   # the plan -> world y flip mirrors the model (a mirrored one twice): keep faces outward
+        faces = faces[:, ::-1]
+    mesh = trimesh.Trimesh(world, faces, process=False)
+    mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.concatenate(colors))
+    return mesh
+
+
+def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -> list[trimesh.Trimesh]:
+    """An OBJ model's parts with vertex colours (its MTL's colours, or the piece's overrides)."""
+    folder = piece.model.rsplit("/", 1)[0] if "/" in piece.model else ""
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "model.obj").write_bytes(data)
+        for line in data.decode("latin-1").splitlines():
+            if line.startswith("mtllib"):
+                for name in line.split()[1:]:
+                    mtl = resources.read(f"{folder}/{name}" if folder else name)
+                    if mtl is not None:
+                        (Path(tmp) / name).write_bytes(mtl)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                loaded = trimesh.load(Path(tmp) / "model.obj", force="scene", process=False, skip_texture=True)
+            except Exception as error:   # noqa: BLE001  (trimesh raises many kinds on bad models)
+                notes[f"model {piece.model!r} cannot be read ({type(error).__name__}): drawn as a box"] += 1
+                loaded = None
+    parts = []
+    if loaded is not None:
+        for name, geometry in loaded.geometry.items():
+            if not isinstance(geometry, trimesh.Trimesh) or len(geometry.faces) == 0:
+                continue
+            material = getattr(getattr(geometry.visual, "material", None), "name", None) or name
+            override = piece.color if piece.color is not None else piece.materials.get(material)
+            if override is not None:
+                rgba = _argb(override)
+            else:
+                try:
+                    rgba = geometry.visual.to_color().vertex_colors[0]
+                except Exception:   # noqa: BLE001
+                    rgba = (160, 160, 160, 255)
+            parts.append(_colored(trimesh.Trimesh(geometry.vertices, geometry.faces, process=False), rgba))
+    if not parts:
+        mesh = trimesh.creation.box([1.0, 1.0, 1.0])
+        mesh.apply_translation([0, 0.5, 0])
+        parts = [_colored(mesh, (150, 150, 150, 255))]
+    return parts
+
+
+# ---------------------------------------------------------------------- import
+@dataclass
+class ImportedHome:
+    scene: Scene
+    meshes: dict
+    summary: dict
+
+
+def import_home(path: str | Path, resources=None, embedding: bool = True) -> ImportedHome:
+    """A Sweet Home 3D home as a Scene and meshes (``write_generated`` writes the habitat layout)."""
+    path = Path(path)
+    root, sources, where = read_home_xml(path)
+    extra = [resources] if resources is not None else ([debian_jar()] if debian_jar() else [])
+    store = Resources([*sources, *extra])
+    notes: Counter = Counter()
+    wall_height = _float(root, "wallHeight", where, 250.0)
+    levels = {}
+    for index, element in enumerate(root.findall("level")):
+        if element.get("visible") == "false" or element.get("viewable") == "false":
+            continue
+        levels[element.get("id")] = (len(levels), element.get("name", f"level {index}"),
+                                     _float(element, "elevation", where, 0.0), _float(element, "height", where, wall_height))
+    if not levels:
+        levels[None] = (0, "level 0", 0.0, wall_height)
+    hidden = {e.get("id") for e in root.findall("level") if e.get("visible") == "false" or e.get("viewable") == "false"}
+
+    def level_of(element_level, what: str):
+        if element_level in hidden:
+            return None
+        if element_level not in levels:
+            if None in levels and element_level is None:
+                return levels[None]
+            raise HomeFormatError(f"{where}: {what} has level={element_level!r}, which the home does not define "
+                                  f"(levels: {[k for k in levels if k]})")
+        return levels[element_level]
+
+    meshes = {"walls": [], "floors": [], "ceilings": []}
+    pieces = _pieces(root, where)
+    # rooms
+    rooms, kept_rooms, dropped_rooms, polygons = [], [], [], []
+    import shapely
+
+    for number, element in enumerate(root.findall("room")):
+        level = level_of(element.get("level"), f"<room> #{number + 1} ({element.get('name', '')!r})")
+        if level is None:
+            continue
+        points = [(_float(p, "x", where), _float(p, "y", where)) for p in element.findall("point")]
+        name = element.get("name", "")
+        if len(points) < 3:
+            notes[f"<room> {name!r} has {len(points)} point(s) (a polygon needs 3): dropped"] += 1
+            dropped_rooms.append({"name": name, "reason": "fewer than 3 points"})
+            continue
+        xy = _world(points)
+        polygon = shapely.Polygon(xy)
+        if not polygon.is_valid:
+            notes[f"<room> {name!r}: its polygon crosses itself: dropped"] += 1
+            dropped_rooms.append({"name": name, "reason": "self-intersecting polygon"})
+            continue
+        if polygon.exterior.is_ccw is False:
+            xy = xy[::-1]
+        level_id, _, elevation, height = level
+        z0, z1 = elevation / 100, (elevation + height) / 100
+        label, why = place_room_name(name)
+        room_id = len(rooms)
+        if label is None:
+            dropped_rooms.append({"name": name, "reason": why})
+        else:
+            kept_rooms.append({"id": room_id, "name": name, "label": label, "rule": why})
+        lo, hi = np.append(xy.min(0), z0), np.append(xy.max(0), z1)
+        rooms.append(Room(room_id, level_id, labels.ROOM_LABEL_CODES.get(label, "-") if label else "-", label,
+                          Box(lo, hi), np.append(xy.mean(0), z0), height / 100, floor_polygon=xy))
+        polygons.append((room_id, level_id, shapely.Polygon(xy)))
+        if element.get("floorVisible") != "false":
+            floor = _polygon_mesh(xy, z0, up=True)
+            if floor is not None:
+                meshes["floors"].append(_colored(floor, _argb(_color(element.get("floorColor")) or 0xB4A082)))
+        if element.get("ceilingVisible") != "false":
+            ceiling = _polygon_mesh(xy, z1 - 0.001, up=False)
+            if ceiling is not None:
+                meshes["ceilings"].append(_colored(ceiling, _argb(_color(element.get("ceilingColor")) or 0xFAFAFA)))
+    # walls
+    doors = [p for p in pieces if p.door_or_window]
+    for number, element in enumerate(root.findall("wall")):
+        level = level_of(element.get("level"), f"<wall> {element.get('id', number)!r}")
+        if level is None:
+            continue
+        height = _float(element, "height", where, wall_height)
+        wall = (_float(element, "xStart", where), _float(element, "yStart", where), _float(element, "xEnd", where),
+                _float(element, "yEnd", where), _float(element, "thickness", where, 10.0), height, level[2])
+        color = _argb(_color(element.get("leftSideColor") or element.get("rightSideColor")) or 0xEBE8E1)
+        level_doors = [d for d in doors if level_of(d.level, f"<doorOrWindow> {d.name!r}") == level]
+        for segment in _arc_segments(wall, element, where):
+            for box in _wall_pieces(segment, _openings(segment, level_doors), wall_height):
+                meshes["walls"].append(_colored(box, color))
+    # furniture: one object each
+    objects, furniture, ids = [], [], []
+    mappers = {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
+    for piece in pieces:
+        level = level_of(piece.level, f"<pieceOfFurniture> {piece.name!r}")
+        if level is None:
+            continue
+        if min(piece.width, piece.depth, piece.height) <= 0:
+            notes[f"piece {piece.name!r} has zero size (width {piece.width:g}, depth {piece.depth:g}, "
+                  f"height {piece.height:g}): dropped"] += 1
+            continue
+        piece.elevation += level[2]
+        mesh = _model_mesh(piece, store, where, notes)
+        mesh.apply_translation([0, 0, piece.elevation / 100])
+        center_xy = _world([[piece.x, piece.y]])[0]
+        point = shapely.Point(center_xy)
+        room_id = next((rid for rid, lid, poly in polygons if lid == level[0] and poly.covers(point)), -1)
+        nyu, mpcat = mappers["nyuClass"](piece.name), mappers["mpcat40"](piece.name)
+        category = _category_index(nyu, mpcat)
+        object_id = len(objects)
+        angle = -piece.angle
+        axis0, axis1 = [math.cos(angle), math.sin(angle), 0.0], [-math.sin(angle), math.cos(angle), 0.0]
+        radii = [piece.width / 200, piece.depth / 200, piece.height / 200]
+        center = [center_xy[0], center_xy[1], piece.elevation / 100 + piece.height / 200]
+        objects.append(Object(object_id, room_id, category, piece.name, nyu, mpcat,
+                              OrientedBox(center, axis0, axis1, radii)))
+        furniture.append(mesh)
+        ids.append(np.full(len(mesh.faces), object_id, dtype=np.int32))
+    if not rooms:
+        raise HomeFormatError(f"{where}: no room with a valid polygon")
+    for room in rooms:
+        room.object_ids = [o.id for o in objects if o.room_id == room.id]
+    level_boxes = []
+    for level_id, name, elevation, height in sorted(levels.values()):
+        own = [r for r in rooms if r.level_id == level_id]
+        if own:
+            level_boxes.append(Level(level_id, Box(np.min([r.box.lo for r in own], 0), np.max([r.box.hi for r in own], 0)), name))
+    scene_id = _scene_id(path)
+    scene = Scene(scene_id, level_boxes, rooms, objects, [], Box(np.min([r.box.lo for r in rooms], 0),
+                                                                np.max([r.box.hi for r in rooms], 0)),
+                  metadata={"source": "sweethome3d", "sweethome3d_file": str(path),
+                            **{k: root.find(f"property[@name='{k}']").get("value")
+                               for k in ("Author", "Copyright", "License") if root.find(f"property[@name='{k}']") is not None}})
+    out_meshes = {}
+    for name in ("walls", "floors", "ceilings"):
+        if meshes[name]:
+            merged = trimesh.util.concatenate(meshes[name])
+            out_meshes[f"sh3d_{name}"] = (merged, np.full(len(merged.faces), -1, dtype=np.int32))
+    if furniture:
+        merged = trimesh.util.concatenate(furniture)
+        out_meshes["sh3d_furniture"] = (merged, np.concatenate(ids))
+    for note, count in notes.items():
+        warnings.warn(f"{where}: {note}" + (f" (x{count})" if count > 1 else ""), stacklevel=2)
+    summary = {"home": str(path), "scene": scene_id,
+               "rooms_kept": kept_rooms,
+               "rooms_dropped": dropped_rooms,
+               "objects": {space: m.report.to_dict() for space, m in mappers.items()},
+               "notes": {k: v for k, v in notes.items()}}
+    return ImportedHome(scene, out_meshes, summary)
+
+
+def _arc_segments(wall, element, where):
+    """A round wall (``arcExtent``) as 8 straight pieces along its arc; a straight wall as itself."""
+    extent = element.get("arcExtent")
+    if not extent:
+        return [wall]
+    x0, y0, x1, y1, thickness, height, base = wall
+    arc = _float(element, "arcExtent", where)
+    chord = math.hypot(x1 - x0, y1 - y0)
+    if abs(arc) < 1e-3 or chord < 1e-6:
+        return [wall]
+    radius = chord / (2 * math.sin(abs(arc) / 2))
+    mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+    normal = np.array([-(y1 - y0), x1 - x0]) / chord
+    center = mid + normal * math.copysign(radius * math.cos(arc / 2), arc)
+    start, end = math.atan2(y0 - center[1], x0 - center[0]), math.atan2(y1 - center[1], x1 - center[0])
+    sweep = (end - start + math.pi) % (2 * math.pi) - math.pi        # the short way round ...
+    if abs(arc) > math.pi:
+        sweep -= math.copysign(2 * math.pi, sweep)                   # ... unless the arc is the long way
+    angles = start + np.linspace(0, sweep, 9)
+    points = center + radius * np.column_stack([np.cos(angles), np.sin(angles)])
+    return [(a[0], a[1], b[0], b[1], thickness, height, base) for a, b in zip(points[:-1], points[1:])]
+
+
+def _category_index(nyu: str | None, mpcat: str | None) -> int:
+    """The category_mapping row written for an object (its labels come back when the .house is read)."""
+    if nyu is not None and labels.has_category(nyu):
+        return labels.category_for_label(nyu).index
+    if mpcat is not None:
+        rows = [c for c in labels.categories().values() if c.mpcat40 == mpcat]
+        if rows:
+            return rows[0].index
+    return -1
+
+
+def _scene_id(path: Path) -> str:
+    stem = path.name
+    for suffix in (".sh3d", ".xml"):
+        if stem.lower().endswith(suffix):
+            stem = stem[: -len(suffix)]
+    return "sh3d_" + "".join(c if c.isalnum() else "_" for c in stem)
+
+
+def summary_lines(summary: dict) -> list[str]:
+    """The import summary for people: rooms kept and dropped (with reasons), object names mapped."""
+    kept = ", ".join(f"{r['name']!r}->{r['label']}" for r in summary["rooms_kept"])
+    dropped = Counter(r["reason"] for r in summary["rooms_dropped"])
+    names = summary["objects"]["nyuClass"]
+    mapped = Counter()
+    for row in names["mapped"]:
+        mapped[(row["name"], row["label"])] += row["count"]
+    lines = [f"{summary['scene']}: {len(summary['rooms_kept'])} room(s) kept ({kept})",
+             f"    rooms dropped: {len(summary['rooms_dropped'])}"
+             + (" (" + ", ".join(f"{n} {why}" for why, n in dropped.items()) + ")" if dropped else ""),
+             f"    object names (nyuClass): {names['n_mapped']} mapped, {names['n_dropped']} dropped"
+             + (": " + ", ".join(f"{d['name']} x{d['count']}" for d in names["dropped"]) if names["dropped"] else ""),
+             "    mapped: " + ", ".join(f"{n}->{label}" for (n, label) in sorted(mapped) if n.lower() != label)]
+    return lines
+
+
+def example_homes(jar: Path | None = None) -> list[tuple[str, bytes]]:
+    """(name, Home.xml bytes) of the example homes in Debian's sweethome3d.jar."""
+    jar = jar or debian_jar()
+    if jar is None:
+        raise MissingFileError("Debian's sweethome3d.jar is not here: run scripts/setup.sh (it fetches the package "
+                               "with apt-get download) or install the sweethome3d package")
+    with zipfile.ZipFile(jar) as archive:
+        return [(Path(n).stem, archive.read(n)) for n in sorted(archive.namelist())
+                if n.startswith(EXAMPLES) and n.endswith(".xml")]
+
+
+def import_examples(out_dir: str | Path, embedding: bool = True) -> list[tuple[Path, dict]]:
+    """Every example home of Debian's package, one habitat-layout scene each under ``out_dir``."""
+    from roomenv.scene.mp3d import write_generated
+
+    jar = debian_jar()
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, xml in example_homes(jar):
+            path = Path(tmp) / f"{name}.xml"
+            path.write_bytes(xml)
+            home = import_home(path, jar, embedding)
+            home.scene.metadata["sweethome3d_file"] = f"{jar}!{EXAMPLES}{name}.xml"
+            results.append((write_generated(home, out_dir), home.summary))
+    return results
