@@ -111,8 +111,12 @@ def compute_free_space(raycaster: RayCaster, room: Room, cell: float = CELL, ban
     up_hit = up_tri >= 0
     inside_solid |= up_hit & (raycaster.normals[np.maximum(up_tri, 0), 2] > 0.5)
     inside_solid |= up_hit & (up_distance + 0.02 < band[1])   # something overhead, lower than the band top
-    in_box = np.all((centers >= room.box.lo[:2]) & (centers <= room.box.hi[:2]), axis=1)
-    floor = hit & facing_up & (np.abs(height) <= FLOOR_TOLERANCE) & in_box
+    in_room = np.all((centers >= room.box.lo[:2]) & (centers <= room.box.hi[:2]), axis=1)
+    if room.floor_polygon is not None and len(room.floor_polygon) >= 3:   # an L-shaped room's box holds
+        import shapely                                                     # part of its neighbours
+
+        in_room &= shapely.contains_xy(shapely.Polygon(room.floor_polygon).buffer(cell / 2), centers[:, 0], centers[:, 1])
+    floor = hit & facing_up & (np.abs(height) <= FLOOR_TOLERANCE) & in_room
     occupied = (hit & (height >= band[0])) | inside_solid | _inside_objects(centers, objects, room.floor_z, band)
     floor, occupied = floor.reshape(rows, cols), occupied.reshape(rows, cols)
     blocked = ndimage.binary_dilation(occupied | ~floor, structure=np.ones((3, 3), bool), border_value=0)

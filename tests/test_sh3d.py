@@ -1,0 +1,151 @@
+"""Sweet Home 3D homes in the habitat layout (roomenv/scene/sh3d.py): the Debian examples round
+trip, render, and have free space in the right rooms; malformed homes give clear errors."""
+
+import math
+import xml.etree.ElementTree as ET
+import zipfile
+
+import numpy as np
+import pytest
+
+from eval.cli import main
+from roomenv.errors import MissingFileError
+from roomenv.scene.mp3d import load_scene, write_generated
+from roomenv.scene.sh3d import EXAMPLES, HomeFormatError, debian_jar, import_home
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def jar():
+    path = debian_jar()
+    if path is None:
+        pytest.skip("Debian's sweethome3d.jar is absent (scripts/setup.sh fetches it with apt-get download)")
+    return path
+
+
+@pytest.fixture(scope="module")
+def studio(jar, tmp_path_factory):
+    """The Studio example, imported and written in the habitat layout."""
+    tmp = tmp_path_factory.mktemp("studio")
+    with zipfile.ZipFile(jar) as archive:
+        (tmp / "Studio.xml").write_bytes(archive.read(f"{EXAMPLES}Studio.xml"))
+    home = import_home(tmp / "Studio.xml", jar, embedding=False)
+    return tmp / "Studio.xml", home, write_generated(home, tmp / "out")
+
+
+def test_studio_round_trip_rooms_names_objects_and_bounds(studio):
+    xml, home, directory = studio
+    scene = load_scene(directory)
+    root = ET.parse(xml).getroot()
+    rooms = root.findall("room")
+    assert [r.get("name") for r in rooms] == ["Bathroom", "Hall", "Bedroom", "Kitchen", "Balcony"]
+    assert [r.label for r in scene.rooms] == ["bathroom", "hallway", "bedroom", "kitchen", None]   # balcony: outdoor
+    for element, room in zip(rooms, scene.rooms):   # bounds within 1 cm of the XML's polygon
+        points = np.array([[float(p.get("x")), float(p.get("y"))] for p in element.findall("point")]) / 100
+        np.testing.assert_allclose(room.box.lo[:2], [points[:, 0].min(), -points[:, 1].max()], atol=0.01)
+        np.testing.assert_allclose(room.box.hi[:2], [points[:, 0].max(), -points[:, 1].min()], atol=0.01)
+        assert room.box.size[2] == pytest.approx(2.5, abs=0.01)   # the home's wallHeight, 250 cm
+    assert [len(scene.objects_in(r.id)) for r in scene.rooms] == [len(home.scene.objects_in(r.id)) for r in home.scene.rooms]
+    assert len(scene.objects) == len(home.scene.objects) > 30
+    kitchen = scene.room_object_labels(3, "nyuClass")
+    assert {"refrigerator", "stove", "cabinet"} <= set(kitchen)
+    assert {"toilet", "sink"} <= set(scene.room_object_labels(0, "nyuClass"))
+    assert scene.metadata["source"] == "sweethome3d" and "CC-BY" in scene.metadata["License"]
+
+
+def test_studio_renders_agree_with_the_raycaster_and_poses_fall_in_the_right_room(studio):
+    import shapely
+
+    from roomenv.sim.simulator import Simulator
+
+    _, _, directory = studio
+    simulator = Simulator(load_scene(directory), 96, 96)
+    try:
+        for room in simulator.scene.labelled_rooms():
+            polygon = shapely.Polygon(room.floor_polygon)
+            poses = simulator.sample_poses(room.id, np.random.default_rng(room.id), 20)
+            assert len(poses) >= 3
+            assert all(polygon.buffer(0.01).covers(shapely.Point(p.x, p.y)) for p in poses)
+            for pose in poses[:2]:
+                camera = simulator.camera(pose)
+                raster, rays = simulator.renderer.render(camera), simulator.raycaster.render(camera)
+                assert raster["rgb"].std() > 10 and (raster["depth"] > 0).mean() > 0.99   # non-blank, closed room
+                # (surfaces nearer than the renderer's 1 cm near plane are clipped: a camera in a doorway)
+                both = (raster["semantic"] == rays["semantic"]) & (rays["depth"] > 0.02)
+                assert (raster["semantic"] == rays["semantic"]).mean() > 0.95
+                assert np.mean(np.abs(raster["depth"] - rays["depth"])[both] <= 0.01) >= 0.97
+    finally:
+        simulator.close()
+
+
+HOME = """<?xml version='1.0'?>
+<home version='5500' wallHeight='250.0'>
+  <level id='level0' name='Ground' elevation='0.0' floorThickness='12.0' height='250.0'/>
+  {extra}
+  <room level='level0' name='Kitchen'><point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/><point x='0' y='300'/></room>
+  <wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'/>
+  <pieceOfFurniture level='level0' name='Fridge' model='missing/fridge.obj' x='100' y='100' width='60' depth='60' height='180'/>
+</home>
+"""
+
+
+def write_home(tmp_path, extra=""):
+    path = tmp_path / "Home.xml"
+    path.write_text(HOME.format(extra=extra))
+    return path
+
+
+def test_bad_homes_name_the_file_element_and_attribute(tmp_path):
+    with pytest.warns(UserWarning, match=r"model 'missing/fridge.obj' not found in the resources \(piece 'Fridge'\)"):
+        home = import_home(write_home(tmp_path), tmp_path, embedding=False)
+    assert home.scene.room_object_labels(0, "nyuClass") == ["refrigerator"]   # still there, as a box
+    zipped = tmp_path / "empty.sh3d"
+    with zipfile.ZipFile(zipped, "w") as archive:
+        archive.writestr("Content.digests", "")
+    with pytest.raises(HomeFormatError, match=r"empty.sh3d: no Home.xml in this .sh3d file"):
+        import_home(zipped)
+    with pytest.raises(MissingFileError, match="Sweet Home 3D file not found"):
+        import_home(tmp_path / "absent.sh3d")
+    bad_level = write_home(tmp_path, "<pieceOfFurniture level='level9' name='Bed' x='1' y='1' width='1' depth='1' height='1'/>")
+    with pytest.raises(HomeFormatError, match=r"Home.xml: <pieceOfFurniture> 'Bed' has level='level9', which the home does not define"):
+        import_home(bad_level, tmp_path, embedding=False)
+    not_number = write_home(tmp_path, "<pieceOfFurniture level='level0' name='Bed' x='one' y='1' width='1' depth='1' height='1'/>")
+    with pytest.raises(HomeFormatError, match=r"<pieceOfFurniture> attribute 'x' = 'one' is not a number"):
+        import_home(not_number, tmp_path, embedding=False)
+    rooms = ("<room level='level0' name='Two'><point x='0' y='0'/><point x='1' y='0'/></room>"
+             "<room level='level0' name='Bow'><point x='0' y='0'/><point x='100' y='100'/><point x='100' y='0'/>"
+             "<point x='0' y='100'/></room>"
+             "<pieceOfFurniture level='level0' name='Flat' x='10' y='10' width='0' depth='1' height='1'/>")
+    with pytest.warns(UserWarning) as caught:
+        home = import_home(write_home(tmp_path, rooms), tmp_path, embedding=False)
+    messages = " ".join(str(w.message) for w in caught)
+    assert "<room> 'Two' has 2 point(s) (a polygon needs 3): dropped" in messages
+    assert "<room> 'Bow': its polygon crosses itself: dropped" in messages
+    assert "piece 'Flat' has zero size (width 0" in messages
+    assert [r.label for r in home.scene.rooms] == ["kitchen"]
+    (tmp_path / "broken.xml").write_text("<home><room>")
+    with pytest.raises(HomeFormatError, match=r"broken.xml:1: not valid XML"):
+        import_home(tmp_path / "broken.xml")
+
+
+def test_cli_imports_a_home_and_the_scene_runs_in_the_env(tmp_path, capsys):
+    import gymnasium as gym
+
+    import roomenv  # noqa: F401
+
+    home = write_home(tmp_path)
+    code = main(["scene", "import-sh3d", str(home), "--resources", str(tmp_path), "--out", str(tmp_path / "out"),
+                 "--no-embedding"])
+    assert code == 0
+    captured = capsys.readouterr()
+    out = captured.out
+    assert "warning: " in captured.err and "model 'missing/fridge.obj' not found" in captured.err
+    assert "1 room(s) kept ('Kitchen'->kitchen)" in out and "Fridge->refrigerator" in out
+    env = gym.make("RoomClassify-v0", source="mp3d", data_path=str(tmp_path / "out"), split="all", resolution=32,
+                   views_per_room=2)
+    obs, info = env.reset(seed=0)
+    assert info["label"] == "kitchen" and obs["rgb"].shape == (32, 32, 3)
+    env.close()
+    assert main(["scene", "import-sh3d", str(tmp_path / "nope.sh3d"), "--out", str(tmp_path / "o2")]) == 1
+    assert "Sweet Home 3D file not found" in capsys.readouterr().err
