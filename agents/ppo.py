@@ -19,7 +19,7 @@ import numpy as np
 from roomenv.errors import ConfigError, MissingFileError
 
 #: defaults chosen to train within 30 minutes on 2 CPU cores (see docs/results.md)
-DEFAULT_TIMESTEPS = 60_000
+DEFAULT_TIMESTEPS = 150_000
 PPO_SETTINGS = dict(n_steps=512, batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
 
 
@@ -158,7 +158,7 @@ def plot_training(curve: list[dict], path: Path) -> Path:
     x = [c["timesteps"] for c in curve]
     ax.plot(x, [c["mean_return"] for c in curve], "-o", markersize=3, label="mean episode return")
     ax.set_xlabel("timesteps")
-    ax.set_ylabel("return (1 right answer - 0.01 per step)")
+    ax.set_ylabel("training return (right answer 1, -0.01/step,\n+ the change of p(right label))", fontsize=8)
     twin = ax.twinx()
     twin.plot(x, [c["mean_length"] for c in curve], "--", color="C1", label="mean episode length")
     twin.set_ylabel("steps")

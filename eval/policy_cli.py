@@ -20,7 +20,7 @@ def add_parser(sub):
     from agents.ppo import DEFAULT_TIMESTEPS
 
     train.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS,
-                       help=f"environment steps (default {DEFAULT_TIMESTEPS:,}: about 10 minutes on 2 cores)")
+                       help=f"environment steps (default {DEFAULT_TIMESTEPS:,}: under 30 minutes on 2 cores)")
     train.add_argument("--n-envs", type=int, default=2, help="vectorised envs, one process each")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--split", default="train", choices=["train", "val", "test"])

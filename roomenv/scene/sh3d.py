@@ -353,9 +353,9 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
     def level_of(element_level, what: str):
         if element_level in hidden:
             return None
+        if element_level is None:   # a home without levels, or an element on the first one
+            return min(levels.values())
         if element_level not in levels:
-            if None in levels and element_level is None:
-                return levels[None]
             raise HomeFormatError(f"{where}: {what} has level={element_level!r}, which the home does not define "
                                   f"(levels: {[k for k in levels if k]})")
         return levels[element_level]
