@@ -149,3 +149,59 @@ def test_cli_imports_a_home_and_the_scene_runs_in_the_env(tmp_path, capsys):
     env.close()
     assert main(["scene", "import-sh3d", str(tmp_path / "nope.sh3d"), "--out", str(tmp_path / "o2")]) == 1
     assert "Sweet Home 3D file not found" in capsys.readouterr().err
+
+
+CUBE_OBJ = """mtllib cube.mtl
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 0 0 1
+v 1 0 1
+v 1 1 1
+v 0 1 1
+usemtl red
+f 1 2 3
+f 1 3 4
+f 5 6 7
+f 5 7 8
+f 1 2 6
+f 1 6 5
+f 2 3 7
+f 2 7 6
+f 3 4 8
+f 3 8 7
+f 4 1 5
+f 4 5 8
+"""
+
+
+def test_a_sh3d_zip_carries_its_own_models(tmp_path):
+    home = HOME.format(extra="").replace("missing/fridge.obj", "0/cube.obj")
+    path = tmp_path / "Mine.sh3d"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("0/cube.obj", CUBE_OBJ)
+        archive.writestr("0/cube.mtl", "newmtl red\nKd 0.9 0.1 0.1\n")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")   # the model resolves: no "not found" warning
+        imported = import_home(path, embedding=False)
+    mesh, ids = imported.meshes["sh3d_furniture"]
+    lo, hi = mesh.bounds
+    np.testing.assert_allclose(hi - lo, [0.6, 0.6, 1.8], atol=1e-6)          # scaled to width, depth, height
+    np.testing.assert_allclose((lo + hi)[:2] / 2, [1.0, -1.0], atol=1e-6)    # at x, -y (plan y points down)
+    assert set(ids) == {0} and imported.scene.objects[0].room_id == 0
+    assert tuple(mesh.visual.vertex_colors[0][:3]) == (230, 26, 26)          # the MTL's red
+    assert imported.scene.id == "sh3d_Mine"
+
+
+def test_import_every_debian_example(jar, tmp_path, capsys):
+    assert main(["houses", "import-sh3d-examples", "--out", str(tmp_path), "--no-embedding"]) == 0
+    out = capsys.readouterr().out
+    assert "imported 9 example home(s)" in out
+    scenes = sorted(p for p in tmp_path.iterdir() if p.is_dir())
+    assert len(scenes) == 9
+    labelled = sum(len(load_scene(p).labelled_rooms()) for p in scenes)
+    assert labelled >= 50

@@ -311,11 +311,9 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -
             override = piece.color if piece.color is not None else piece.materials.get(material)
             if override is not None:
                 rgba = _argb(override)
-            else:
-                try:
-                    rgba = geometry.visual.to_color().vertex_colors[0]
-                except Exception:   # noqa: BLE001
-                    rgba = (160, 160, 160, 255)
+            else:   # the MTL's diffuse colour (TextureVisuals.to_color fails without uv)
+                color = getattr(getattr(geometry.visual, "material", None), "main_color", None)
+                rgba = tuple(int(c) for c in color) if color is not None else (160, 160, 160, 255)
             parts.append(_colored(trimesh.Trimesh(geometry.vertices, geometry.faces, process=False), rgba))
     if not parts:
         mesh = trimesh.creation.box([1.0, 1.0, 1.0])
