@@ -92,7 +92,6 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     ``training.json`` (settings, the curve of mean episode return and length) and ``training.png``."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CheckpointCallback
-    from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if timesteps < 1 or n_envs < 1:

@@ -1,7 +1,6 @@
 """Sweet Home 3D homes in the habitat layout (roomenv/scene/sh3d.py): the Debian examples round
 trip, render, and have free space in the right rooms; malformed homes give clear errors."""
 
-import math
 import xml.etree.ElementTree as ET
 import zipfile
 

@@ -23,7 +23,7 @@ from gymnasium import spaces
 from roomenv import options
 from roomenv.envs.base import STRUCTURE_KEYS, RoomEnvBase
 from roomenv.sim.freespace import Pose
-from roomenv.errors import ConfigError, EnvStateError
+from roomenv.errors import EnvStateError
 
 FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(5)
 

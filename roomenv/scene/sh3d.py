@@ -17,7 +17,6 @@ kept and dropped, with reasons.
 
 from __future__ import annotations
 
-import io
 import math
 import sys
 import tempfile
