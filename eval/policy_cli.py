@@ -27,6 +27,9 @@ def add_parser(sub):
     train.add_argument("--rgb-size", type=int, help="also feed the policy the view downscaled to N x N (N >= 36)")
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
     train.add_argument("--belief", default="logreg", help="the belief's agent (trained on the train split's rooms)")
+    train.add_argument("--select-on", default="none", choices=["none", "val"],
+                       help="val: make the checkpoint with the best mean return on the val rooms model.zip "
+                       "(default none: the final model)")
     train.add_argument("--out", required=True)
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(func=run_train)
@@ -59,6 +62,14 @@ def run_train(args):
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained PPO for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
           f"{last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
+    if args.select_on != "none":
+        from eval.policy_eval import select_checkpoint
+
+        summary["selection"] = select_checkpoint(out, belief, args.select_on, progress=not args.quiet)
+        (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
+        chosen = next(r for r in summary["selection"]["candidates"] if r["model"] == summary["selection"]["chosen"])
+        print(f"model.zip = {chosen['model']} (best mean return on the {args.select_on} rooms: {chosen['mean_return']:.3f}, "
+              f"{100 * chosen['accuracy']:.1f}% at {chosen['mean_steps']:.2f} steps)")
     print(f"wrote {out / 'model.zip'}, {out / 'training.json'}, {out / 'training.png'}")
 
 

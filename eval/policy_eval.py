@@ -165,3 +165,29 @@ def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Pa
         fig.savefig(temporary, dpi=120, format="png")
     plt.close(fig)
     return path
+
+
+def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int = 2, seed: int = 0,
+                      progress: bool = True) -> dict:
+    """Evaluate every checkpoint of a PPO run (and its final model) on ``split`` and make the best
+    one ``model.zip`` (the highest mean return; fewer steps on a tie); the final model is kept as
+    ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting."""
+    import shutil
+
+    from agents.policies import make_policy
+
+    out = Path(out)
+    final = out / "final_model.zip"
+    shutil.copyfile(out / "model.zip", final)
+    candidates = sorted(out.glob("checkpoint_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])) + [final]
+    env = make_active_env(split, belief_agent, progress=progress)
+    plan = episode_plan(env, starts, seed)
+    rows = []
+    for path in candidates:
+        row = evaluate_policy(env, make_policy(str(path), env), plan, progress, f"{split}: {path.name}")
+        rows.append({"model": path.name, "accuracy": row["accuracy"], "mean_steps": row["mean_steps"],
+                     "mean_return": row["mean_return"]})
+    env.close()
+    best = max(rows, key=lambda r: (round(r["mean_return"], 6), -r["mean_steps"]))
+    shutil.copyfile(out / best["model"], out / "model.zip")
+    return {"split": split, "starts": starts, "seed": seed, "chosen": best["model"], "candidates": rows}

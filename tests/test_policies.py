@@ -189,8 +189,17 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
 
     out = tmp_path / "run"
     assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "test",
-                 "--out", str(out), "--quiet"]) == 0
+                 "--select-on", "val", "--out", str(out), "--quiet"]) == 0
     assert (out / "model.zip").is_file() and (out / "training.png").is_file()
-    assert "trained PPO for 128 steps" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "trained PPO for 128 steps" in printed
+    # the model is chosen on the validation rooms among the checkpoints and the final model
+    selection = json.loads((out / "training.json").read_text())["selection"]
+    names = [c["model"] for c in selection["candidates"]]
+    assert selection["split"] == "val" and names[-1] == "final_model.zip" and selection["chosen"] in names
+    best = max(selection["candidates"], key=lambda c: (round(c["mean_return"], 6), -c["mean_steps"]))
+    assert selection["chosen"] == best["model"]
+    assert (out / selection["chosen"]).read_bytes() == (out / "model.zip").read_bytes()
+    assert f"model.zip = {selection['chosen']} (best mean return on the val rooms" in printed
     assert main(["policy", "train", "--timesteps", "0", "--out", str(out), "--quiet"]) == 1
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
