@@ -139,7 +139,7 @@ def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Pa
         index = next(i for i, r in enumerate(base.records)
                      if r.scene_id == episode["scene_id"] and r.room_id == episode["room_id"])
         env.reset(seed=episode["seed"], options={"episode_index": index})
-        free = base._free
+        free = base.simulator().free_space(base.record.room_id)
         height, width = free.shape   # rows are y, columns x
         ax.imshow(free.free, origin="lower", cmap="Greys_r", alpha=0.35,
                   extent=(free.origin[0], free.origin[0] + width * free.cell,

@@ -177,7 +177,7 @@ def place_object_name(name: str, label_space: str, embedding: bool = True,
     exact = labels.normalize_object_label(str(name), label_space)
     if exact in labels.vocabulary(label_space):
         return Placement(name, exact, "label")
-    for i, candidate in enumerate(candidates(normalised)):
+    for candidate in candidates(normalised):
         decided, label, rule = _lookup(candidate, label_space)
         if decided:
             return Placement(name, label, rule if candidate == normalised else f"{rule} ({candidate!r})")

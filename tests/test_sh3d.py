@@ -112,6 +112,10 @@ def test_bad_homes_name_the_file_element_and_attribute(tmp_path):
     not_number = write_home(tmp_path, "<pieceOfFurniture level='level0' name='Bed' x='one' y='1' width='1' depth='1' height='1'/>")
     with pytest.raises(HomeFormatError, match=r"<pieceOfFurniture> attribute 'x' = 'one' is not a number"):
         import_home(not_number, tmp_path, embedding=False)
+    bad_colour = write_home(tmp_path, "<pieceOfFurniture level='level0' name='Bed' x='1' y='1' width='1' depth='1' "
+                                      "height='1' color='zz'/>")
+    with pytest.raises(HomeFormatError, match=r"<pieceOfFurniture> attribute 'color' = 'zz' is not an ARGB hex colour"):
+        import_home(bad_colour, tmp_path, embedding=False)
     rooms = ("<room level='level0' name='Two'><point x='0' y='0'/><point x='1' y='0'/></room>"
              "<room level='level0' name='Bow'><point x='0' y='0'/><point x='100' y='100'/><point x='100' y='0'/>"
              "<point x='0' y='100'/></room>"

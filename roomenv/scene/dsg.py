@@ -117,7 +117,7 @@ def read_scene_graph(path: str | Path, embedding: bool = True, mappers: dict | N
     empty = [r for r in rooms if not r.object_ids]
     if empty:
         notes.append(f"{len(empty)} room(s) have no objects: {', '.join(str(r.id) for r in empty[:8])}")
-    portals = _read_portals(graph, layers["ROOMS"], room_of_node)
+    portals = _read_portals(layers["ROOMS"], room_of_node)
     metadata = _metadata(graph)
     scene_id = metadata.get("scene") if isinstance(metadata.get("scene"), str) else path.name.split(".")[0]
     lo = np.min([r.box.lo for r in rooms], axis=0)
@@ -131,28 +131,27 @@ def read_scene_graph(path: str | Path, embedding: bool = True, mappers: dict | N
     return scene
 
 
-def _room_labels(attributes, labelspace: dict[int, str]) -> tuple[tuple[str, ...], str]:
-    """(room labels, where they came from)."""
+def _room_labels(attributes, labelspace: dict[int, str]) -> tuple[str, ...]:
+    """The room's labels: gt_labels, else its labelspace name, else its name, each mapped."""
     metadata = _metadata(attributes)
     if "gt_labels" in metadata:
         names = metadata["gt_labels"] if isinstance(metadata["gt_labels"], list) else [metadata["gt_labels"]]
-        where = "gt_labels"
     elif attributes.semantic_label in labelspace:
-        names, where = [labelspace[attributes.semantic_label]], "labelspace"
+        names = [labelspace[attributes.semantic_label]]
     else:
-        names, where = [attributes.name], "name"
+        names = [attributes.name]
     mapped = [labels.map_room_name(str(n)) for n in names]
-    return tuple(dict.fromkeys(m for m in mapped if m is not None)), where
+    return tuple(dict.fromkeys(m for m in mapped if m is not None))
 
 
 def _read_rooms(graph, layer, notes) -> tuple[list[Room], dict[int, int]]:
     labelspace = _labelspace(graph, "ROOMS")
     rooms, room_of_node, used, unlabelled = [], {}, set(), []
-    for index, node in enumerate(sorted(layer.nodes, key=lambda n: n.id.value)):
+    for node in sorted(layer.nodes, key=lambda n: n.id.value):
         attributes = node.attributes
         room_id = node.id.category_id if node.id.category_id not in used else max(used) + 1
         used.add(room_id)
-        room_labels, _ = _room_labels(attributes, labelspace)
+        room_labels = _room_labels(attributes, labelspace)
         metadata = _metadata(attributes)
         label = room_labels[0] if room_labels else None
         if label is None:
@@ -241,7 +240,7 @@ def _obb(attributes, metadata, position) -> OrientedBox:
     return OrientedBox(center, [1, 0, 0], [0, 1, 0], radii)
 
 
-def _read_portals(graph, layer, room_of_node) -> list[Portal]:
+def _read_portals(layer, room_of_node) -> list[Portal]:
     portals = []
     for edge in layer.edges:
         if edge.source in room_of_node and edge.target in room_of_node:

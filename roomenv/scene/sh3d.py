@@ -69,6 +69,11 @@ class Resources:
             else:
                 raise MissingFileError(f"resources not found (a folder, a jar or a .sh3d zip): {source}")
 
+    def close(self):
+        for source in self.sources:
+            if isinstance(source, zipfile.ZipFile):
+                source.close()
+
     def read(self, name: str) -> bytes | None:
         for source in self.sources:
             if isinstance(source, zipfile.ZipFile):
@@ -117,8 +122,26 @@ def _float(element, name: str, where: str, default=None) -> float:
     return number
 
 
-def _color(value: str | None) -> int | None:
-    return None if value is None else int(value, 16)
+def _color(element, name: str, where: str) -> int | None:
+    """An ARGB hex attribute ("FF00376B") as an int, None when absent."""
+    value = element.get(name)
+    if value is None:
+        return None
+    try:
+        return int(value, 16)
+    except ValueError:
+        raise HomeFormatError(f"{where}: <{element.tag}> attribute {name!r} = {value!r} is not an ARGB hex colour") from None
+
+
+def _rotation(element, where: str) -> np.ndarray | None:
+    """``modelRotation``: 9 numbers, a 3x3 matrix row by row."""
+    value = element.get("modelRotation")
+    if not value:
+        return None
+    try:
+        return np.array([float(v) for v in value.split()]).reshape(3, 3)
+    except ValueError:
+        raise HomeFormatError(f"{where}: <{element.tag}> attribute 'modelRotation' = {value!r} is not 9 numbers") from None
 
 
 def read_home_xml(path: Path) -> tuple[ET.Element, Resources, str]:
@@ -151,15 +174,14 @@ def _pieces(element, where: str, level=None) -> list[Piece]:
         elif child.tag in ("pieceOfFurniture", "doorOrWindow", "light"):
             if child.get("visible") == "false":
                 continue
-            rotation = child.get("modelRotation")
             out.append(Piece(
                 child.get("name", ""), child.get("model", ""), _float(child, "x", where), _float(child, "y", where),
                 _float(child, "elevation", where, 0.0), _float(child, "angle", where, 0.0),
                 _float(child, "width", where), _float(child, "depth", where), _float(child, "height", where),
-                child.get("level", level), child.tag == "doorOrWindow", _color(child.get("color")),
-                {m.get("name"): _color(m.get("color")) for m in child.findall("material") if m.get("color")},
+                child.get("level", level), child.tag == "doorOrWindow", _color(child, "color", where),
+                {m.get("name"): _color(m, "color", where) for m in child.findall("material") if m.get("color")},
                 child.get("modelMirrored") == "true",
-                np.array([float(v) for v in rotation.split()]).reshape(3, 3) if rotation else None,
+                _rotation(child, where),
                 child.get("creator", "")))
     return out
 
@@ -180,7 +202,7 @@ def _argb(value: int) -> tuple[int, int, int, int]:
     return ((value >> 16) & 255, (value >> 8) & 255, value & 255, 255)
 
 
-def _wall_pieces(wall, openings, default_height: float) -> list[trimesh.Trimesh]:
+def _wall_pieces(wall, openings) -> list[trimesh.Trimesh]:
     """A straight wall as boxes, with the openings (t0, t1, z0, z1 along the wall, cm) cut out."""
     x0, y0, x1, y1, thickness, height, z_base = wall
     length = math.hypot(x1 - x0, y1 - y0)
@@ -246,7 +268,7 @@ def _polygon_mesh(xy: np.ndarray, z: float, up: bool) -> trimesh.Trimesh | None:
     return trimesh.Trimesh(np.array(vertices), np.array(faces), process=False)
 
 
-def _model_mesh(piece: Piece, resources: Resources, where: str, notes: Counter) -> trimesh.Trimesh | None:
+def _model_mesh(piece: Piece, resources: Resources, notes: Counter) -> trimesh.Trimesh:
     """The piece's model in the world frame, coloured; None (with a counted note) if it has none."""
     data = resources.read(piece.model) if piece.model else None
     if data is None:
@@ -396,13 +418,17 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
         if element.get("floorVisible") != "false":
             floor = _polygon_mesh(xy, z0, up=True)
             if floor is not None:
-                meshes["floors"].append(_colored(floor, _argb(_color(element.get("floorColor")) or 0xB4A082)))
+                meshes["floors"].append(_colored(floor, _argb(_color(element, "floorColor", where) or 0xB4A082)))
         if element.get("ceilingVisible") != "false":
             ceiling = _polygon_mesh(xy, z1 - 0.001, up=False)
             if ceiling is not None:
-                meshes["ceilings"].append(_colored(ceiling, _argb(_color(element.get("ceilingColor")) or 0xFAFAFA)))
+                meshes["ceilings"].append(_colored(ceiling, _argb(_color(element, "ceilingColor", where) or 0xFAFAFA)))
     # walls
-    doors = [p for p in pieces if p.door_or_window]
+    doors_by_level: dict[int, list[Piece]] = {}   # level index -> its doors and windows
+    for piece in pieces:
+        door_level = level_of(piece.level, f"<doorOrWindow> {piece.name!r}") if piece.door_or_window else None
+        if door_level is not None:
+            doors_by_level.setdefault(door_level[0], []).append(piece)
     for number, element in enumerate(root.findall("wall")):
         level = level_of(element.get("level"), f"<wall> {element.get('id', number)!r}")
         if level is None:
@@ -410,10 +436,10 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
         height = _float(element, "height", where, wall_height)
         wall = (_float(element, "xStart", where), _float(element, "yStart", where), _float(element, "xEnd", where),
                 _float(element, "yEnd", where), _float(element, "thickness", where, 10.0), height, level[2])
-        color = _argb(_color(element.get("leftSideColor") or element.get("rightSideColor")) or 0xEBE8E1)
-        level_doors = [d for d in doors if level_of(d.level, f"<doorOrWindow> {d.name!r}") == level]
+        color = _argb(_color(element, "leftSideColor", where) or _color(element, "rightSideColor", where) or 0xEBE8E1)
+        level_doors = doors_by_level.get(level[0], [])
         for segment in _arc_segments(wall, element, where):
-            for box in _wall_pieces(segment, _openings(segment, level_doors), wall_height):
+            for box in _wall_pieces(segment, _openings(segment, level_doors)):
                 meshes["walls"].append(_colored(box, color))
     # furniture: one object each
     objects, furniture, ids = [], [], []
@@ -427,7 +453,7 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
                   f"height {piece.height:g}): dropped"] += 1
             continue
         piece.elevation += level[2]
-        mesh = _model_mesh(piece, store, where, notes)
+        mesh = _model_mesh(piece, store, notes)
         mesh.apply_translation([0, 0, piece.elevation / 100])
         center_xy = _world([[piece.x, piece.y]])[0]
         point = shapely.Point(center_xy)
@@ -443,6 +469,7 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
                               OrientedBox(center, axis0, axis1, radii)))
         furniture.append(mesh)
         ids.append(np.full(len(mesh.faces), object_id, dtype=np.int32))
+    store.close()
     if not rooms:
         raise HomeFormatError(f"{where}: no room with a valid polygon")
     for room in rooms:
