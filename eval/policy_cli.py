@@ -17,16 +17,18 @@ def add_parser(sub):
         dest="action", required=True)
     train = policy.add_parser("train", help="train a PPO policy on the built-in train houses")
     train.add_argument("--algo", default="ppo", choices=["ppo"])
-    from agents.ppo import DEFAULT_TIMESTEPS
+    from agents.ppo import DEFAULT_TIMESTEPS, TRAIN_STEP_COST
 
     train.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS,
                        help=f"environment steps (default {DEFAULT_TIMESTEPS:,}: under 30 minutes on 2 cores)")
     train.add_argument("--n-envs", type=int, default=2, help="vectorised envs, one process each")
     train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--step-cost", type=float, default=TRAIN_STEP_COST,
+                       help=f"reward cost per step while training (default {TRAIN_STEP_COST}; evaluation uses the env's)")
     train.add_argument("--split", default="train", choices=["train", "val", "test"])
     train.add_argument("--rgb-size", type=int, help="also feed the policy the view downscaled to N x N (N >= 36)")
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
-    train.add_argument("--belief", default="logreg", help="the belief's agent (trained on the train split's rooms)")
+    add_belief_options(train)
     train.add_argument("--select-on", default="none", choices=["none", "val"],
                        help="val: make the checkpoint with the best mean return on the val rooms model.zip "
                        "(default none: the final model)")
@@ -40,10 +42,20 @@ def add_parser(sub):
     ev.add_argument("--split", default="test", choices=["train", "val", "test"])
     ev.add_argument("--starts", type=int, default=2, help="start poses per room (seeds SEED, SEED+1, ...)")
     ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--belief", default="logreg", help="the belief's agent (trained on the train split's rooms)")
+    add_belief_options(ev)
     ev.add_argument("--out", required=True)
     ev.add_argument("--quiet", action="store_true", help="no progress bars")
     ev.set_defaults(func=run_eval)
+
+
+def add_belief_options(parser):
+    from eval.policy_eval import BELIEF_DATA, DEFAULT_BELIEF
+
+    parser.add_argument("--belief", default=DEFAULT_BELIEF[0],
+                        help=f"the belief's agent, trained on the train split (default {DEFAULT_BELIEF[0]})")
+    parser.add_argument("--belief-data", default=BELIEF_DATA[0], choices=BELIEF_DATA,
+                        help="what the belief is trained on: views (what a turn in place shows, step by step, from "
+                        "3 start poses per training room; default) or rooms (whole rooms' objects)")
 
 
 def run_train(args):
@@ -53,12 +65,15 @@ def run_train(args):
 
     if args.timesteps < 1 or args.n_envs < 1:
         raise ConfigError(f"--timesteps and --n-envs must be positive, got {args.timesteps} and {args.n_envs}")
+    if not 0.0 <= args.step_cost <= 1.0:
+        raise ConfigError(f"--step-cost must be within 0..1, got {args.step_cost}")
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     out = prepare_dir(args.out)
-    belief = fit_belief_agent(args.belief, progress=not args.quiet)
+    belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet)
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
-                        rgb_size=args.rgb_size, progress=not args.quiet)
+                        rgb_size=args.rgb_size, progress=not args.quiet, step_cost=args.step_cost)
+    summary["belief"] = {"agent": args.belief, "data": args.belief_data}
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained PPO for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
           f"{last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
@@ -66,10 +81,10 @@ def run_train(args):
         from eval.policy_eval import select_checkpoint
 
         summary["selection"] = select_checkpoint(out, belief, args.select_on, progress=not args.quiet)
-        (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
         chosen = next(r for r in summary["selection"]["candidates"] if r["model"] == summary["selection"]["chosen"])
         print(f"model.zip = {chosen['model']} (best mean return on the {args.select_on} rooms: {chosen['mean_return']:.3f}, "
               f"{100 * chosen['accuracy']:.1f}% at {chosen['mean_steps']:.2f} steps)")
+    (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(f"wrote {out / 'model.zip'}, {out / 'training.json'}, {out / 'training.png'}")
 
 
@@ -90,12 +105,13 @@ def run_eval(args):
         if name.endswith(".zip") and not Path(name).is_file():
             raise ConfigError(f"--policy {name}: no such PPO model file")
     out = prepare_dir(args.out)
-    belief = fit_belief_agent(args.belief, progress=not args.quiet)
+    belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet)
     wants_rgb = any(name.endswith(".zip") and _reads_rgb(name) for name in names)
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet)
     policies = {name: make_policy(name, env) for name in names}   # unknown names fail before any episode
     plan = episode_plan(env, args.starts, args.seed)
     results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
+                          "belief_data": args.belief_data,
                           "n_rooms": len(env.unwrapped.records)},
                "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
                             for name, policy in policies.items()}}
@@ -118,7 +134,7 @@ def _reads_rgb(path: str) -> bool:
 def policy_table(results: dict) -> str:
     config = results["config"]
     lines = [f"Active view selection, split `{config['split']}`: {config['n_rooms']} rooms x {config['starts']} "
-             f"start poses, belief `{config['belief']}`", "",
+             f"start poses, belief `{config['belief']}` trained on {config['belief_data']}", "",
              "| policy | room acc. | mean steps | mean return | episodes |", "|---|---|---|---|---|"]
     for name, row in results["policies"].items():
         lines.append(f"| {name} | {100 * row['accuracy']:.1f}% | {row['mean_steps']:.2f} | {row['mean_return']:.3f} | "

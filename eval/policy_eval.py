@@ -13,6 +13,7 @@ from tqdm.auto import tqdm
 
 import roomenv  # noqa: F401  (registers the envs)
 from eval.output import atomic_path
+from roomenv.errors import ConfigError
 from roomenv.wrappers import RoomBelief
 
 ENV_ID = "RoomClassifyActive-v0"
@@ -28,18 +29,62 @@ def make_active_env(split: str, belief_agent, rgb: bool = False, **kwargs):
     return RoomBelief(env, belief_agent)
 
 
-def fit_belief_agent(name: str = "logreg", split: str = "train", progress: bool = True, **options):
-    """The frozen classifier of the belief: an agent of ``agents/`` trained on the whole rooms of
-    ``split`` (default: a logistic regression on their objects)."""
+#: what the belief's classifier is trained on: "views" (what one turn in place shows from a few start
+#: poses in each training room, step by step: the partial views a policy sees) or "rooms" (whole rooms)
+BELIEF_DATA = ("views", "rooms")
+#: the default belief: a logistic regression on partial views; C = 0.1 chosen on the val rooms (rotate's
+#: accuracy after t = 0..12 turns averaged: C = 0.03 / 0.1 / 0.3 / 1 gave 49.8 / 50.1 / 49.2 / 47.0%)
+DEFAULT_BELIEF = ("logreg", {"C": 0.1})
+#: start poses per training room for the "views" data, and the first reset seed (evaluation uses 0, 1, ...)
+VIEW_STARTS, VIEW_SEED = 3, 100
+
+
+def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", progress: bool = True,
+                     **options):
+    """The frozen classifier of the belief: an agent of ``agents/`` that reads ``objects``, trained on
+    ``split``'s partial views (``data="views"``, see :func:`partial_view_examples`) or on its whole
+    rooms' objects (``data="rooms"``). The default agent gets the default options."""
     from agents import make_agent
 
+    if data not in BELIEF_DATA:
+        raise ConfigError(f"belief data must be one of {', '.join(BELIEF_DATA)}, got {data!r}")
+    if name == DEFAULT_BELIEF[0] and data == "views":
+        options = {**DEFAULT_BELIEF[1], **options}
     rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=progress)
     base = rooms.unwrapped
     agent = make_agent(name, base.room_labels, base.object_vocabulary, base.label_space, **options)
     if agent.trainable:
-        agent.fit([(base.language_observation(i), base.room_labels.index(r.label)) for i, r in enumerate(base.records)])
+        if data == "rooms":
+            examples = [(base.language_observation(i), base.room_labels.index(r.label))
+                        for i, r in enumerate(base.records)]
+        else:
+            examples = partial_view_examples(split, progress=progress)
+        agent.fit(examples)
     rooms.close()
     return agent
+
+
+def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIEW_SEED, progress: bool = True,
+                          **env_kwargs) -> list[tuple[dict, int]]:
+    """Training examples of what a policy sees: in every room of ``split``, from ``starts`` start
+    poses (reset seeds ``seed``, ``seed + 1``, ...), a turn in place through 360 degrees; each
+    step's ``seen_objects`` (the union so far, the first view included) is one example
+    ``({"objects": seen}, label)``. A classifier trained on whole rooms is over-confident and wrong
+    on the one or two objects of a first view; this is the distribution the belief is asked about."""
+    env = gym.make(ENV_ID, split=split, obs_keys=("seen_objects",), **{**POLICY_ENV, "progress": False, **env_kwargs})
+    base = env.unwrapped
+    turns = max(1, round(2 * np.pi / base.turn))
+    examples = []
+    plan = [(index, seed + k) for k in range(starts) for index in range(len(base.records))]
+    for index, reset_seed in tqdm(plan, desc=f"belief views ({split})", disable=not progress):
+        obs, info = env.reset(seed=reset_seed, options={"episode_index": index})
+        label = info["label_indices"][0]
+        examples.append(({"objects": obs["seen_objects"].copy()}, label))
+        for _ in range(turns):
+            obs, *_ = env.step(1)   # turn left
+            examples.append(({"objects": obs["seen_objects"].copy()}, label))
+    env.close()
+    return examples
 
 
 def episode_plan(env, starts: int, seed: int) -> list[tuple[int, int]]:

@@ -58,6 +58,32 @@ def test_belief_changes_only_when_something_new_is_seen(belief_agent):
     env.close()
 
 
+def test_partial_view_examples_are_each_turns_seen_objects():
+    from eval.policy_eval import partial_view_examples
+
+    examples = partial_view_examples("test", starts=2, seed=5, progress=False, resolution=32)
+    env = gym.make("RoomClassifyActive-v0", **SMALL, max_steps=20, obs_keys=("seen_objects",))
+    n_rooms = len(env.unwrapped.records)
+    assert len(examples) == 2 * n_rooms * 13                  # per room and start: the first view, 12 turns
+    # the second start pose of room 3, step by step, as an episode with the same seed shows it
+    first = (n_rooms + 3) * 13
+    obs, info = env.reset(seed=6, options={"episode_index": 3})
+    seen = [obs["seen_objects"]] + [env.step(1)[0]["seen_objects"] for _ in range(12)]
+    for (example, label), expected in zip(examples[first:first + 13], seen):
+        np.testing.assert_array_equal(example["objects"], expected)
+        assert label == info["label_indices"][0]
+    sizes = [int(e["objects"].sum()) for e, _ in examples[first:first + 13]]
+    assert sizes == sorted(sizes) and sizes[-1] > sizes[0]     # a union: it only grows
+    env.close()
+
+
+def test_belief_data_must_be_views_or_rooms():
+    from eval.policy_eval import fit_belief_agent
+
+    with pytest.raises(ValueError, match="belief data must be one of views, rooms, got 'pixels'"):
+        fit_belief_agent(data="pixels")
+
+
 def run(env, policy, seed):
     obs, start = env.reset(seed=seed)
     run.start_yaw = start["pose"][3]
@@ -166,12 +192,13 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
     from eval.cli import main
 
     args = ["policy", "eval", "--policy", "answer-now,rotate,greedy", "--split", "test", "--starts", "1",
-            "--quiet"]
+            "--belief-data", "rooms", "--quiet"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     a = json.loads((tmp_path / "a" / "results.json").read_text())
     b = json.loads((tmp_path / "b" / "results.json").read_text())
     assert a == b
+    assert a["config"]["belief"] == "logreg" and a["config"]["belief_data"] == "rooms"
     rows = a["policies"]
     assert set(rows) == {"answer-now", "rotate", "greedy"}
     assert rows["answer-now"]["mean_steps"] == 1.0 and rows["rotate"]["mean_steps"] == 13.0
@@ -189,12 +216,14 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
 
     out = tmp_path / "run"
     assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "test",
-                 "--select-on", "val", "--out", str(out), "--quiet"]) == 0
+                 "--select-on", "val", "--belief-data", "rooms", "--out", str(out), "--quiet"]) == 0
     assert (out / "model.zip").is_file() and (out / "training.png").is_file()
     printed = capsys.readouterr().out
     assert "trained PPO for 128 steps" in printed
     # the model is chosen on the validation rooms among the checkpoints and the final model
-    selection = json.loads((out / "training.json").read_text())["selection"]
+    training = json.loads((out / "training.json").read_text())
+    assert training["belief"] == {"agent": "logreg", "data": "rooms"}
+    selection = training["selection"]
     names = [c["model"] for c in selection["candidates"]]
     assert selection["split"] == "val" and names[-1] == "final_model.zip" and selection["chosen"] in names
     best = max(selection["candidates"], key=lambda c: (round(c["mean_return"], 6), -c["mean_steps"]))
