@@ -54,6 +54,24 @@ def test_cnn_pretrained_and_scratch_features_differ_and_are_cached():
     np.testing.assert_array_equal(pretrained.features(images[:1]), a[:1])     # from the cache
 
 
+def test_imagenet_weights_recognise_a_photo():
+    """The offline ImageNet weights are the real ones, read with the input scaling they were trained
+    with: a photo (matplotlib's sample of Grace Hopper in uniform) comes out as ImageNet class 652,
+    "military uniform"; random weights do not."""
+    import torch
+    from matplotlib import cbook
+    from PIL import Image
+
+    from agents.image_features import build_network, preprocess
+
+    photo = np.asarray(Image.open(cbook.get_sample_data("grace_hopper.jpg")).convert("RGB").resize((224, 224)))
+    with torch.inference_mode():
+        pretrained = build_network("imagenet")(preprocess([photo])).softmax(-1)[0]
+        scratch = build_network("random")(preprocess([photo])).softmax(-1)[0]
+    assert int(pretrained.argmax()) == 652 and float(pretrained[652]) > 0.5
+    assert float(scratch.max()) < 0.1
+
+
 def test_cnn_paper_schedule_fine_tunes_all_weights():
     agent = make_agent("cnn", ROOMS, VOCAB, "nyuClass", paper=True, epochs=1, batch_size=4, progress=False)
     train = [(v, KITCHEN) for v in coloured_views(4, (200, 60, 40), 0)]
