@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.base import Agent, log_softmax
+from roomenv.envs.base import VIEW_KEYS
 from roomenv.errors import ConfigError
 
 DEFAULT_MEMBERS = ("logreg", "embedding-mlp")
@@ -32,6 +33,10 @@ class EnsembleAgent(Agent):
         options = member_options or {}
         self.members = [make_agent(m, room_labels, object_vocabulary, label_space, seed=seed, **options.get(m, {}))
                         for m in members]
+        per_view = [m.name for m in self.members if set(m.needs) & set(VIEW_KEYS)]
+        if per_view:   # bench would hand them one example per room, not their views
+            raise ConfigError(f"ensemble combines agents that read a room's objects; {per_view} read rendered views "
+                              "(run them as their own agents; fused combines images and objects)")
         self.weights = np.array(weights) / sum(weights)
         self.needs = tuple(sorted({key for m in self.members for key in m.needs}))
 

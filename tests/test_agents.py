@@ -385,6 +385,8 @@ def test_ensemble_is_the_weighted_mean_of_its_members(tmp_path):
         make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg", "statistical"], weights=[1, -1])
     with pytest.raises(UnknownAgentError, match="oracle"):
         make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg", "oracle"])
+    with pytest.raises(ValueError, match=r"\['color-histogram'\] read rendered views"):
+        make_agent("ensemble", ROOMS, VOCAB, "nyuClass", members=["logreg", "color-histogram"])
 
 
 def test_unknown_agent_option_names_the_option():
