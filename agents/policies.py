@@ -147,6 +147,9 @@ class PPOPolicy(Policy):
 
         self.model, self.space = load_model(path)
         self.max_steps = float(env.unwrapped.max_steps)
+        from roomenv.wrappers import Novelty
+
+        self.novelty = Novelty()
         missing = [k for k in ("depth", "rgb") if k in self.space.spaces and k not in env.observation_space.spaces]
         if missing:
             raise ConfigError(f"the PPO model {path} reads {missing}: add them to the env's obs_keys")
@@ -154,7 +157,8 @@ class PPOPolicy(Policy):
     def act(self, obs) -> int:
         from roomenv.wrappers import policy_features
 
-        action, _ = self.model.predict(policy_features(obs, self.max_steps, self.space), deterministic=True)
+        features = policy_features(obs, self.max_steps, self.space, self.novelty)
+        action, _ = self.model.predict(features, deterministic=True)
         action = int(action)
         return action if action < self.n_moves else self.answer(obs)
 

@@ -119,8 +119,10 @@ class PolicyFeatures(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     """What a learned policy reads, as bounded float32 boxes SB3's MultiInputPolicy takes: ``belief``
     (probabilities over room labels), ``confidence`` (top probability, its margin over the second),
     ``seen`` (distinct labels seen so far / 10), ``steps`` (steps / max_steps), ``depth`` (median
-    depth of 8 vertical strips of the view's middle third / 10 m, where the env observes depth) and
-    optionally ``rgb`` downscaled to ``rgb_size`` pixels."""
+    depth of 8 vertical strips of the view's middle third / 10 m, where the env observes depth),
+    ``novelty`` (labels first seen at this step / 5, steps since a step last showed a new label /
+    12: a memoryless policy's cue that looking on has stopped paying) and optionally ``rgb``
+    downscaled to ``rgb_size`` pixels."""
 
     DEPTH_BINS = 8
 
@@ -138,25 +140,50 @@ class PolicyFeatures(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         space = {"belief": spaces.Box(0.0, 1.0, (n_labels,), np.float32),
                  "confidence": spaces.Box(0.0, 1.0, (2,), np.float32),
                  "seen": spaces.Box(0.0, 10.0, (1,), np.float32),
-                 "steps": spaces.Box(0.0, 1.0, (1,), np.float32)}
+                 "steps": spaces.Box(0.0, 1.0, (1,), np.float32),
+                 "novelty": spaces.Box(0.0, 1.0, (2,), np.float32)}
         if "depth" in keys:
             space["depth"] = spaces.Box(0.0, 1.0, (self.DEPTH_BINS,), np.float32)
         if rgb_size is not None:
             space["rgb"] = spaces.Box(0, 255, (rgb_size, rgb_size, 3), np.uint8)
         self.observation_space = spaces.Dict(space)
 
+        self.novelty = Novelty()
+
     def observation(self, observation):
-        return policy_features(observation, self.max_steps, self.observation_space)
+        return policy_features(observation, self.max_steps, self.observation_space, self.novelty)
 
 
-def policy_features(observation: dict, max_steps: float, space: spaces.Dict) -> dict:
-    """:class:`PolicyFeatures`' transform, usable outside the wrapper (a loaded policy acting)."""
+class Novelty:
+    """What the episode's last steps added: (labels first seen at this step / 5, steps since a
+    step last showed a new label / 12), both capped at 1; it starts over where ``steps`` is 0."""
+
+    def __init__(self):
+        self.seen, self.since = 0, 0
+
+    def update(self, observation: dict) -> np.ndarray:
+        seen = int(np.count_nonzero(observation["seen_objects"]))
+        if int(np.asarray(observation["steps"]).ravel()[0]) == 0:
+            self.seen, self.since = seen, 0
+            return np.zeros(2, np.float32)
+        new = max(0, seen - self.seen)
+        self.seen, self.since = seen, 0 if new else self.since + 1
+        return np.array([min(1.0, new / 5), min(1.0, self.since / 12)], dtype=np.float32)
+
+
+def policy_features(observation: dict, max_steps: float, space: spaces.Dict, novelty: Novelty | None = None) -> dict:
+    """:class:`PolicyFeatures`' transform, usable outside the wrapper (a loaded policy acting, with
+    its own :class:`Novelty` when the model reads ``novelty``)."""
     belief = np.exp(np.asarray(observation["belief"], dtype=np.float64))
     belief = (belief / belief.sum()).astype(np.float32)
     top = np.sort(belief)[::-1]
     out = {"belief": belief, "confidence": np.array([top[0], top[0] - top[1]], dtype=np.float32),
            "seen": np.array([min(10.0, np.count_nonzero(observation["seen_objects"]) / 10)], dtype=np.float32),
            "steps": np.array([min(1.0, float(np.asarray(observation["steps"]).ravel()[0]) / max_steps)], dtype=np.float32)}
+    if "novelty" in space.spaces:
+        if novelty is None:
+            raise ConfigError("policy_features needs a Novelty tracker for a space with 'novelty'")
+        out["novelty"] = novelty.update(observation)
     if "depth" in space.spaces:
         depth = np.asarray(observation["depth"])
         band = depth[depth.shape[0] // 3: 2 * depth.shape[0] // 3]

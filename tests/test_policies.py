@@ -159,7 +159,17 @@ def test_answer_from_belief_and_policy_features(belief_agent):
     check_env(env, skip_render_check=True)
     sb3_check_env(env, warn=True)
     obs, _ = env.reset(seed=0)
-    assert set(obs) == {"belief", "confidence", "seen", "steps", "depth"}
+    assert set(obs) == {"belief", "confidence", "seen", "steps", "depth", "novelty"}
+    assert obs["novelty"].tolist() == [0.0, 0.0]
+    # novelty: labels first seen at a step / 5, steps since a step last showed one / 12
+    seen, since = int(np.count_nonzero(env.unwrapped._copy_obs()["seen_objects"])), 0
+    for _ in range(12):
+        obs, *_ = env.step(1)
+        now = int(np.count_nonzero(env.unwrapped._copy_obs()["seen_objects"]))
+        since = 0 if now > seen else since + 1
+        np.testing.assert_allclose(obs["novelty"], [min(1, (now - seen) / 5), min(1, since / 12)], atol=1e-6)
+        seen = now
+    assert env.reset(seed=1)[0]["novelty"].tolist() == [0.0, 0.0]       # starts over with the episode
     assert obs["belief"].sum() == pytest.approx(1.0, abs=1e-5) and obs["confidence"][0] == obs["belief"].max()
     inner = env.env   # AnswerFromBelief
     inner.reset(seed=0)
