@@ -21,7 +21,8 @@ from roomenv.errors import ConfigError, MissingFileError
 #: defaults chosen to train within 30 minutes on 2 CPU cores (see docs/results.md)
 DEFAULT_TIMESTEPS = 150_000
 #: the step cost while training (evaluation keeps the env's 0.01): it teaches the policy to stop
-#: once the belief stops improving (150,000 steps, test rooms: 0.01 gave 56.7% at 7.9 steps; 0.02 58.7% at 6.7)
+#: once the belief stops improving. 0.02 had the best val return with the partial-view belief (0.517 against
+#: 0.501 for 0.015); test rooms, 150,000 steps: 56.7% at 5.6 steps (0.015: 58.0% at 6.8; docs/results.md)
 TRAIN_STEP_COST = 0.02
 PPO_SETTINGS = dict(n_steps=512, batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
 

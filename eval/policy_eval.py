@@ -53,6 +53,9 @@ def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: 
     rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=progress)
     base = rooms.unwrapped
     agent = make_agent(name, base.room_labels, base.object_vocabulary, base.label_space, **options)
+    if set(agent.needs) != {"objects"}:
+        rooms.close()
+        raise ConfigError(f"the belief's agent reads what has been seen ('objects'); {name!r} reads {list(agent.needs)}")
     if agent.trainable:
         if data == "rooms":
             examples = [(base.language_observation(i), base.room_labels.index(r.label))
@@ -72,11 +75,12 @@ def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIE
     ``({"objects": seen}, label)``. A classifier trained on whole rooms is over-confident and wrong
     on the one or two objects of a first view; this is the distribution the belief is asked about."""
     env = gym.make(ENV_ID, split=split, obs_keys=("seen_objects",), **{**POLICY_ENV, "progress": False, **env_kwargs})
-    base = env.unwrapped
-    turns = max(1, round(2 * np.pi / base.turn))
+    from agents.policies import RotatePolicy
+
+    turns = RotatePolicy(env).budget   # a full turn in place
     examples = []
-    plan = [(index, seed + k) for k in range(starts) for index in range(len(base.records))]
-    for index, reset_seed in tqdm(plan, desc=f"belief views ({split})", disable=not progress):
+    for index, reset_seed in tqdm(episode_plan(env, starts, seed), desc=f"belief views ({split})",
+                                  disable=not progress):
         obs, info = env.reset(seed=reset_seed, options={"episode_index": index})
         label = info["label_indices"][0]
         examples.append(({"objects": obs["seen_objects"].copy()}, label))

@@ -82,6 +82,8 @@ def test_belief_data_must_be_views_or_rooms():
 
     with pytest.raises(ValueError, match="belief data must be one of views, rooms, got 'pixels'"):
         fit_belief_agent(data="pixels")
+    with pytest.raises(ValueError, match=r"the belief's agent reads what has been seen \('objects'\); 'cnn' reads"):
+        fit_belief_agent("cnn", split="test", data="rooms", progress=False)
 
 
 def run(env, policy, seed):
