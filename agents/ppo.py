@@ -77,22 +77,24 @@ class BeliefShaping(gym.Wrapper):
 
 
 def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_size: int | None = None,
-                 shaping: float = 1.0, **env_kwargs):
-    """One training env: the active env, its belief, the answer action and the policy features."""
+                 shaping: float = 1.0, held_out: dict | None = None, **env_kwargs):
+    """One training env: the active env, its belief (``held_out``: per-house cross-fitted agents, see
+    :func:`eval.policy_eval.cross_fit_beliefs`), the answer action and the policy features."""
     from eval.policy_eval import POLICY_ENV
     from roomenv.wrappers import AnswerFromBelief, PolicyFeatures, RoomBelief
 
     keys = ["visible_objects", "seen_objects", "steps"] + (["depth"] if depth else []) + (["rgb"] if rgb_size else [])
     env = gym.make("RoomClassifyActive-v0", split=split, obs_keys=tuple(keys),
                    **{**POLICY_ENV, "step_cost": TRAIN_STEP_COST, "progress": False, **env_kwargs})
-    env = PolicyFeatures(AnswerFromBelief(RoomBelief(env, belief_agent)), rgb_size=rgb_size)
+    env = PolicyFeatures(AnswerFromBelief(RoomBelief(env, belief_agent, held_out=held_out)), rgb_size=rgb_size)
     return RandomStarts(BeliefShaping(env, shaping) if shaping else env, seed)
 
 
 def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS, n_envs: int = 2, seed: int = 0,
               split: str = "train", depth: bool = True, rgb_size: int | None = None, progress: bool = True,
-              checkpoints: int = 4, **env_kwargs) -> dict:
-    """Train PPO; write ``model.zip`` (SB3's checkpoint), ``checkpoint_<steps>.zip`` along the way,
+              checkpoints: int = 4, held_out: dict | None = None, **env_kwargs) -> dict:
+    """Train PPO (``held_out``: cross-fitted beliefs per training house, which take the place of
+    ``belief_agent`` there); write ``model.zip`` (SB3's checkpoint), ``checkpoint_<steps>.zip`` along the way,
     ``training.json`` (settings, the curve of mean episode return and length) and ``training.png``."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CheckpointCallback
@@ -102,8 +104,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
         raise ConfigError(f"timesteps and n_envs must be positive, got {timesteps} and {n_envs}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}", env_kwargs)
-                 for i in range(n_envs)]
+    factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}",
+                          {**env_kwargs, "held_out": held_out}) for i in range(n_envs)]
     # processes are started fresh (forkserver), never forked from a process that has rendered
     vec = SubprocVecEnv(factories, start_method="forkserver") if n_envs > 1 else DummyVecEnv(factories)
     try:
@@ -116,7 +118,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
         vec.close()
     curve = training_curve(out, n_envs)
     summary = {"timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
-               "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "env": env_kwargs, "curve": curve}
+               "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "env": env_kwargs, "cross_fitted": bool(held_out),
+               "curve": curve}
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
     plot_training(curve, out / "training.png")
     return summary

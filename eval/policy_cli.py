@@ -18,6 +18,7 @@ def add_parser(sub):
     train = policy.add_parser("train", help="train a PPO policy on the built-in train houses")
     train.add_argument("--algo", default="ppo", choices=["ppo"])
     from agents.ppo import DEFAULT_TIMESTEPS, TRAIN_STEP_COST
+    from eval.policy_eval import BELIEF_FOLDS
 
     train.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS,
                        help=f"environment steps (default {DEFAULT_TIMESTEPS:,}: under 30 minutes on 2 cores)")
@@ -29,6 +30,10 @@ def add_parser(sub):
     train.add_argument("--rgb-size", type=int, help="also feed the policy the view downscaled to N x N (N >= 36)")
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
     add_belief_options(train)
+    train.add_argument("--belief-folds", type=int, default=BELIEF_FOLDS,
+                       help=f"cross-fit the training belief: each training house's belief is trained on the other "
+                       f"houses' folds (default {BELIEF_FOLDS}; 1: one belief trained on every training room, "
+                       "right far more often there than in new houses)")
     train.add_argument("--select-on", default="none", choices=["none", "val"],
                        help="val: make the checkpoint with the best mean return on the val rooms model.zip "
                        "(default none: the final model)")
@@ -61,19 +66,23 @@ def add_belief_options(parser):
 def run_train(args):
     from agents.ppo import train_ppo
     from eval.output import prepare_dir
-    from eval.policy_eval import fit_belief_agent
+    from eval.policy_eval import cross_fit_beliefs, fit_belief_agent
 
     if args.timesteps < 1 or args.n_envs < 1:
         raise ConfigError(f"--timesteps and --n-envs must be positive, got {args.timesteps} and {args.n_envs}")
     if not 0.0 <= args.step_cost <= 1.0:
         raise ConfigError(f"--step-cost must be within 0..1, got {args.step_cost}")
+    if args.belief_folds < 1:
+        raise ConfigError(f"--belief-folds must be at least 1, got {args.belief_folds}")
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     out = prepare_dir(args.out)
     belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet)
+    held_out = (cross_fit_beliefs(args.belief, args.split, args.belief_data, args.belief_folds, not args.quiet)
+                if args.belief_folds > 1 else None)
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
-                        rgb_size=args.rgb_size, progress=not args.quiet, step_cost=args.step_cost)
-    summary["belief"] = {"agent": args.belief, "data": args.belief_data}
+                        rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, step_cost=args.step_cost)
+    summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds}
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained PPO for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
           f"{last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")

@@ -35,6 +35,8 @@ BELIEF_DATA = ("views", "rooms")
 #: the default belief: a logistic regression on partial views; C = 0.1 chosen on the val rooms (rotate's
 #: accuracy after t = 0..12 turns averaged: C = 0.03 / 0.1 / 0.3 / 1 gave 49.8 / 50.1 / 49.2 / 47.0%)
 DEFAULT_BELIEF = ("logreg", {"C": 0.1})
+#: folds of the cross-fitted belief a policy trains on (:func:`cross_fit_beliefs`)
+BELIEF_FOLDS = 4
 #: start poses per training room for the "views" data, and the first reset seed (evaluation uses 0, 1, ...)
 VIEW_STARTS, VIEW_SEED = 3, 100
 
@@ -44,6 +46,39 @@ def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: 
     """The frozen classifier of the belief: an agent of ``agents/`` that reads ``objects``, trained on
     ``split``'s partial views (``data="views"``, see :func:`partial_view_examples`) or on its whole
     rooms' objects (``data="rooms"``). The default agent gets the default options."""
+    new_agent, examples = _belief_setup(name, split, data, progress, options)
+    agent = new_agent()
+    if agent.trainable:
+        agent.fit([example for _, example in examples])
+    return agent
+
+
+def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", folds: int = 4,
+                      progress: bool = True, **options) -> dict:
+    """Cross-fitted beliefs for training a policy on ``split``: its houses dealt round-robin (sorted
+    by scene id) into ``folds`` folds, each fold's agent trained on the other folds' examples;
+    returns {scene id: the agent that never saw that house} (for :class:`RoomBelief`'s
+    ``held_out``). A belief trained on the policy's own training rooms is right far more often there
+    than in new houses (built-in train rooms, partial views: 81% in-sample against 51% on val), so a
+    policy trained on it learns to trust it too early; held out, it is right 49-53%, as on val."""
+    if not isinstance(folds, int) or folds < 2:
+        raise ConfigError(f"cross-fitting needs at least 2 folds, got {folds!r}")
+    new_agent, examples = _belief_setup(name, split, data, progress, options)
+    houses = sorted({scene for scene, _ in examples})
+    if len(houses) < folds:
+        raise ConfigError(f"cannot cross-fit {folds} folds over the {len(houses)} houses of split {split!r}")
+    fold_of = {house: n % folds for n, house in enumerate(houses)}
+    beliefs = {}
+    for fold in range(folds):
+        agent = new_agent()
+        if agent.trainable:
+            agent.fit([example for scene, example in examples if fold_of[scene] != fold])
+        beliefs.update({house: agent for house in houses if fold_of[house] == fold})
+    return beliefs
+
+
+def _belief_setup(name: str, split: str, data: str, progress: bool, options: dict):
+    """(a maker of fresh belief agents, the training examples as (scene id, example) pairs)."""
     from agents import make_agent
 
     if data not in BELIEF_DATA:
@@ -52,28 +87,33 @@ def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: 
         options = {**DEFAULT_BELIEF[1], **options}
     rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=progress)
     base = rooms.unwrapped
-    agent = make_agent(name, base.room_labels, base.object_vocabulary, base.label_space, **options)
+
+    def new_agent():
+        return make_agent(name, base.room_labels, base.object_vocabulary, base.label_space, **options)
+
+    agent = new_agent()
     if set(agent.needs) != {"objects"}:
         rooms.close()
         raise ConfigError(f"the belief's agent reads what has been seen ('objects'); {name!r} reads {list(agent.needs)}")
-    if agent.trainable:
-        if data == "rooms":
-            examples = [(base.language_observation(i), base.room_labels.index(r.label))
-                        for i, r in enumerate(base.records)]
-        else:
-            examples = partial_view_examples(split, progress=progress)
-        agent.fit(examples)
+    if not agent.trainable:
+        examples = []
+    elif data == "rooms":
+        examples = [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
+                    for i, r in enumerate(base.records)]
+    else:
+        examples = partial_view_examples(split, progress=progress, with_scenes=True)
     rooms.close()
-    return agent
+    return new_agent, examples
 
 
 def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIEW_SEED, progress: bool = True,
-                          **env_kwargs) -> list[tuple[dict, int]]:
+                          with_scenes: bool = False, **env_kwargs) -> list:
     """Training examples of what a policy sees: in every room of ``split``, from ``starts`` start
     poses (reset seeds ``seed``, ``seed + 1``, ...), a turn in place through 360 degrees; each
     step's ``seen_objects`` (the union so far, the first view included) is one example
-    ``({"objects": seen}, label)``. A classifier trained on whole rooms is over-confident and wrong
-    on the one or two objects of a first view; this is the distribution the belief is asked about."""
+    ``({"objects": seen}, label)`` (``(scene_id, example)`` with ``with_scenes``). A classifier
+    trained on whole rooms is over-confident and wrong on the one or two objects of a first view;
+    this is the distribution the belief is asked about."""
     env = gym.make(ENV_ID, split=split, obs_keys=("seen_objects",), **{**POLICY_ENV, "progress": False, **env_kwargs})
     from agents.policies import RotatePolicy
 
@@ -82,13 +122,13 @@ def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIE
     for index, reset_seed in tqdm(episode_plan(env, starts, seed), desc=f"belief views ({split})",
                                   disable=not progress):
         obs, info = env.reset(seed=reset_seed, options={"episode_index": index})
-        label = info["label_indices"][0]
-        examples.append(({"objects": obs["seen_objects"].copy()}, label))
+        label, scene = info["label_indices"][0], env.unwrapped.record.scene_id
+        examples.append((scene, ({"objects": obs["seen_objects"].copy()}, label)))
         for _ in range(turns):
             obs, *_ = env.step(1)   # turn left
-            examples.append(({"objects": obs["seen_objects"].copy()}, label))
+            examples.append((scene, ({"objects": obs["seen_objects"].copy()}, label)))
     env.close()
-    return examples
+    return examples if with_scenes else [example for _, example in examples]
 
 
 def episode_plan(env, starts: int, seed: int) -> list[tuple[int, int]]:

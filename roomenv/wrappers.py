@@ -58,27 +58,39 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     seen so far. ``agent`` is any object with ``scores(observation)`` (an agent of ``agents/``, fitted);
     it reads the observation with ``objects`` set to ``obs[objects_key]`` (default ``seen_objects``,
     so the belief changes only when the camera shows something new). Log-probabilities are clipped
-    to [-clip, 0] so the space is bounded (SB3 accepts it)."""
+    to [-clip, 0] so the space is bounded (SB3 accepts it).
 
-    def __init__(self, env: gym.Env, agent, objects_key: str = "seen_objects", clip: float = 30.0):
-        gym.utils.RecordConstructorArgs.__init__(self, agent=agent, objects_key=objects_key, clip=clip)
+    ``held_out`` (optional) maps scene ids to agents to use in those houses instead of ``agent``:
+    cross-fitting, where each training house gets a classifier that was trained without it, so a
+    policy learns on a belief as often right (and as sure) as it will be in houses it has never seen."""
+
+    def __init__(self, env: gym.Env, agent, objects_key: str = "seen_objects", clip: float = 30.0,
+                 held_out: dict | None = None):
+        gym.utils.RecordConstructorArgs.__init__(self, agent=agent, objects_key=objects_key, clip=clip,
+                                                 held_out=held_out)
         gym.ObservationWrapper.__init__(self, env)
         if objects_key not in env.observation_space.spaces:
             raise ConfigError(f"RoomBelief reads {objects_key!r}, which the env does not observe "
                               f"(it has {sorted(env.observation_space.spaces)})")
         if not callable(getattr(agent, "scores", None)):
             raise ConfigError(f"RoomBelief needs an agent with scores(observation), got {type(agent).__name__}")
+        self.held_out = dict(held_out or {})
+        unknown = sorted(set(self.held_out) - {r.scene_id for r in env.unwrapped.records})
+        if unknown:
+            raise ConfigError(f"RoomBelief's held_out names scenes this env does not have: {unknown[:5]}")
         self.agent, self.objects_key, self.clip = agent, objects_key, float(clip)
         n_labels = len(env.unwrapped.room_labels)
         self.observation_space = spaces.Dict({**env.observation_space.spaces,
                                               "belief": spaces.Box(-self.clip, 0.0, (n_labels,), np.float32)})
-        self._cache: dict[bytes, np.ndarray] = {}
+        self._cache: dict[tuple, np.ndarray] = {}
 
     def observation(self, observation):
         seen = np.asarray(observation[self.objects_key])
-        key = seen.tobytes()
+        scene = self.env.unwrapped.record.scene_id if self.held_out else None
+        key = (scene if scene in self.held_out else None, seen.tobytes())
         if key not in self._cache:
-            scores = self.agent.scores({**observation, "objects": seen})
+            agent = self.held_out.get(scene, self.agent)
+            scores = agent.scores({**observation, "objects": seen})
             self._cache[key] = np.clip(np.asarray(scores, dtype=np.float32), -self.clip, 0.0)
         return {**observation, "belief": self._cache[key].copy()}
 
