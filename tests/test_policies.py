@@ -86,6 +86,41 @@ def test_belief_data_must_be_views_or_rooms():
         fit_belief_agent("cnn", split="test", data="rooms", progress=False)
 
 
+def test_cross_fitted_beliefs_never_saw_their_house(belief_agent):
+    from eval.policy_eval import cross_fit_beliefs
+
+    beliefs = cross_fit_beliefs(split="test", data="rooms", folds=2, progress=False)
+    rooms = gym.make("RoomClassify-v0", split="test", obs_keys=("objects",)).unwrapped
+    houses = sorted({r.scene_id for r in rooms.records})
+    assert sorted(beliefs) == houses and len({id(a) for a in beliefs.values()}) == 2
+    # the belief of fold 0's houses is a logreg fitted on fold 1's rooms only (houses dealt round-robin)
+    held = houses[0]
+    others = [(rooms.language_observation(i), rooms.room_labels.index(r.label))
+              for i, r in enumerate(rooms.records) if houses.index(r.scene_id) % 2 == 1]
+    expected = LogRegAgent.for_env(rooms).fit(others)
+    probe = [rooms.language_observation(i) for i, r in enumerate(rooms.records) if r.scene_id == held]
+    for obs in probe:
+        np.testing.assert_allclose(beliefs[held].scores(obs), expected.scores(obs), atol=1e-9)
+    # RoomBelief uses a house's own held-out belief there, the default agent in houses not listed
+    env = make_env(belief_agent, max_steps=3)
+    env_held = RoomBelief(env.env, belief_agent, held_out={held: beliefs[held]})
+    used = set()
+    records = env.unwrapped.records
+    for index in [n for n, r in enumerate(records) if r.scene_id in houses[:2]][::3]:
+        record = records[index]
+        obs, _ = env_held.reset(seed=0, options={"episode_index": index})
+        agent = beliefs[held] if record.scene_id == held else belief_agent
+        used.add(record.scene_id == held)
+        np.testing.assert_allclose(obs["belief"], np.clip(agent.scores({"objects": obs["seen_objects"]}), -30, 0),
+                                   atol=1e-5)
+    assert used == {True, False}
+    with pytest.raises(ValueError, match=r"held_out names scenes this env does not have: \['nowhere'\]"):
+        RoomBelief(env.env, belief_agent, held_out={"nowhere": belief_agent})
+    with pytest.raises(ValueError, match="cross-fitting needs at least 2 folds, got 1"):
+        cross_fit_beliefs(split="test", data="rooms", folds=1, progress=False)
+    env.close()
+
+
 def run(env, policy, seed):
     obs, start = env.reset(seed=seed)
     run.start_yaw = start["pose"][3]
@@ -234,7 +269,7 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "trained PPO for 128 steps" in printed
     # the model is chosen on the validation rooms among the checkpoints and the final model
     training = json.loads((out / "training.json").read_text())
-    assert training["belief"] == {"agent": "logreg", "data": "rooms"}
+    assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4} and training["cross_fitted"]
     selection = training["selection"]
     names = [c["model"] for c in selection["candidates"]]
     assert selection["split"] == "val" and names[-1] == "final_model.zip" and selection["chosen"] in names
@@ -244,3 +279,5 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert f"model.zip = {selection['chosen']} (best mean return on the val rooms" in printed
     assert main(["policy", "train", "--timesteps", "0", "--out", str(out), "--quiet"]) == 1
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
+    assert main(["policy", "train", "--belief-folds", "0", "--out", str(out), "--quiet"]) == 1
+    assert "--belief-folds must be at least 1, got 0" in capsys.readouterr().err
