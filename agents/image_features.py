@@ -12,11 +12,15 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from agents.models import ModelNotAvailableError, resolve_dtype
 from roomenv.errors import ConfigError
+
+if TYPE_CHECKING:
+    import torch
 
 INPUT_SIZE = 224
 FEATURES = 1280

@@ -31,9 +31,9 @@ def add_parser(sub):
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
     add_belief_options(train)
     train.add_argument("--belief-folds", type=int, default=BELIEF_FOLDS,
-                       help=f"cross-fit the training belief: each training house's belief is trained on the other "
-                       f"houses' folds (default {BELIEF_FOLDS}; 1: one belief trained on every training room, "
-                       "right far more often there than in new houses)")
+                       help=f"with --split train (the belief's own rooms): each training house's belief is trained "
+                       f"on the other houses' folds (default {BELIEF_FOLDS}); 1: one belief trained on every "
+                       "training room, right far more often there than in new houses")
     train.add_argument("--select-on", default="none", choices=["none", "val"],
                        help="val: make the checkpoint with the best mean return on the val rooms model.zip "
                        "(default none: the final model)")
@@ -77,12 +77,13 @@ def run_train(args):
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     out = prepare_dir(args.out)
-    belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet)
-    held_out = (cross_fit_beliefs(args.belief, args.split, args.belief_data, args.belief_folds, not args.quiet)
-                if args.belief_folds > 1 else None)
+    if args.belief_folds > 1 and args.split == "train":   # the belief's own training rooms
+        belief, held_out = cross_fit_beliefs(args.belief, "train", args.belief_data, args.belief_folds, not args.quiet)
+    else:
+        belief, held_out = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet), None
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
                         rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, step_cost=args.step_cost)
-    summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds}
+    summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds if held_out else 1}
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained PPO for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
           f"{last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")

@@ -54,13 +54,14 @@ def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: 
 
 
 def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", folds: int = 4,
-                      progress: bool = True, **options) -> dict:
-    """Cross-fitted beliefs for training a policy on ``split``: its houses dealt round-robin (sorted
-    by scene id) into ``folds`` folds, each fold's agent trained on the other folds' examples;
-    returns {scene id: the agent that never saw that house} (for :class:`RoomBelief`'s
-    ``held_out``). A belief trained on the policy's own training rooms is right far more often there
-    than in new houses (built-in train rooms, partial views: 81% in-sample against 51% on val), so a
-    policy trained on it learns to trust it too early; held out, it is right 49-53%, as on val."""
+                      progress: bool = True, **options) -> tuple:
+    """The belief trained on all of ``split`` (as :func:`fit_belief_agent`), and cross-fitted beliefs
+    for training a policy there: ``split``'s houses dealt round-robin (sorted by scene id) into
+    ``folds`` folds, each fold's agent trained on the other folds' examples, as {scene id: the agent
+    that never saw that house} (for :class:`RoomBelief`'s ``held_out``). A belief trained on the
+    policy's own training rooms is right far more often there than in new houses (built-in train
+    rooms, partial views: 81% in-sample against 51% on val), so a policy trained on it learns to
+    trust it too early; held out, it is right 49-53% of the time there, as on val."""
     if not isinstance(folds, int) or folds < 2:
         raise ConfigError(f"cross-fitting needs at least 2 folds, got {folds!r}")
     new_agent, examples = _belief_setup(name, split, data, progress, options)
@@ -68,13 +69,13 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
     if len(houses) < folds:
         raise ConfigError(f"cannot cross-fit {folds} folds over the {len(houses)} houses of split {split!r}")
     fold_of = {house: n % folds for n, house in enumerate(houses)}
-    beliefs = {}
-    for fold in range(folds):
-        agent = new_agent()
+    everything, held_out = new_agent(), {}
+    for fold in [None, *range(folds)]:
+        agent = everything if fold is None else new_agent()
         if agent.trainable:
             agent.fit([example for scene, example in examples if fold_of[scene] != fold])
-        beliefs.update({house: agent for house in houses if fold_of[house] == fold})
-    return beliefs
+        held_out.update({house: agent for house in houses if fold_of[house] == fold})
+    return everything, held_out
 
 
 def _belief_setup(name: str, split: str, data: str, progress: bool, options: dict):

@@ -379,7 +379,6 @@ def test_mp3d_room_split_is_disjoint_and_covers_every_room(small_dataset):
 def test_active_env_observes_only_what_the_camera_has_shown():
     env = gym.make("RoomClassifyActive-v0", max_steps=12, obs_keys=("semantic", "visible_objects", "seen_objects",
                                                                     "steps"), **SMALL)
-    base = env.unwrapped
     obs, _ = env.reset(seed=1)
     union = obs["visible_objects"].copy()
     assert (obs["seen_objects"] == union).all() and obs["steps"].tolist() == [0]

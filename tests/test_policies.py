@@ -89,10 +89,13 @@ def test_belief_data_must_be_views_or_rooms():
 def test_cross_fitted_beliefs_never_saw_their_house(belief_agent):
     from eval.policy_eval import cross_fit_beliefs
 
-    beliefs = cross_fit_beliefs(split="test", data="rooms", folds=2, progress=False)
+    everything, beliefs = cross_fit_beliefs(split="test", data="rooms", folds=2, progress=False)
     rooms = gym.make("RoomClassify-v0", split="test", obs_keys=("objects",)).unwrapped
     houses = sorted({r.scene_id for r in rooms.records})
-    assert sorted(beliefs) == houses and len({id(a) for a in beliefs.values()}) == 2
+    assert sorted(beliefs) == houses and len({id(a) for a in [everything, *beliefs.values()]}) == 3
+    all_rooms = [(rooms.language_observation(i), rooms.room_labels.index(r.label)) for i, r in enumerate(rooms.records)]
+    np.testing.assert_allclose(everything.scores(all_rooms[0][0]),
+                               LogRegAgent.for_env(rooms).fit(all_rooms).scores(all_rooms[0][0]), atol=1e-9)
     # the belief of fold 0's houses is a logreg fitted on fold 1's rooms only (houses dealt round-robin)
     held = houses[0]
     others = [(rooms.language_observation(i), rooms.room_labels.index(r.label))
@@ -262,7 +265,7 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     from eval.cli import main
 
     out = tmp_path / "run"
-    assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "test",
+    assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "train",
                  "--select-on", "val", "--belief-data", "rooms", "--out", str(out), "--quiet"]) == 0
     assert (out / "model.zip").is_file() and (out / "training.png").is_file()
     printed = capsys.readouterr().out
