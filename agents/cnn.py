@@ -4,7 +4,9 @@ weights (offline package), ``cnn-scratch`` from random weights.
 Default (fits the 2-core CPU budget): the network is frozen, each view's pooled 1280-d feature is
 computed once (cached) and a standardised logistic regression is trained on the training views:
 a linear probe. ``paper=True`` fine-tunes every weight as the paper does (SGD lr 1e-3, momentum
-0.9, batch 128, 10 epochs, a new 23-way head), which takes hours on a CPU.
+0.9, batch 128, 10 epochs, a new 23-way head; views shuffled through a buffer of
+``shuffle_buffer`` views, bfloat16 autocast where the backbone uses it): about 40 minutes per agent
+for the built-in train split's 3,216 views on 2 cores.
 """
 
 from __future__ import annotations
@@ -22,12 +24,14 @@ class CNNAgent(ViewClassifierAgent):
     needs = ("rgb",)
 
     def __init__(self, *args, weights: str = "imagenet", dtype: str = "auto", C: float = 0.5,
-                 paper: bool = False, epochs: int = 10, lr: float = 1e-3, batch_size: int = 128, **kwargs):
+                 paper: bool = False, epochs: int = 10, lr: float = 1e-3, batch_size: int = 128,
+                 shuffle_buffer: int = 1024, **kwargs):
         super().__init__(*args, C=C, **kwargs)
         self.backbone = ImageBackbone(weights, dtype, self.seed)
         self.paper = options.boolean("paper", paper)
         self.epochs = options.integer("epochs", epochs, 0)
         self.lr, self.batch_size = options.number("lr", lr, 0.0), options.integer("batch_size", batch_size, 1)
+        self.shuffle_buffer = options.integer("shuffle_buffer", shuffle_buffer, 1)
         self.network = None
 
     def inputs(self, observations) -> np.ndarray:
@@ -40,30 +44,68 @@ class CNNAgent(ViewClassifierAgent):
         import torch
 
         torch.manual_seed(self.seed)
+        rng = np.random.default_rng(self.seed)
         network = self.backbone.network
         network._fc = torch.nn.Linear(network._fc.in_features, len(self.room_labels))
         optimiser = torch.optim.SGD(network.parameters(), lr=self.lr, momentum=0.9)
         network.train()
-        for _ in tqdm(range(self.epochs), desc=f"{self.name} fine-tuning", disable=not self.progress):
-            images, labels = [], []
-            for obs, label in [*examples, (None, None)]:
-                if obs is not None:
-                    images.append(obs["rgb"])
-                    labels.append(label)
-                if images and (len(images) == self.batch_size or obs is None):
-                    loss = torch.nn.functional.cross_entropy(network(preprocess(images)), torch.tensor(labels))
+        n_batches = -(-len(examples) // self.batch_size)
+        with tqdm(total=self.epochs * n_batches, desc=f"{self.name} fine-tuning", disable=not self.progress) as bar:
+            for _ in range(self.epochs):
+                views = ((obs["rgb"], label) for obs, label in examples)
+                for batch in _batches(shuffled(views, self.shuffle_buffer, rng), self.batch_size):
+                    images, labels = zip(*batch)
+                    with self._autocast():
+                        logits = network(preprocess(images))
+                    loss = torch.nn.functional.cross_entropy(logits.float(), torch.tensor(labels))
                     optimiser.zero_grad()
                     loss.backward()
                     optimiser.step()
-                    images, labels = [], []
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{loss.item():.3f}")
         self.network = network.eval()
         return self
+
+    def _autocast(self):
+        import contextlib
+
+        import torch
+
+        return (torch.autocast("cpu", dtype=torch.bfloat16) if self.backbone.dtype == "bfloat16"
+                else contextlib.nullcontext())
 
     def batch_scores(self, observations) -> np.ndarray:
         if self.network is None:
             return super().batch_scores(observations)
         import torch
 
-        with torch.inference_mode():
+        with torch.inference_mode(), self._autocast():
             logits = self.network(preprocess([obs["rgb"] for obs in observations]))
         return torch.log_softmax(logits.float(), dim=-1).numpy().astype(np.float64)
+
+
+def shuffled(stream, size: int, rng: np.random.Generator):
+    """The items of ``stream`` in a random order, holding at most ``size`` of them (a shuffle buffer:
+    training views stream room by room from the view cache, and a batch of one room's views would
+    be one label)."""
+    buffer = []
+    for item in stream:
+        if len(buffer) < size:
+            buffer.append(item)
+            continue
+        n = int(rng.integers(size))
+        yield buffer[n]
+        buffer[n] = item
+    rng.shuffle(buffer)
+    yield from buffer
+
+
+def _batches(stream, size: int):
+    batch = []
+    for item in stream:
+        batch.append(item)
+        if len(batch) == size:
+            yield batch
+            batch = []
+    if batch:
+        yield batch

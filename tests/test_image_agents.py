@@ -205,3 +205,27 @@ def test_env_applies_the_rooms_light_to_rgb_only():
         gym.make("RoomClassify-v0", lighting_jitter=2.0, **kwargs)
     plain.close()
     lit.close()
+
+
+def test_fine_tuning_shuffles_the_stream_within_a_bounded_buffer():
+    from agents.cnn import shuffled
+
+    stream = list(range(100))
+    out = list(shuffled(iter(stream), 10, np.random.default_rng(0)))
+    assert sorted(out) == stream and out != stream                          # every item once, in a new order
+    assert out == list(shuffled(iter(stream), 10, np.random.default_rng(0)))  # seeded
+    # a buffer of 10 holds no more than 10 items: item k comes out after at most k + 10 items went in
+    pulled, held = [], []
+
+    def source():
+        for item in stream:
+            held.append(len(held) - len(pulled))
+            yield item
+
+    for item in shuffled(source(), 10, np.random.default_rng(1)):
+        pulled.append(item)
+    assert max(held) <= 10
+    # one "room" of ten views per label: batches mix labels
+    rooms = [(n, n // 10) for n in range(100)]
+    first = [label for _, label in list(shuffled(iter(rooms), 40, np.random.default_rng(0)))[:10]]
+    assert len(set(first)) >= 3
