@@ -31,9 +31,9 @@ def add_parser(sub):
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
     add_belief_options(train)
     train.add_argument("--belief-folds", type=int, default=BELIEF_FOLDS,
-                       help=f"with --split train (the belief's own rooms): each training house's belief is trained "
-                       f"on the other houses' folds (default {BELIEF_FOLDS}); 1: one belief trained on every "
-                       "training room, right far more often there than in new houses")
+                       help="K > 1 with --split train (the belief's own rooms): each training house's belief is "
+                       "trained on the other houses' K folds, as often right as in new houses; "
+                       f"1: one belief trained on every training room (default {BELIEF_FOLDS}: it did better on val)")
     train.add_argument("--select-on", default="none", choices=["none", "val"],
                        help="val: make the checkpoint with the best mean return on the val rooms model.zip "
                        "(default none: the final model)")

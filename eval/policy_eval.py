@@ -35,8 +35,10 @@ BELIEF_DATA = ("views", "rooms")
 #: the default belief: a logistic regression on partial views; C = 0.1 chosen on the val rooms (rotate's
 #: accuracy after t = 0..12 turns averaged: C = 0.03 / 0.1 / 0.3 / 1 gave 49.8 / 50.1 / 49.2 / 47.0%)
 DEFAULT_BELIEF = ("logreg", {"C": 0.1})
-#: folds of the cross-fitted belief a policy trains on (:func:`cross_fit_beliefs`)
-BELIEF_FOLDS = 4
+#: folds of the cross-fitted belief a policy trains on (:func:`cross_fit_beliefs`); 1 = none, the
+#: default: on the val rooms, PPO trained with 4 folds had a lower mean return (0.479 at training step
+#: cost 0.02, 0.468 at 0.01) than trained on the in-sample belief (0.517; docs/results.md)
+BELIEF_FOLDS = 1
 #: start poses per training room for the "views" data, and the first reset seed (evaluation uses 0, 1, ...)
 VIEW_STARTS, VIEW_SEED = 3, 100
 

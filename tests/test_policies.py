@@ -266,7 +266,8 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
 
     out = tmp_path / "run"
     assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "train",
-                 "--select-on", "val", "--belief-data", "rooms", "--out", str(out), "--quiet"]) == 0
+                 "--select-on", "val", "--belief-data", "rooms", "--belief-folds", "4", "--out", str(out),
+                 "--quiet"]) == 0
     assert (out / "model.zip").is_file() and (out / "training.png").is_file()
     printed = capsys.readouterr().out
     assert "trained PPO for 128 steps" in printed
