@@ -5,8 +5,8 @@ Default (fits the 2-core CPU budget): the network is frozen, each view's pooled 
 computed once (cached) and a standardised logistic regression is trained on the training views:
 a linear probe. ``paper=True`` fine-tunes every weight as the paper does (SGD lr 1e-3, momentum
 0.9, batch 128, 10 epochs, a new 23-way head; views shuffled through a buffer of
-``shuffle_buffer`` views, bfloat16 autocast where the backbone uses it): about 40 minutes per agent
-for the built-in train split's 3,216 views on 2 cores.
+``shuffle_buffer`` views, bfloat16 autocast where the backbone uses it): 5-11 training images/s on
+2 cores, about an hour per agent for the built-in train split's 3,216 views.
 """
 
 from __future__ import annotations

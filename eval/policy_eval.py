@@ -67,15 +67,18 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
     if not isinstance(folds, int) or folds < 2:
         raise ConfigError(f"cross-fitting needs at least 2 folds, got {folds!r}")
     new_agent, examples = _belief_setup(name, split, data, progress, options)
+    everything = new_agent()
+    if not everything.trainable:
+        return everything, {}   # it learns nothing from the training rooms: nothing to hold out
     houses = sorted({scene for scene, _ in examples})
     if len(houses) < folds:
         raise ConfigError(f"cannot cross-fit {folds} folds over the {len(houses)} houses of split {split!r}")
     fold_of = {house: n % folds for n, house in enumerate(houses)}
-    everything, held_out = new_agent(), {}
-    for fold in [None, *range(folds)]:
-        agent = everything if fold is None else new_agent()
-        if agent.trainable:
-            agent.fit([example for scene, example in examples if fold_of[scene] != fold])
+    everything.fit([example for _, example in examples])
+    held_out = {}
+    for fold in range(folds):
+        agent = new_agent()
+        agent.fit([example for scene, example in examples if fold_of[scene] != fold])
         held_out.update({house: agent for house in houses if fold_of[house] == fold})
     return everything, held_out
 
