@@ -1,6 +1,6 @@
 """``roomenv policy``: train a PPO policy for RoomClassifyActive-v0, and evaluate policies.
 
-    roomenv policy train --algo ppo --timesteps N --out DIR [--n-envs 2] [--seed 0]
+    roomenv policy train --algo ppo --timesteps N --out DIR [--n-envs 2] [--seed 0] [--resolution 128] [--max-steps 20]
     roomenv policy eval --policy rotate,random-walk,answer-now,greedy,DIR/model.zip --split test --out DIR
 """
 
@@ -30,6 +30,7 @@ def add_parser(sub):
     train.add_argument("--rgb-size", type=int, help="also feed the policy the view downscaled to N x N (N >= 36)")
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
     add_belief_options(train)
+    add_env_options(train)
     train.add_argument("--belief-folds", type=int, default=BELIEF_FOLDS,
                        help="K > 1 with --split train (the belief's own rooms): each training house's belief is "
                        "trained on the other houses' K folds, as often right as in new houses; "
@@ -48,6 +49,7 @@ def add_parser(sub):
     ev.add_argument("--starts", type=int, default=2, help="start poses per room (seeds SEED, SEED+1, ...)")
     ev.add_argument("--seed", type=int, default=0)
     add_belief_options(ev)
+    add_env_options(ev)
     ev.add_argument("--out", required=True)
     ev.add_argument("--quiet", action="store_true", help="no progress bars")
     ev.set_defaults(func=run_eval)
@@ -63,6 +65,25 @@ def add_belief_options(parser):
                         "3 start poses per training room; default) or rooms (whole rooms' objects)")
 
 
+def add_env_options(parser):
+    from eval.policy_eval import POLICY_ENV
+
+    parser.add_argument("--resolution", type=int, default=POLICY_ENV["resolution"],
+                        help=f"camera image size N x N (default {POLICY_ENV['resolution']}); the belief's views "
+                        "are rendered at it too")
+    parser.add_argument("--max-steps", type=int, default=POLICY_ENV["max_steps"],
+                        help=f"steps before an episode is cut off (default {POLICY_ENV['max_steps']})")
+
+
+def env_settings(args) -> dict:
+    """The active env's settings from --resolution and --max-steps (checked here, in flag terms)."""
+    if not 16 <= args.resolution <= 1024:
+        raise ConfigError(f"--resolution must be within 16..1024, got {args.resolution}")
+    if not 1 <= args.max_steps <= 1000:
+        raise ConfigError(f"--max-steps must be within 1..1000, got {args.max_steps}")
+    return {"resolution": args.resolution, "max_steps": args.max_steps}
+
+
 def run_train(args):
     from agents.ppo import train_ppo
     from eval.output import prepare_dir
@@ -76,13 +97,17 @@ def run_train(args):
         raise ConfigError(f"--belief-folds must be at least 1, got {args.belief_folds}")
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
+    settings = env_settings(args)
     out = prepare_dir(args.out)
     if args.belief_folds > 1 and args.split == "train":   # the belief's own training rooms
-        belief, held_out = cross_fit_beliefs(args.belief, "train", args.belief_data, args.belief_folds, not args.quiet)
+        belief, held_out = cross_fit_beliefs(args.belief, "train", args.belief_data, args.belief_folds, not args.quiet,
+                                             view_env=settings)
     else:
-        belief, held_out = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet), None
+        belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings)
+        held_out = None
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
-                        rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, step_cost=args.step_cost)
+                        rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, step_cost=args.step_cost,
+                        **settings)
     summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds if held_out else 1}
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained PPO for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
@@ -90,7 +115,7 @@ def run_train(args):
     if args.select_on != "none":
         from eval.policy_eval import select_checkpoint
 
-        summary["selection"] = select_checkpoint(out, belief, args.select_on, progress=not args.quiet)
+        summary["selection"] = select_checkpoint(out, belief, args.select_on, progress=not args.quiet, **settings)
         chosen = next(r for r in summary["selection"]["candidates"] if r["model"] == summary["selection"]["chosen"])
         print(f"model.zip = {chosen['model']} (best mean return on the {args.select_on} rooms: {chosen['mean_return']:.3f}, "
               f"{100 * chosen['accuracy']:.1f}% at {chosen['mean_steps']:.2f} steps)")
@@ -114,14 +139,15 @@ def run_eval(args):
     for name in names:
         if name.endswith(".zip") and not Path(name).is_file():
             raise ConfigError(f"--policy {name}: no such PPO model file")
+    settings = env_settings(args)
     out = prepare_dir(args.out)
-    belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet)
+    belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings)
     wants_rgb = any(name.endswith(".zip") and _reads_rgb(name) for name in names)
-    env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet)
+    env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
     policies = {name: make_policy(name, env) for name in names}   # unknown names fail before any episode
     plan = episode_plan(env, args.starts, args.seed)
     results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
-                          "belief_data": args.belief_data,
+                          "belief_data": args.belief_data, **settings,
                           "n_rooms": len(env.unwrapped.records)},
                "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
                             for name, policy in policies.items()}}

@@ -44,11 +44,12 @@ VIEW_STARTS, VIEW_SEED = 3, 100
 
 
 def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", progress: bool = True,
-                     **options):
+                     view_env: dict | None = None, **options):
     """The frozen classifier of the belief: an agent of ``agents/`` that reads ``objects``, trained on
-    ``split``'s partial views (``data="views"``, see :func:`partial_view_examples`) or on its whole
-    rooms' objects (``data="rooms"``). The default agent gets the default options."""
-    new_agent, examples = _belief_setup(name, split, data, progress, options)
+    ``split``'s partial views (``data="views"``, see :func:`partial_view_examples`, rendered with the
+    active env's ``view_env`` settings) or on its whole rooms' objects (``data="rooms"``). The
+    default agent gets the default options."""
+    new_agent, examples = _belief_setup(name, split, data, progress, view_env, options)
     agent = new_agent()
     if agent.trainable:
         agent.fit([example for _, example in examples])
@@ -56,7 +57,7 @@ def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: 
 
 
 def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", folds: int = 4,
-                      progress: bool = True, **options) -> tuple:
+                      progress: bool = True, view_env: dict | None = None, **options) -> tuple:
     """The belief trained on all of ``split`` (as :func:`fit_belief_agent`), and cross-fitted beliefs
     for training a policy there: ``split``'s houses dealt round-robin (sorted by scene id) into
     ``folds`` folds, each fold's agent trained on the other folds' examples, as {scene id: the agent
@@ -66,7 +67,7 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
     trust it too early; held out, it is right 49-53% of the time there, as on val."""
     if not isinstance(folds, int) or folds < 2:
         raise ConfigError(f"cross-fitting needs at least 2 folds, got {folds!r}")
-    new_agent, examples = _belief_setup(name, split, data, progress, options)
+    new_agent, examples = _belief_setup(name, split, data, progress, view_env, options)
     everything = new_agent()
     if not everything.trainable:
         return everything, {}   # it learns nothing from the training rooms: nothing to hold out
@@ -83,7 +84,7 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
     return everything, held_out
 
 
-def _belief_setup(name: str, split: str, data: str, progress: bool, options: dict):
+def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: dict | None, options: dict):
     """(a maker of fresh belief agents, the training examples as (scene id, example) pairs)."""
     from agents import make_agent
 
@@ -107,7 +108,7 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, options: dic
         examples = [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
                     for i, r in enumerate(base.records)]
     else:
-        examples = partial_view_examples(split, progress=progress, with_scenes=True)
+        examples = partial_view_examples(split, progress=progress, with_scenes=True, **(view_env or {}))
     rooms.close()
     return new_agent, examples
 
@@ -263,7 +264,7 @@ def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Pa
 
 
 def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int = 2, seed: int = 0,
-                      progress: bool = True) -> dict:
+                      progress: bool = True, **env_kwargs) -> dict:
     """Evaluate every checkpoint of a PPO run (and its final model) on ``split`` and make the best
     one ``model.zip`` (the highest mean return; fewer steps on a tie); the final model is kept as
     ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting."""
@@ -275,7 +276,7 @@ def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int =
     final = out / "final_model.zip"
     shutil.copyfile(out / "model.zip", final)
     candidates = sorted(out.glob("checkpoint_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])) + [final]
-    env = make_active_env(split, belief_agent, progress=progress)
+    env = make_active_env(split, belief_agent, progress=progress, **env_kwargs)
     plan = episode_plan(env, starts, seed)
     rows = []
     for path in candidates:
@@ -285,4 +286,5 @@ def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int =
     env.close()
     best = max(rows, key=lambda r: (round(r["mean_return"], 6), -r["mean_steps"]))
     shutil.copyfile(out / best["model"], out / "model.zip")
-    return {"split": split, "starts": starts, "seed": seed, "chosen": best["model"], "candidates": rows}
+    return {"split": split, "starts": starts, "seed": seed, "env": env_kwargs, "chosen": best["model"],
+            "candidates": rows}

@@ -242,13 +242,14 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
     from eval.cli import main
 
     args = ["policy", "eval", "--policy", "answer-now,rotate,greedy", "--split", "test", "--starts", "1",
-            "--belief-data", "rooms", "--quiet"]
+            "--belief-data", "rooms", "--resolution", "64", "--quiet"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     a = json.loads((tmp_path / "a" / "results.json").read_text())
     b = json.loads((tmp_path / "b" / "results.json").read_text())
     assert a == b
     assert a["config"]["belief"] == "logreg" and a["config"]["belief_data"] == "rooms"
+    assert a["config"]["resolution"] == 64 and a["config"]["max_steps"] == 20
     rows = a["policies"]
     assert set(rows) == {"answer-now", "rotate", "greedy"}
     assert rows["answer-now"]["mean_steps"] == 1.0 and rows["rotate"]["mean_steps"] == 13.0
@@ -266,17 +267,20 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
 
     out = tmp_path / "run"
     assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "train",
-                 "--select-on", "val", "--belief-data", "rooms", "--belief-folds", "4", "--out", str(out),
-                 "--quiet"]) == 0
+                 "--select-on", "val", "--belief-data", "rooms", "--belief-folds", "4", "--resolution", "32",
+                 "--max-steps", "8", "--out", str(out), "--quiet"]) == 0
     assert (out / "model.zip").is_file() and (out / "training.png").is_file()
     printed = capsys.readouterr().out
     assert "trained PPO for 128 steps" in printed
     # the model is chosen on the validation rooms among the checkpoints and the final model
     training = json.loads((out / "training.json").read_text())
     assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4} and training["cross_fitted"]
+    assert training["env"] == {"step_cost": 0.02, "resolution": 32, "max_steps": 8}
     selection = training["selection"]
     names = [c["model"] for c in selection["candidates"]]
     assert selection["split"] == "val" and names[-1] == "final_model.zip" and selection["chosen"] in names
+    assert selection["env"] == {"resolution": 32, "max_steps": 8}
+    assert all(c["mean_steps"] <= 8 for c in selection["candidates"])
     best = max(selection["candidates"], key=lambda c: (round(c["mean_return"], 6), -c["mean_steps"]))
     assert selection["chosen"] == best["model"]
     assert (out / selection["chosen"]).read_bytes() == (out / "model.zip").read_bytes()
@@ -285,3 +289,5 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
     assert main(["policy", "train", "--belief-folds", "0", "--out", str(out), "--quiet"]) == 1
     assert "--belief-folds must be at least 1, got 0" in capsys.readouterr().err
+    assert main(["policy", "eval", "--policy", "rotate", "--max-steps", "0", "--out", str(out), "--quiet"]) == 1
+    assert "--max-steps must be within 1..1000, got 0" in capsys.readouterr().err
