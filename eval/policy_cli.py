@@ -73,15 +73,21 @@ def add_env_options(parser):
                         "are rendered at it too")
     parser.add_argument("--max-steps", type=int, default=POLICY_ENV["max_steps"],
                         help=f"steps before an episode is cut off (default {POLICY_ENV['max_steps']})")
+    parser.add_argument("--visible-range", type=float, metavar="METRES",
+                        help="objects count as seen only within this distance (a detector's range; default: any)")
 
 
 def env_settings(args) -> dict:
-    """The active env's settings from --resolution and --max-steps (checked here, in flag terms)."""
+    """The active env's settings from --resolution, --max-steps and --visible-range (checked here, in
+    flag terms)."""
     if not 16 <= args.resolution <= 1024:
         raise ConfigError(f"--resolution must be within 16..1024, got {args.resolution}")
     if not 1 <= args.max_steps <= 1000:
         raise ConfigError(f"--max-steps must be within 1..1000, got {args.max_steps}")
-    return {"resolution": args.resolution, "max_steps": args.max_steps}
+    if args.visible_range is not None and not 0.1 <= args.visible_range <= 1000:
+        raise ConfigError(f"--visible-range must be within 0.1..1000 metres, got {args.visible_range}")
+    settings = {"resolution": args.resolution, "max_steps": args.max_steps}
+    return settings if args.visible_range is None else {**settings, "visible_range": args.visible_range}
 
 
 def run_train(args):

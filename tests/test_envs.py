@@ -376,6 +376,34 @@ def test_mp3d_room_split_is_disjoint_and_covers_every_room(small_dataset):
     assert len(train) == round(0.4 * n) and len(val) == round(0.6 * n) - round(0.4 * n)
 
 
+def test_visible_range_counts_only_near_object_pixels(tmp_path):
+    kwargs = dict(max_steps=12, obs_keys=("semantic", "depth", "visible_objects"), **SMALL)
+    near = gym.make("RoomClassifyActive-v0", visible_range=2.0, **kwargs)
+    far = gym.make("RoomClassifyActive-v0", **kwargs)
+    cached = gym.make("RoomClassifyActive-v0", visible_range=2.0, view_cache=str(tmp_path), max_steps=12,
+                      obs_keys=("visible_objects",), **SMALL)   # depth is rendered (and cached) for the range
+    fewer = 0
+    for env in (near, far, cached):
+        env.reset(seed=4)
+    for step in range(12):
+        a, b, c = (env.step(1)[0] for env in (near, far, cached))
+        base = near.unwrapped
+        ids = a["semantic"][(a["semantic"] >= 0) & (a["depth"] <= 2.0)]
+        counts = np.bincount(ids, minlength=len(base._id_to_label))
+        labels = base._id_to_label[np.flatnonzero(counts >= base.visible_min_pixels)]
+        expected = np.zeros_like(a["visible_objects"])
+        expected[labels[labels >= 0]] = 1
+        np.testing.assert_array_equal(a["visible_objects"], expected)
+        np.testing.assert_array_equal(c["visible_objects"], expected)
+        assert (a["visible_objects"] <= b["visible_objects"]).all()
+        fewer += int(a["visible_objects"].sum() < b["visible_objects"].sum())
+    assert fewer >= 3                             # far objects drop out of some views
+    for env in (near, far, cached):
+        env.close()
+    with pytest.raises(ValueError, match="visible_range must be"):
+        gym.make("RoomClassifyActive-v0", visible_range=0.0, **SMALL)
+
+
 def test_active_env_observes_only_what_the_camera_has_shown():
     env = gym.make("RoomClassifyActive-v0", max_steps=12, obs_keys=("semantic", "visible_objects", "seen_objects",
                                                                     "steps"), **SMALL)

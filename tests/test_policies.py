@@ -242,14 +242,14 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
     from eval.cli import main
 
     args = ["policy", "eval", "--policy", "answer-now,rotate,greedy", "--split", "test", "--starts", "1",
-            "--belief-data", "rooms", "--resolution", "64", "--quiet"]
+            "--belief-data", "rooms", "--resolution", "64", "--visible-range", "4", "--quiet"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     a = json.loads((tmp_path / "a" / "results.json").read_text())
     b = json.loads((tmp_path / "b" / "results.json").read_text())
     assert a == b
     assert a["config"]["belief"] == "logreg" and a["config"]["belief_data"] == "rooms"
-    assert a["config"]["resolution"] == 64 and a["config"]["max_steps"] == 20
+    assert a["config"]["resolution"] == 64 and a["config"]["max_steps"] == 20 and a["config"]["visible_range"] == 4
     rows = a["policies"]
     assert set(rows) == {"answer-now", "rotate", "greedy"}
     assert rows["answer-now"]["mean_steps"] == 1.0 and rows["rotate"]["mean_steps"] == 13.0
@@ -291,3 +291,5 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "--belief-folds must be at least 1, got 0" in capsys.readouterr().err
     assert main(["policy", "eval", "--policy", "rotate", "--max-steps", "0", "--out", str(out), "--quiet"]) == 1
     assert "--max-steps must be within 1..1000, got 0" in capsys.readouterr().err
+    assert main(["policy", "eval", "--policy", "rotate", "--visible-range", "0", "--out", str(out), "--quiet"]) == 1
+    assert "--visible-range must be within 0.1..1000 metres, got 0.0" in capsys.readouterr().err

@@ -60,7 +60,7 @@ class RoomEnvBase(gym.Env):
                  hfov_deg: float = 90.0, camera_height: float = 1.5, max_objects: int = 64,
                  backend: str = "opengl", shuffle: bool = False, render_mode: str | None = None,
                  progress: bool = True, view_cache: str | None = None, visible_min_pixels: int | None = None,
-                 lighting_jitter: float = 0.3, object_names: str = "labels"):
+                 visible_range: float | None = None, lighting_jitter: float = 0.3, object_names: str = "labels"):
         self.label_space = labels.check_label_space(label_space)
         self.source, self.split = source, split
         self.shuffle = options_.boolean("shuffle", shuffle)
@@ -78,6 +78,9 @@ class RoomEnvBase(gym.Env):
         self.lighting_jitter = options_.number("lighting_jitter", lighting_jitter, 0.0, 0.9)
         self.visible_min_pixels = (max(1, round(self.width * self.height / 2000)) if visible_min_pixels is None
                                    else options_.integer("visible_min_pixels", visible_min_pixels, 1))
+        #: a detector's range: object pixels farther than this (metres) do not count as visible
+        self.visible_range = (None if visible_range is None
+                              else options_.number("visible_range", visible_range, 0.1, MAX_DISTANCE))
         #: what free-text object names became (scene graphs, rooms-jsonl with object_names="free")
         self.name_report = NameReport(self.label_space)
         self.records: list[RoomRecord] = load_records(source, data_path, split, label_space,
@@ -191,8 +194,9 @@ class RoomEnvBase(gym.Env):
 
                 self._gl_context = create_egl_context()
             cache_keys = [k for k in IMAGE_KEYS if k in self.obs_keys]
-            if ({"visible_objects", "seen_objects"} & set(self.obs_keys)) and "semantic" not in cache_keys:
-                cache_keys.append("semantic")
+            if {"visible_objects", "seen_objects"} & set(self.obs_keys):
+                needed = ["semantic"] + (["depth"] if self.visible_range is not None else [])
+                cache_keys += [k for k in needed if k not in cache_keys]
             self._sim = Simulator(self.record.scene_path, self.width, self.height, self.hfov_deg,
                                   self.backend, gl_context=self._gl_context, view_cache=self.view_cache,
                                   cache_keys=cache_keys)
@@ -269,7 +273,7 @@ class RoomEnvBase(gym.Env):
         self._view = view
         obs = {k: view[k] for k in wanted if k in IMAGE_KEYS}
         if "visible_objects" in wanted:
-            obs["visible_objects"] = self.visible_objects(view["semantic"])
+            obs["visible_objects"] = self.visible_objects(view["semantic"], view.get("depth"))
         return obs
 
     @property
@@ -277,9 +281,15 @@ class RoomEnvBase(gym.Env):
         """Whether views compute ``visible_objects`` even when it is not an observation key."""
         return False
 
-    def visible_objects(self, semantic: np.ndarray) -> np.ndarray:
-        """Multi-hot of the labels of objects covering at least ``visible_min_pixels`` pixels."""
-        ids = semantic[semantic >= 0].ravel()
+    def visible_objects(self, semantic: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
+        """Multi-hot of the labels of objects covering at least ``visible_min_pixels`` pixels (with
+        ``visible_range``: pixels at most that far away, by ``depth``)."""
+        near = semantic >= 0
+        if self.visible_range is not None:
+            if depth is None:
+                raise ConfigError("visible_range needs the view's depth")
+            near &= depth <= self.visible_range
+        ids = semantic[near].ravel()
         hot = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         if ids.size:
             counts = np.bincount(ids, minlength=len(self._id_to_label) - 1)
