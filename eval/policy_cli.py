@@ -101,11 +101,14 @@ def run_train(args):
         raise ConfigError(f"--step-cost must be within 0..1, got {args.step_cost}")
     if args.belief_folds < 1:
         raise ConfigError(f"--belief-folds must be at least 1, got {args.belief_folds}")
+    if args.belief_folds > 1 and args.split != "train":
+        raise ConfigError(f"--belief-folds {args.belief_folds} holds the belief's own training houses out; the "
+                          f"belief is trained on the train split, so --split {args.split} has nothing to hold out")
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     settings = env_settings(args)
     out = prepare_dir(args.out)
-    if args.belief_folds > 1 and args.split == "train":   # the belief's own training rooms
+    if args.belief_folds > 1:
         belief, held_out = cross_fit_beliefs(args.belief, "train", args.belief_data, args.belief_folds, not args.quiet,
                                              view_env=settings)
     else:
@@ -114,7 +117,7 @@ def run_train(args):
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
                         rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, step_cost=args.step_cost,
                         **settings)
-    summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds if held_out else 1}
+    summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds}
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained PPO for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
           f"{last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")

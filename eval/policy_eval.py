@@ -94,9 +94,10 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
         options = {**DEFAULT_BELIEF[1], **options}
     rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=progress)
     base = rooms.unwrapped
+    label_spaces = (base.room_labels, base.object_vocabulary, base.label_space)
 
     def new_agent():
-        return make_agent(name, base.room_labels, base.object_vocabulary, base.label_space, **options)
+        return make_agent(name, *label_spaces, **options)
 
     agent = new_agent()
     if set(agent.needs) != {"objects"}:

@@ -289,6 +289,8 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
     assert main(["policy", "train", "--belief-folds", "0", "--out", str(out), "--quiet"]) == 1
     assert "--belief-folds must be at least 1, got 0" in capsys.readouterr().err
+    assert main(["policy", "train", "--belief-folds", "4", "--split", "test", "--out", str(out), "--quiet"]) == 1
+    assert "--split test has nothing to hold out" in capsys.readouterr().err
     assert main(["policy", "eval", "--policy", "rotate", "--max-steps", "0", "--out", str(out), "--quiet"]) == 1
     assert "--max-steps must be within 1..1000, got 0" in capsys.readouterr().err
     assert main(["policy", "eval", "--policy", "rotate", "--visible-range", "0", "--out", str(out), "--quiet"]) == 1
