@@ -10,7 +10,8 @@ policies answer with the argmax of the observation's ``belief`` (see ``roomenv.w
   the most free space ahead (the deepest view: most of the room not yet seen up close), walk
   forward while the way ahead is clear (up to ``walk`` steps), and answer; it answers early when the
   belief's top probability reaches ``confident``.
-* ``ppo``: a stable-baselines3 PPO model (``agents.ppo``), loaded from its zip.
+* ``ppo``: a stable-baselines3 PPO or sb3-contrib RecurrentPPO model (``agents.ppo``), loaded from
+  its zip; a recurrent model's LSTM state starts afresh at every episode.
 """
 
 from __future__ import annotations
@@ -136,8 +137,9 @@ class GreedyPolicy(Policy):
 
 
 class PPOPolicy(Policy):
-    """A trained stable-baselines3 PPO model (the zip ``roomenv policy train`` writes); it acts
-    deterministically on :func:`roomenv.wrappers.policy_features` of the observation."""
+    """A trained stable-baselines3 PPO or RecurrentPPO model (the zip ``roomenv policy train``
+    writes); it acts deterministically on :func:`roomenv.wrappers.policy_features` of the
+    observation, carrying a recurrent model's LSTM state from step to step within an episode."""
 
     name = "ppo"
 
@@ -150,15 +152,21 @@ class PPOPolicy(Policy):
         from roomenv.wrappers import Novelty
 
         self.novelty = Novelty()
+        self.state, self.episode_start = None, np.ones((1,), dtype=bool)
         missing = [k for k in ("depth", "rgb") if k in self.space.spaces and k not in env.observation_space.spaces]
         if missing:
             raise ConfigError(f"the PPO model {path} reads {missing}: add them to the env's obs_keys")
+
+    def reset(self):
+        self.state, self.episode_start = None, np.ones((1,), dtype=bool)
 
     def act(self, obs) -> int:
         from roomenv.wrappers import policy_features
 
         features = policy_features(obs, self.max_steps, self.space, self.novelty)
-        action, _ = self.model.predict(features, deterministic=True)
+        action, self.state = self.model.predict(features, state=self.state, episode_start=self.episode_start,
+                                                deterministic=True)
+        self.episode_start = np.zeros((1,), dtype=bool)
         action = int(action)
         return action if action < self.n_moves else self.answer(obs)
 

@@ -1,4 +1,6 @@
-"""A learned active-view-selection policy: stable-baselines3 PPO (MultiInputPolicy) on
+"""A learned active-view-selection policy: stable-baselines3 PPO (MultiInputPolicy), or sb3-contrib's
+RecurrentPPO (MultiInputLstmPolicy: an LSTM carries what the episode has shown, as habitat-lab's
+recurrent baselines do), on
 ``RoomClassifyActive-v0`` wrapped in :class:`~roomenv.wrappers.RoomBelief` (a frozen classifier's
 belief over room labels), :class:`~roomenv.wrappers.AnswerFromBelief` (motions plus one "answer
 now" action: the policy learns where to look and when to answer) and
@@ -10,7 +12,9 @@ random start pose drawn from the run's seed (a house's rooms for a while, then t
 
 from __future__ import annotations
 
+import importlib
 import json
+import zipfile
 from pathlib import Path
 
 import gymnasium as gym
@@ -25,6 +29,22 @@ DEFAULT_TIMESTEPS = 150_000
 #: 0.501 for 0.015); test rooms, 150,000 steps: 56.7% at 5.6 steps (0.015: 58.0% at 6.8; docs/results.md)
 TRAIN_STEP_COST = 0.02
 PPO_SETTINGS = dict(n_steps=512, batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
+#: ``roomenv policy train --algo``: (module, class, SB3 policy, policy keyword arguments)
+ALGOS = {"ppo": ("stable_baselines3", "PPO", "MultiInputPolicy", {}),
+         "recurrent-ppo": ("sb3_contrib", "RecurrentPPO", "MultiInputLstmPolicy", {"lstm_hidden_size": 64})}
+
+
+def algorithm(algo: str):
+    """(the SB3 algorithm class, its policy name, the policy's keyword arguments) for ``algo``."""
+    if algo not in ALGOS:
+        raise ConfigError(f"unknown algorithm {algo!r}; available: {', '.join(ALGOS)}")
+    module, name, policy, policy_kwargs = ALGOS[algo]
+    try:
+        cls = getattr(importlib.import_module(module), name)
+    except ImportError:
+        raise ConfigError(f"--algo {algo} needs the '{module.replace('_', '-')}' package: pip install "
+                          f"{module.replace('_', '-')}") from None
+    return cls, policy, dict(policy_kwargs)
 
 
 class RandomStarts(gym.Wrapper):
@@ -92,16 +112,16 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
 
 def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS, n_envs: int = 2, seed: int = 0,
               split: str = "train", depth: bool = True, rgb_size: int | None = None, progress: bool = True,
-              checkpoints: int = 4, held_out: dict | None = None, **env_kwargs) -> dict:
-    """Train PPO (``held_out``: cross-fitted beliefs per training house, which take the place of
+              checkpoints: int = 4, held_out: dict | None = None, algo: str = "ppo", **env_kwargs) -> dict:
+    """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`; ``held_out``: cross-fitted beliefs per training house, which take the place of
     ``belief_agent`` there); write ``model.zip`` (SB3's checkpoint), ``checkpoint_<steps>.zip`` along the way,
     ``training.json`` (settings, the curve of mean episode return and length) and ``training.png``."""
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if timesteps < 1 or n_envs < 1:
         raise ConfigError(f"timesteps and n_envs must be positive, got {timesteps} and {n_envs}")
+    cls, policy, policy_kwargs = algorithm(algo)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}",
@@ -109,7 +129,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     # processes are started fresh (forkserver), never forked from a process that has rendered
     vec = SubprocVecEnv(factories, start_method="forkserver") if n_envs > 1 else DummyVecEnv(factories)
     try:
-        model = PPO("MultiInputPolicy", vec, seed=seed, verbose=0, device="cpu", **PPO_SETTINGS)
+        model = cls(policy, vec, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs or None,
+                    **PPO_SETTINGS)
         every = max(PPO_SETTINGS["n_steps"], timesteps // max(1, checkpoints) // n_envs)
         model.learn(total_timesteps=timesteps, progress_bar=progress,
                     callback=CheckpointCallback(every, str(out), name_prefix="checkpoint"))
@@ -117,8 +138,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     finally:
         vec.close()
     curve = training_curve(out, n_envs)
-    summary = {"timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
-               "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "env": env_kwargs, "cross_fitted": bool(held_out),
+    summary = {"algo": algo, "timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
+               "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "policy_kwargs": policy_kwargs, "env": env_kwargs, "cross_fitted": bool(held_out),
                "curve": curve}
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
     plot_training(curve, out / "training.png")
@@ -178,14 +199,22 @@ def plot_training(curve: list[dict], path: Path) -> Path:
 
 
 def load_model(path: str | Path):
-    """(PPO model, its observation space) from a zip that ``train_ppo`` wrote."""
-    from stable_baselines3 import PPO
-
+    """(model, its observation space) from a zip that ``train_ppo`` wrote: PPO or RecurrentPPO,
+    told apart by the policy class the zip records."""
     path = Path(path)
     if not path.is_file():
         raise MissingFileError(f"PPO model not found: {path}")
     try:
-        model = PPO.load(path, device="cpu")
+        with zipfile.ZipFile(path) as archive:
+            policy_module = json.loads(archive.read("data"))["policy_class"]["__module__"]
+        cls = algorithm("recurrent-ppo" if policy_module.startswith("sb3_contrib") else "ppo")[0]
+        model = cls.load(path, device="cpu")
+    except ConfigError:
+        raise
     except Exception as error:   # noqa: BLE001  (SB3 raises zipfile, pickle and key errors alike)
         raise ConfigError(f"{path}: not a stable-baselines3 PPO model ({type(error).__name__}: {error})") from None
     return model, model.observation_space
+
+
+def is_recurrent(model) -> bool:
+    return type(model).__name__ == "RecurrentPPO"

@@ -1,6 +1,6 @@
-"""``roomenv policy``: train a PPO policy for RoomClassifyActive-v0, and evaluate policies.
+"""``roomenv policy``: train a PPO or RecurrentPPO policy for RoomClassifyActive-v0, and evaluate policies.
 
-    roomenv policy train --algo ppo --timesteps N --out DIR [--n-envs 2] [--seed 0] [--resolution 128] [--max-steps 20]
+    roomenv policy train --algo ppo|recurrent-ppo --timesteps N --out DIR [--n-envs 2] [--seed 0] [--resolution 128] [--max-steps 20]
     roomenv policy eval --policy rotate,random-walk,answer-now,greedy,DIR/model.zip --split test --out DIR
 """
 
@@ -16,8 +16,10 @@ def add_parser(sub):
     policy = sub.add_parser("policy", help="active view selection: train and evaluate policies").add_subparsers(
         dest="action", required=True)
     train = policy.add_parser("train", help="train a PPO policy on the built-in train houses")
-    train.add_argument("--algo", default="ppo", choices=["ppo"])
-    from agents.ppo import DEFAULT_TIMESTEPS, TRAIN_STEP_COST
+    from agents.ppo import ALGOS, DEFAULT_TIMESTEPS, TRAIN_STEP_COST
+
+    train.add_argument("--algo", default="ppo", choices=list(ALGOS),
+                       help="ppo (SB3's PPO, an MLP policy) or recurrent-ppo (sb3-contrib's RecurrentPPO, an LSTM policy)")
     from eval.policy_eval import BELIEF_FOLDS
 
     train.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS,
@@ -91,7 +93,7 @@ def env_settings(args) -> dict:
 
 
 def run_train(args):
-    from agents.ppo import train_ppo
+    from agents.ppo import ALGOS, train_ppo
     from eval.output import prepare_dir
     from eval.policy_eval import cross_fit_beliefs, fit_belief_agent
 
@@ -115,11 +117,12 @@ def run_train(args):
         belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings)
         held_out = None
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
-                        rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, step_cost=args.step_cost,
+                        rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, algo=args.algo,
+                        step_cost=args.step_cost,
                         **settings)
     summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds}
     last = summary["curve"][-1] if summary["curve"] else {}
-    print(f"trained PPO for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
+    print(f"trained {ALGOS[args.algo][1]} for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
           f"{last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
     if args.select_on != "none":
         from eval.policy_eval import select_checkpoint

@@ -238,6 +238,26 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
     env.close()
 
 
+def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(belief_agent, tmp_path):
+    from agents.ppo import train_ppo
+
+    summary = train_ppo(belief_agent, tmp_path / "lstm", timesteps=256, n_envs=1, seed=0, split="test",
+                        progress=False, checkpoints=1, algo="recurrent-ppo", resolution=32)
+    assert summary["algo"] == "recurrent-ppo" and summary["policy_kwargs"] == {"lstm_hidden_size": 64}
+    env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
+    model = str(tmp_path / "lstm" / "model.zip")
+    policy = make_policy(model, env)
+    assert type(policy.model).__name__ == "RecurrentPPO"
+    fresh = run(env, policy, seed=0)[0]
+    assert policy.state is not None and policy.state[0].shape == (1, 1, 64)   # (layers, envs, units)
+    run(env, policy, seed=1)
+    assert run(env, policy, seed=0)[0] == fresh   # reset() starts the LSTM afresh
+    assert run(env, make_policy(model, env), seed=0)[0] == fresh
+    policy.reset()
+    assert policy.state is None and policy.episode_start.tolist() == [True]
+    env.close()
+
+
 def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
     from eval.cli import main
 
