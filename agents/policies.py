@@ -17,6 +17,7 @@ policies answer with the argmax of the observation's ``belief`` (see ``roomenv.w
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -145,9 +146,16 @@ class PPOPolicy(Policy):
 
     def __init__(self, env, path: str):
         super().__init__(env)
-        from agents.ppo import load_model
+        from agents.ppo import load_model, trained_env_settings
 
         self.model, self.space = load_model(path)
+        trained, base = trained_env_settings(path), env.unwrapped
+        here = {"resolution": (base.width, base.height), "max_steps": base.max_steps, "visible_range": base.visible_range}
+        differ = [key for key in here if trained is not None and trained[key] != here[key]]
+        if differ:
+            warnings.warn(f"{path} was trained with " + ", ".join(f"{k}={trained[k]}" for k in differ) + " (its "
+                          "training.json) but acts in an env with " + ", ".join(f"{k}={here[k]}" for k in differ),
+                          stacklevel=2)
         self.max_steps = float(env.unwrapped.max_steps)
         from roomenv.wrappers import Novelty
 

@@ -216,5 +216,16 @@ def load_model(path: str | Path):
     return model, model.observation_space
 
 
-def is_recurrent(model) -> bool:
-    return type(model).__name__ == "RecurrentPPO"
+def trained_env_settings(path: str | Path) -> dict | None:
+    """The env settings a model was trained with (resolution as (width, height), max_steps,
+    visible_range), from the ``training.json`` beside it; None where there is none to read."""
+    from eval.policy_eval import POLICY_ENV
+    from roomenv.options import resolution
+
+    summary = Path(path).parent / "training.json"
+    try:
+        env = json.loads(summary.read_text()).get("env", {})
+    except (OSError, ValueError, AttributeError):
+        return None
+    return {"resolution": resolution(env.get("resolution", POLICY_ENV["resolution"])),
+            "max_steps": env.get("max_steps", POLICY_ENV["max_steps"]), "visible_range": env.get("visible_range")}

@@ -232,6 +232,11 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
     first = [run(env, make_policy(str(tmp_path / "ppo" / "model.zip"), env), seed=s)[0] for s in (0, 1)]
     again = [run(env, make_policy(str(tmp_path / "ppo" / "model.zip"), env), seed=s)[0] for s in (0, 1)]
     assert first == again and all(a[-1] >= env.unwrapped.n_moves or len(a) == 20 for a in first)
+    other = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "depth"), resolution=48, max_steps=9)
+    with pytest.warns(UserWarning, match=r"trained with resolution=\(32, 32\), max_steps=20 \(its training.json\) "
+                                         r"but acts in an env with resolution=\(48, 48\), max_steps=9"):
+        make_policy(str(tmp_path / "ppo" / "model.zip"), other)
+    other.close()
     with pytest.raises(Exception, match="not a stable-baselines3 PPO model"):
         (tmp_path / "bad.zip").write_bytes(b"not a zip")
         make_policy(str(tmp_path / "bad.zip"), env)
