@@ -150,7 +150,8 @@ class PPOPolicy(Policy):
 
         self.model, self.space = load_model(path)
         trained, base = trained_env_settings(path), env.unwrapped
-        here = {"resolution": (base.width, base.height), "max_steps": base.max_steps, "visible_range": base.visible_range}
+        here = {"resolution": (base.width, base.height), "max_steps": base.max_steps,
+                "visible_range": base.visible_range}
         differ = [key for key in here if trained is not None and trained[key] != here[key]]
         if differ:
             warnings.warn(f"{path} was trained with " + ", ".join(f"{k}={trained[k]}" for k in differ) + " (its "

@@ -113,8 +113,9 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
 def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS, n_envs: int = 2, seed: int = 0,
               split: str = "train", depth: bool = True, rgb_size: int | None = None, progress: bool = True,
               checkpoints: int = 4, held_out: dict | None = None, algo: str = "ppo", **env_kwargs) -> dict:
-    """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`; ``held_out``: cross-fitted beliefs per training house, which take the place of
-    ``belief_agent`` there); write ``model.zip`` (SB3's checkpoint), ``checkpoint_<steps>.zip`` along the way,
+    """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`; ``held_out``: cross-fitted beliefs per
+    training house, which take the place of ``belief_agent`` there); write ``model.zip`` (SB3's
+    checkpoint), ``checkpoint_<steps>.zip`` along the way,
     ``training.json`` (settings, the curve of mean episode return and length) and ``training.png``."""
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
@@ -139,8 +140,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
         vec.close()
     curve = training_curve(out, n_envs)
     summary = {"algo": algo, "timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
-               "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "policy_kwargs": policy_kwargs, "env": env_kwargs, "cross_fitted": bool(held_out),
-               "curve": curve}
+               "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "policy_kwargs": policy_kwargs, "env": env_kwargs,
+               "cross_fitted": bool(held_out), "curve": curve}
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
     plot_training(curve, out / "training.png")
     return summary
@@ -225,7 +226,7 @@ def trained_env_settings(path: str | Path) -> dict | None:
     summary = Path(path).parent / "training.json"
     try:
         env = json.loads(summary.read_text()).get("env", {})
-    except (OSError, ValueError, AttributeError):
+        return {"resolution": resolution(env.get("resolution", POLICY_ENV["resolution"])),
+                "max_steps": env.get("max_steps", POLICY_ENV["max_steps"]), "visible_range": env.get("visible_range")}
+    except (OSError, ValueError, AttributeError, ConfigError):   # none, or not one train_ppo wrote
         return None
-    return {"resolution": resolution(env.get("resolution", POLICY_ENV["resolution"])),
-            "max_steps": env.get("max_steps", POLICY_ENV["max_steps"]), "visible_range": env.get("visible_range")}

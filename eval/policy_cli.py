@@ -1,6 +1,7 @@
 """``roomenv policy``: train a PPO or RecurrentPPO policy for RoomClassifyActive-v0, and evaluate policies.
 
-    roomenv policy train --algo ppo|recurrent-ppo --timesteps N --out DIR [--n-envs 2] [--seed 0] [--resolution 128] [--max-steps 20]
+    roomenv policy train --algo ppo|recurrent-ppo --timesteps N --out DIR [--n-envs 2] [--seed 0]
+        [--resolution 128] [--max-steps 20] [--visible-range METRES]
     roomenv policy eval --policy rotate,random-walk,answer-now,greedy,DIR/model.zip --split test --out DIR
 """
 
@@ -19,7 +20,8 @@ def add_parser(sub):
     from agents.ppo import ALGOS, DEFAULT_TIMESTEPS, TRAIN_STEP_COST
 
     train.add_argument("--algo", default="ppo", choices=list(ALGOS),
-                       help="ppo (SB3's PPO, an MLP policy) or recurrent-ppo (sb3-contrib's RecurrentPPO, an LSTM policy)")
+                       help="ppo (SB3's PPO, an MLP policy) or recurrent-ppo (sb3-contrib's RecurrentPPO, "
+                            "an LSTM policy)")
     from eval.policy_eval import BELIEF_FOLDS
 
     train.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS,
