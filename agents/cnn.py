@@ -5,8 +5,9 @@ Default (fits the 2-core CPU budget): the network is frozen, each view's pooled 
 computed once (cached) and a standardised logistic regression is trained on the training views:
 a linear probe. ``paper=True`` fine-tunes every weight as the paper does (SGD lr 1e-3, momentum
 0.9, batch 128, 10 epochs, a new 23-way head; views shuffled through a buffer of
-``shuffle_buffer`` views, bfloat16 autocast where the backbone uses it): 5-11 training images/s on
-2 cores, about an hour per agent for the built-in train split's 3,216 views.
+``shuffle_buffer`` views, bfloat16 autocast where the backbone uses it): 10-16 training images/s on
+2 cores, 40-50 minutes per agent for the built-in train split's 3,216 views (test: cnn 30.7%,
+cnn-scratch 17.3% room-wise; docs/results.md).
 """
 
 from __future__ import annotations
