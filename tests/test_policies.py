@@ -249,6 +249,9 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     summary = train_ppo(belief_agent, tmp_path / "lstm", timesteps=256, n_envs=1, seed=0, split="test",
                         progress=False, checkpoints=1, algo="recurrent-ppo", resolution=32)
     assert summary["algo"] == "recurrent-ppo" and summary["policy_kwargs"] == {"lstm_hidden_size": 64}
+    with pytest.raises(Exception, match="unknown algorithm 'a2c'; available: ppo, recurrent-ppo"):
+        train_ppo(belief_agent, tmp_path / "a2c", timesteps=8, n_envs=1, algo="a2c")
+    assert not (tmp_path / "a2c").exists()   # refused before anything is written
     env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
     model = str(tmp_path / "lstm" / "model.zip")
     policy = make_policy(model, env)
