@@ -23,6 +23,9 @@ import numpy as np
 
 from roomenv.errors import ConfigError
 
+#: the active env's settings for policies (128x128: the speed target's resolution)
+POLICY_ENV = dict(resolution=128, max_steps=20, step_cost=0.01)
+
 
 class Policy:
     name = "policy"
@@ -157,7 +160,7 @@ class PPOPolicy(Policy):
             warnings.warn(f"{path} was trained with " + ", ".join(f"{k}={trained[k]}" for k in differ) + " (its "
                           "training.json) but acts in an env with " + ", ".join(f"{k}={here[k]}" for k in differ),
                           stacklevel=2)
-        self.max_steps = float(env.unwrapped.max_steps)
+        self.max_steps = float(base.max_steps)
         from roomenv.wrappers import Novelty
 
         self.novelty = Novelty()

@@ -100,7 +100,7 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
                  shaping: float = 1.0, held_out: dict | None = None, **env_kwargs):
     """One training env: the active env, its belief (``held_out``: per-house cross-fitted agents, see
     :func:`eval.policy_eval.cross_fit_beliefs`), the answer action and the policy features."""
-    from eval.policy_eval import POLICY_ENV
+    from agents.policies import POLICY_ENV
     from roomenv.wrappers import AnswerFromBelief, PolicyFeatures, RoomBelief
 
     keys = ["visible_objects", "seen_objects", "steps"] + (["depth"] if depth else []) + (["rgb"] if rgb_size else [])
@@ -220,7 +220,7 @@ def load_model(path: str | Path):
 def trained_env_settings(path: str | Path) -> dict | None:
     """The env settings a model was trained with (resolution as (width, height), max_steps,
     visible_range), from the ``training.json`` beside it; None where there is none to read."""
-    from eval.policy_eval import POLICY_ENV
+    from agents.policies import POLICY_ENV
     from roomenv.options import resolution
 
     summary = Path(path).parent / "training.json"

@@ -70,7 +70,7 @@ def add_belief_options(parser):
 
 
 def add_env_options(parser):
-    from eval.policy_eval import POLICY_ENV
+    from agents.policies import POLICY_ENV
 
     parser.add_argument("--resolution", type=int, default=POLICY_ENV["resolution"],
                         help=f"camera image size N x N (default {POLICY_ENV['resolution']}); the belief's views "
@@ -120,12 +120,11 @@ def run_train(args):
         held_out = None
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
                         rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, algo=args.algo,
-                        step_cost=args.step_cost,
-                        **settings)
+                        step_cost=args.step_cost, **settings)
     summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds}
     last = summary["curve"][-1] if summary["curve"] else {}
-    print(f"trained {ALGOS[args.algo][1]} for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' mean return "
-          f"{last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
+    print(f"trained {ALGOS[args.algo][1]} for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' "
+          f"mean return {last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
     if args.select_on != "none":
         from eval.policy_eval import select_checkpoint
 

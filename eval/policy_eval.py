@@ -12,13 +12,12 @@ import numpy as np
 from tqdm.auto import tqdm
 
 import roomenv  # noqa: F401  (registers the envs)
+from agents.policies import POLICY_ENV
 from eval.output import atomic_path
 from roomenv.errors import ConfigError
 from roomenv.wrappers import RoomBelief
 
 ENV_ID = "RoomClassifyActive-v0"
-#: the active env's settings for policies (128x128: the speed target's resolution)
-POLICY_ENV = dict(resolution=128, max_steps=20, step_cost=0.01)
 
 
 def make_active_env(split: str, belief_agent, rgb: bool = False, **kwargs):
