@@ -22,6 +22,7 @@ REGISTRY = {
     "ensemble": "agents.ensemble:EnsembleAgent",
     "cnn": "agents.cnn:CNNAgent",
     "fused": "agents.fused:FusedAgent",
+    "depth-geometry": "agents.depth_geometry:DepthGeometryAgent",
     "color-histogram": "agents.color_histogram:ColorHistogramAgent",
     "visible-objects": "agents.visible_objects:VisibleObjectsAgent",
     "clip": "agents.clip:CLIPAgent",

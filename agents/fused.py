@@ -1,37 +1,61 @@
-"""Images and object labels together (the role of the paper's fine-tuned BLIP VQA with object
-labels, its best vision result), as a product of two experts: the logistic regression on the
-room's multi-hot object labels (trained on the training rooms) and the CNN linear probe on each
-view (trained on the training views). A view scores
+"""Views and object labels together (the role of the paper's fine-tuned BLIP VQA with object
+labels, its best vision result), as a product of experts: a logistic regression on the room's
+multi-hot object labels (trained on the training rooms) and, per view, the ``depth-geometry``
+probe (room size and shape from the depth image) and optionally the ``cnn`` probe on the RGB image
+(both trained on the training views). A view scores
 
-    log p(r | objects) + image_weight * (log p(r | view) - log p(r)),
+    log p(r | objects) + depth_weight * (log p(r | depth) - log p(r))
+                       + image_weight * (log p(r | rgb) - log p(r)),
 
-the Bayes combination of two conditionally independent experts, normalised; room-wise the view
-scores are summed as for every agent. The image expert is regularised harder than cnn's own probe (C = 0.01)
-and weighted 0.3: chosen on the built-in val split with the default per-room lighting (fused
-room-wise at C = 0.01 / 0.1 / 0.5: 71.4 / 68.8 / 67.5% with weight 0.3, 68.8 / 67.5 / 62.3% with
-weight 1; the objects alone 72.7%), never on test."""
+the Bayes combination of conditionally independent experts, normalised; room-wise the view scores
+are summed as for every agent. The weights and the experts' C were chosen by 4-fold
+cross-validation over the built-in train houses and on the val split with the default per-room
+lighting, never on test (docs/results.md): depth weight 2 (depth C 0.1) lifts the objects alone
+from 77.1% to 78.1% (cross-validation) and 72.7% to 77.9% (val); an RGB weight of 0.1 or 0.3 added
+nothing on cross-validation and cost 1-3 points on val, so ``image_weight`` is 0 by default and the
+RGB network is not run unless it is raised."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from agents.base import log_softmax
+from agents.base import Agent, NotFittedError, log_softmax
 from agents.baselines import batch_log_probs
 from agents.cnn import CNNAgent
+from agents.depth_geometry import DepthGeometryAgent
+from agents.view_classifier import view_arrays
 from roomenv import options
 from roomenv.errors import ConfigError
 
 
-class FusedAgent(CNNAgent):
+class FusedAgent(Agent):
     name = "fused"
-    needs = ("rgb", "objects")
+    #: every key an instance may read (the benchmark renders them); ``self.needs``: those it does read
+    needs = ("rgb", "depth", "objects")
+    trainable = True
+    trains_on = "views"
 
-    def __init__(self, *args, image_weight: float = 0.3, object_C: float = 1.0, C: float = 0.01, **kwargs):
-        super().__init__(*args, C=C, **kwargs)
-        if self.paper:
+    def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0, *,
+                 depth_weight: float = 2.0, image_weight: float = 0.0, object_C: float = 1.0,
+                 depth_C: float = 0.1, C: float = 0.01, weights: str = "imagenet", dtype: str = "auto",
+                 hfov_deg: float = 90.0, paper: bool = False, progress: bool = True):
+        super().__init__(room_labels, object_vocabulary, label_space, seed)
+        if paper:
             raise ConfigError("fused has no paper schedule (the paper fine-tunes BLIP; use blip-vqa for that)")
+        self.depth_weight = options.number("depth_weight", depth_weight, 0.0)
         self.image_weight = options.number("image_weight", image_weight, 0.0)
+        if not (self.depth_weight or self.image_weight):
+            raise ConfigError("fused needs a view expert: depth_weight or image_weight above 0 (both are 0)")
         self.object_C = options.number("object_C", object_C, 1e-6)
+        self.progress = options.boolean("progress", progress)
+        common = dict(room_labels=room_labels, object_vocabulary=object_vocabulary, label_space=label_space,
+                      seed=seed, progress=progress)
+        self.experts = []   # (weight, view classifier)
+        if self.depth_weight:
+            self.experts.append((self.depth_weight, DepthGeometryAgent(C=depth_C, hfov_deg=hfov_deg, **common)))
+        if self.image_weight:
+            self.experts.append((self.image_weight, CNNAgent(C=C, weights=weights, dtype=dtype, **common)))
+        self.needs = tuple(sorted({"objects", *(key for _, expert in self.experts for key in expert.needs)}))
         self.objects_model = None
 
     def fit(self, examples):
@@ -45,13 +69,22 @@ class FusedAgent(CNNAgent):
                 rooms.append((hot, label))
                 last[0] = (label, hot.tobytes())
 
-        self.fit_head(*self.training_arrays(examples, each=keep_room))   # the image expert, on every view
+        inputs, y = view_arrays(examples, [expert.inputs for _, expert in self.experts],
+                                f"{self.name} training views", self.progress, each=keep_room)
+        for (_, expert), x in zip(self.experts, inputs):
+            expert.fit_head(x, y)
         x, y = np.stack([r for r, _ in rooms]), np.array([label for _, label in rooms])
         self.objects_model = LogisticRegression(C=self.object_C, max_iter=2000, random_state=self.seed).fit(x, y)
         return self
 
     def batch_scores(self, observations) -> np.ndarray:
-        image = super().batch_scores(observations)
-        objects = batch_log_probs(self.objects_model, np.stack([self.multi_hot(o) for o in observations]),
-                                  len(self.room_labels))
-        return np.stack([log_softmax(row) for row in objects + self.image_weight * (image - self.log_prior)])
+        if self.objects_model is None:
+            raise NotFittedError("fused needs fit(training views) first")
+        total = batch_log_probs(self.objects_model, np.stack([self.multi_hot(o) for o in observations]),
+                                len(self.room_labels))
+        for weight, expert in self.experts:
+            total = total + weight * (expert.batch_scores(observations) - expert.log_prior)
+        return np.stack([log_softmax(row) for row in total])
+
+    def scores(self, obs) -> np.ndarray:
+        return self.batch_scores([obs])[0]

@@ -29,25 +29,10 @@ class ViewClassifierAgent(Agent):
         """(views, features) for a batch of view observations."""
         raise NotImplementedError
 
-    def training_arrays(self, examples, each=None) -> tuple[np.ndarray, np.ndarray]:
-        """Inputs and labels of the training views, in one pass over the stream (``each(obs, label)``
-        sees every example on the way, for subclasses that need more of them)."""
-        rows, labels, batch = [], [], []
-        bar = tqdm(total=len(examples), desc=f"{self.name} training views", disable=not self.progress, leave=False)
-        for obs, label in examples:
-            if each is not None:
-                each(obs, label)
-            batch.append(obs)
-            labels.append(label)
-            if len(batch) == BATCH:
-                rows.append(self.inputs(batch))
-                bar.update(len(batch))
-                batch = []
-        if batch:
-            rows.append(self.inputs(batch))
-            bar.update(len(batch))
-        bar.close()
-        return np.concatenate(rows), np.array(labels)
+    def training_arrays(self, examples) -> tuple[np.ndarray, np.ndarray]:
+        """Inputs and labels of the training views, in one pass over the stream."""
+        (x,), y = view_arrays(examples, [self.inputs], f"{self.name} training views", self.progress)
+        return x, y
 
     def fit(self, examples):
         return self.fit_head(*self.training_arrays(examples))
@@ -67,3 +52,28 @@ class ViewClassifierAgent(Agent):
 
     def scores(self, obs) -> np.ndarray:
         return self.batch_scores([obs])[0]
+
+
+def view_arrays(examples, featurisers, desc: str, progress: bool = True, each=None):
+    """One pass over a stream of training views: each featuriser's (views, features) array (it
+    takes a batch of view observations) and the labels; ``each(obs, label)`` sees every example."""
+    rows, labels, batch = [[] for _ in featurisers], [], []
+    bar = tqdm(total=len(examples), desc=desc, disable=not progress, leave=False)
+
+    def flush():
+        for out, featurise in zip(rows, featurisers):
+            out.append(featurise(batch))
+        bar.update(len(batch))
+        batch.clear()
+
+    for obs, label in examples:
+        if each is not None:
+            each(obs, label)
+        batch.append(obs)
+        labels.append(label)
+        if len(batch) == BATCH:
+            flush()
+    if batch:
+        flush()
+    bar.close()
+    return [np.concatenate(out) for out in rows], np.array(labels)

@@ -33,10 +33,10 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", type=int, default=224)
     parser.add_argument("--rooms", type=int, default=4)
-    parser.add_argument("--agents", default="color-histogram,cnn,fused")
+    parser.add_argument("--agents", default="color-histogram,depth-geometry,cnn,fused")
     args = parser.parse_args(argv)
     env = gym.make("RoomClassify-v0", split="test", resolution=args.resolution, views_per_room=25, view_stride=4,
-                   obs_keys=("rgb", "objects", "visible_objects"))
+                   obs_keys=("rgb", "depth", "objects", "visible_objects"))
     rooms = [room_views(env, i) for i in range(args.rooms)]
     env.close()
     train = [(view, label) for views, label in rooms for view in views]

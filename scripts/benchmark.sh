@@ -8,5 +8,5 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 .venv/bin/roomenv houses builtin --split all
 exec .venv/bin/roomenv bench --source builtin --train-split train --eval-split test \
-  --agents majority,logreg,subset-logreg,statistical,graphsage,embedding-mlp,zero-shot-lm,zero-shot-embedding,visible-objects,color-histogram,cnn-scratch,cnn,fused \
+  --agents majority,logreg,subset-logreg,statistical,graphsage,embedding-mlp,zero-shot-lm,zero-shot-embedding,visible-objects,color-histogram,depth-geometry,cnn-scratch,cnn,fused \
   --out out/benchmark "$@"

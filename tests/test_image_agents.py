@@ -82,29 +82,69 @@ def test_cnn_paper_schedule_fine_tunes_all_weights():
     assert agent.batch_scores(coloured_views(2, (200, 60, 40), 5)).shape == (2, len(ROOMS))
 
 
-def test_fused_reads_images_and_objects():
-    def room(colour, objects, seed, n=12):
-        hot = np.zeros(len(VOCAB), np.int8)
-        hot[[VOCAB.index(o) for o in objects]] = 1
-        return [{**v, "objects": hot} for v in coloured_views(n, colour, seed)]
+def wall_views(n, metres, seed, size=48):
+    """Depth views of a wall facing the camera at about ``metres`` (a small room or a long one)."""
+    rng = np.random.default_rng(seed)
+    return [{"depth": np.full((size, size), metres * rng.uniform(0.9, 1.1), np.float32)} for _ in range(n)]
 
-    def plain(objects, n=12):
-        hot = np.zeros(len(VOCAB), np.int8)
-        hot[[VOCAB.index(o) for o in objects]] = 1
-        return [{"rgb": np.full((48, 48, 3), 128, np.uint8), "objects": hot} for _ in range(n)]
 
-    # the same image in both rooms: only the objects tell them apart
-    train = [(v, KITCHEN) for v in plain(["stove"])] + [(v, BATHROOM) for v in plain(["toilet"])]
+def test_depth_geometry_measures_a_wall():
+    from agents.depth_geometry import N_FEATURES, depth_geometry
+
+    features = depth_geometry(np.full((224, 224), 2.0, np.float32))
+    assert features.shape == (N_FEATURES,)
+    np.testing.assert_array_equal(features, depth_geometry(np.full((112, 112), 2.0, np.float32)))  # any resolution
+    bins = np.linspace(np.log(0.1), np.log(12.0), 13)
+    assert features[np.searchsorted(bins, np.log(2.0)) - 1] == 1.0        # every depth in the 2 m bin
+    percentiles = features[24:30]                                          # horizontal distance, 5th..100th
+    assert percentiles[0] == pytest.approx(2.0, abs=0.01) and percentiles[-1] == pytest.approx(2 * np.sqrt(2), abs=0.1)
+    np.testing.assert_allclose(features[30:38], 2.0)                       # the middle rows' profile
+    left, right, width, hit = features[38:]
+    assert left == pytest.approx(-1.92, abs=0.03) and right == pytest.approx(1.92, abs=0.03)   # 90 degrees at 2 m
+    assert width == pytest.approx(right - left) and hit == 1.0
+    empty = depth_geometry(np.zeros((32, 32), np.float32))                 # nothing hit: finite, hit fraction 0
+    assert np.isfinite(empty).all() and empty[-1] == 0.0
+    with pytest.raises(ValueError, match=r"needs an \(H, W\) depth image, got shape \(4, 4, 3\)"):
+        depth_geometry(np.ones((4, 4, 3)))
+
+
+def test_depth_geometry_agent_tells_small_rooms_from_large_ones():
+    train = [(v, BATHROOM) for v in wall_views(12, 1.2, 0)] + [(v, KITCHEN) for v in wall_views(12, 4.0, 1)]
+    agent = make_agent("depth-geometry", ROOMS, VOCAB, "nyuClass", progress=False).fit(train)
+    assert agent.needs == ("depth",)
+    probes = wall_views(3, 1.2, 2) + wall_views(3, 4.0, 3)
+    assert agent.batch_scores(probes).argmax(axis=1).tolist() == [BATHROOM] * 3 + [KITCHEN] * 3
+
+
+def test_fused_reads_depth_images_and_objects(tmp_path):
+    def views(objects, metres=2.0, colour=(128, 128, 128), n=12, seed=0):
+        hot = np.isin(VOCAB, objects).astype(np.int8)
+        return [{**v, **d, "objects": hot} for v, d in zip(coloured_views(n, colour, seed), wall_views(n, metres, seed))]
+
+    # the same views in both rooms: only the objects tell them apart
+    train = [(v, KITCHEN) for v in views(["stove"])] + [(v, BATHROOM) for v in views(["toilet"])]
     agent = make_agent("fused", ROOMS, VOCAB, "nyuClass", progress=False).fit(train)
-    assert agent.batch_scores(plain(["stove"], 2)).argmax(axis=1).tolist() == [KITCHEN] * 2
-    assert agent.batch_scores(plain(["toilet"], 2)).argmax(axis=1).tolist() == [BATHROOM] * 2
-    # same objects: only the images tell them apart
-    train = [(v, KITCHEN) for v in room((200, 60, 40), ["door"], 4)] + \
-        [(v, BATHROOM) for v in room((60, 90, 210), ["door"], 5)]
+    assert agent.needs == ("depth", "objects")           # the RGB network is off by default
+    assert agent.batch_scores(views(["stove"], n=2)).argmax(axis=1).tolist() == [KITCHEN] * 2
+    assert agent.batch_scores(views(["toilet"], n=2)).argmax(axis=1).tolist() == [BATHROOM] * 2
+    # the same objects: only the depth tells them apart
+    train = [(v, KITCHEN) for v in views(["door"], 4.0, seed=4)] + [(v, BATHROOM) for v in views(["door"], 1.2, seed=5)]
     agent = make_agent("fused", ROOMS, VOCAB, "nyuClass", progress=False).fit(train)
-    assert agent.batch_scores(room((60, 90, 210), ["door"], 6, 2)).argmax(axis=1).tolist() == [BATHROOM] * 2
+    probes = views(["door"], 1.2, n=2, seed=6) + views(["door"], 4.0, n=2, seed=7)
+    scores = agent.batch_scores(probes)
+    assert scores.argmax(axis=1).tolist() == [BATHROOM] * 2 + [KITCHEN] * 2
+    agent.save(tmp_path / "fused.pkl")
+    np.testing.assert_allclose(type(agent).load(tmp_path / "fused.pkl").batch_scores(probes), scores)
+    # the same objects and depth: only the colours tell them apart, with the RGB expert on
+    train = [(v, KITCHEN) for v in views(["door"], colour=(200, 60, 40), seed=4)] + \
+        [(v, BATHROOM) for v in views(["door"], colour=(60, 90, 210), seed=5)]
+    agent = make_agent("fused", ROOMS, VOCAB, "nyuClass", image_weight=0.3, depth_weight=0, progress=False).fit(train)
+    assert agent.needs == ("objects", "rgb")
+    assert agent.batch_scores(views(["door"], colour=(60, 90, 210), n=2, seed=6)).argmax(axis=1).tolist() == [BATHROOM] * 2
     with pytest.raises(ValueError, match="fused has no paper schedule"):
         make_agent("fused", ROOMS, VOCAB, "nyuClass", paper=True)
+    with pytest.raises(ValueError, match="fused needs a view expert: depth_weight or image_weight above 0"):
+        make_agent("fused", ROOMS, VOCAB, "nyuClass", depth_weight=0)
 
 
 def test_visible_objects_observation_agrees_with_the_semantic_image():
