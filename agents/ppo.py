@@ -115,8 +115,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
               checkpoints: int = 4, held_out: dict | None = None, algo: str = "ppo", **env_kwargs) -> dict:
     """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`; ``held_out``: cross-fitted beliefs per
     training house, which take the place of ``belief_agent`` there); write ``model.zip`` (SB3's
-    checkpoint), ``checkpoint_<steps>.zip`` along the way,
-    ``training.json`` (settings, the curve of mean episode return and length) and ``training.png``."""
+    checkpoint), ``checkpoint_<steps>.zip`` along the way and ``training.json`` (settings, the curve
+    of mean episode return and length; ``eval.policy_eval.plot_training`` draws it)."""
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -143,7 +143,6 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
                "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "policy_kwargs": policy_kwargs, "env": env_kwargs,
                "cross_fitted": bool(held_out), "curve": curve}
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
-    plot_training(curve, out / "training.png")
     return summary
 
 
@@ -172,31 +171,6 @@ def training_curve(out: Path, n_envs: int, window: int = 200) -> list[dict]:
                       "mean_return": float(np.mean([r[0] for r in chunk])),
                       "mean_length": float(np.mean([r[1] for r in chunk]))})
     return curve
-
-
-def plot_training(curve: list[dict], path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from eval.output import atomic_path
-
-    fig, ax = plt.subplots(figsize=(6, 3.8))
-    x = [c["timesteps"] for c in curve]
-    ax.plot(x, [c["mean_return"] for c in curve], "-o", markersize=3, label="mean episode return")
-    ax.set_xlabel("timesteps")
-    ax.set_ylabel("training return (right answer 1, -0.01/step,\n+ the change of p(right label))", fontsize=8)
-    twin = ax.twinx()
-    twin.plot(x, [c["mean_length"] for c in curve], "--", color="C1", label="mean episode length")
-    twin.set_ylabel("steps")
-    ax.set_title("PPO training")
-    fig.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    with atomic_path(path) as temporary:
-        fig.savefig(temporary, dpi=120, format="png")
-    plt.close(fig)
-    return path
 
 
 def load_model(path: str | Path):

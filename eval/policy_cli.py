@@ -97,7 +97,7 @@ def env_settings(args) -> dict:
 def run_train(args):
     from agents.ppo import ALGOS, train_ppo
     from eval.output import prepare_dir
-    from eval.policy_eval import cross_fit_beliefs, fit_belief_agent
+    from eval.policy_eval import cross_fit_beliefs, fit_belief_agent, plot_training
 
     if args.timesteps < 1 or args.n_envs < 1:
         raise ConfigError(f"--timesteps and --n-envs must be positive, got {args.timesteps} and {args.n_envs}")
@@ -133,6 +133,7 @@ def run_train(args):
         print(f"model.zip = {chosen['model']} (best mean return on the {args.select_on} rooms: {chosen['mean_return']:.3f}, "
               f"{100 * chosen['accuracy']:.1f}% at {chosen['mean_steps']:.2f} steps)")
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
+    plot_training(summary["curve"], out / "training.png")
     print(f"wrote {out / 'model.zip'}, {out / 'training.json'}, {out / 'training.png'}")
 
 

@@ -288,3 +288,26 @@ def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int =
     shutil.copyfile(out / best["model"], out / "model.zip")
     return {"split": split, "starts": starts, "seed": seed, "env": env_kwargs, "chosen": best["model"],
             "candidates": rows}
+
+
+def plot_training(curve: list[dict], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    x = [c["timesteps"] for c in curve]
+    ax.plot(x, [c["mean_return"] for c in curve], "-o", markersize=3, label="mean episode return")
+    ax.set_xlabel("timesteps")
+    ax.set_ylabel("training return (right answer 1, -0.01/step,\n+ the change of p(right label))", fontsize=8)
+    twin = ax.twinx()
+    twin.plot(x, [c["mean_length"] for c in curve], "--", color="C1", label="mean episode length")
+    twin.set_ylabel("steps")
+    ax.set_title("PPO training")
+    fig.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=120, format="png")
+    plt.close(fig)
+    return path

@@ -225,7 +225,7 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
 
     summary = train_ppo(belief_agent, tmp_path / "ppo", timesteps=256, n_envs=1, seed=0, split="test",
                         progress=False, checkpoints=1, resolution=32)
-    assert (tmp_path / "ppo" / "model.zip").is_file() and (tmp_path / "ppo" / "training.png").is_file()
+    assert (tmp_path / "ppo" / "model.zip").is_file() and (tmp_path / "ppo" / "training.json").is_file()
     assert summary["curve"] and summary["curve"][-1]["timesteps"] >= 1
     assert json.loads((tmp_path / "ppo" / "training.json").read_text())["timesteps"] == 256
     env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
