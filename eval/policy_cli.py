@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -67,6 +68,19 @@ def add_belief_options(parser):
     parser.add_argument("--belief-data", default=BELIEF_DATA[0], choices=BELIEF_DATA,
                         help="what the belief is trained on: views (what a turn in place shows, step by step, from "
                         "3 start poses per training room; default) or rooms (whole rooms' objects)")
+    parser.add_argument("--belief-options", type=json_object, default={}, metavar="JSON",
+                        help='options of the belief\'s agent, e.g. \'{"C": 0.3}\' (an agent that reads depth, such as '
+                        "fused, sums its scores over the views seen)")
+
+
+def json_object(text: str) -> dict:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"not JSON: {error}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object, got {text}")
+    return value
 
 
 def add_env_options(parser):
@@ -114,14 +128,16 @@ def run_train(args):
     out = prepare_dir(args.out)
     if args.belief_folds > 1:
         belief, held_out = cross_fit_beliefs(args.belief, "train", args.belief_data, args.belief_folds, not args.quiet,
-                                             view_env=settings)
+                                             view_env=settings, **args.belief_options)
     else:
-        belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings)
+        belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
+                                  **args.belief_options)
         held_out = None
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
                         rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, algo=args.algo,
                         step_cost=args.step_cost, **settings)
-    summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds}
+    summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds,
+                         "options": args.belief_options}
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained {ALGOS[args.algo][1]} for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' "
           f"mean return {last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
@@ -155,13 +171,14 @@ def run_eval(args):
             raise ConfigError(f"--policy {name}: no such PPO model file")
     settings = env_settings(args)
     out = prepare_dir(args.out)
-    belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings)
+    belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
+                              **args.belief_options)
     wants_rgb = any(name.endswith(".zip") and _reads_rgb(name) for name in names)
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
     policies = {name: make_policy(name, env) for name in names}   # unknown names fail before any episode
     plan = episode_plan(env, args.starts, args.seed)
     results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
-                          "belief_data": args.belief_data, **settings,
+                          "belief_data": args.belief_data, "belief_options": args.belief_options, **settings,
                           "n_rooms": len(env.unwrapped.records)},
                "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
                             for name, policy in policies.items()}}

@@ -23,6 +23,7 @@ ENV_ID = "RoomClassifyActive-v0"
 def make_active_env(split: str, belief_agent, rgb: bool = False, **kwargs):
     """The active env of a split, wrapped in :class:`RoomBelief`; ``depth`` for the policies that
     judge free space by it (rendered in the same pass), ``rgb`` only when a policy reads it."""
+    rgb = rgb or "rgb" in getattr(belief_agent, "needs", ())
     keys = ("visible_objects", "seen_objects", "steps", "depth") + (("rgb",) if rgb else ())
     env = gym.make(ENV_ID, split=split, obs_keys=keys, **{**POLICY_ENV, **kwargs})
     return RoomBelief(env, belief_agent)
@@ -51,7 +52,7 @@ def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: 
     new_agent, examples = _belief_setup(name, split, data, progress, view_env, options)
     agent = new_agent()
     if agent.trainable:
-        agent.fit([example for _, example in examples])
+        agent.fit(examples if isinstance(examples, PartialViews) else [example for _, example in examples])
     return agent
 
 
@@ -68,6 +69,8 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
         raise ConfigError(f"cross-fitting needs at least 2 folds, got {folds!r}")
     new_agent, examples = _belief_setup(name, split, data, progress, view_env, options)
     everything = new_agent()
+    if isinstance(examples, PartialViews):
+        raise ConfigError(f"cross-fitting holds houses out of beliefs that read only objects; {name!r} reads views")
     if not everything.trainable:
         return everything, {}   # it learns nothing from the training rooms: nothing to hold out
     houses = sorted({scene for scene, _ in examples})
@@ -85,7 +88,7 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
 
 def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: dict | None, options: dict):
     """(a maker of fresh belief agents, the training examples as (scene id, example) pairs)."""
-    from agents import make_agent
+    from agents import agent_options, make_agent
 
     if data not in BELIEF_DATA:
         raise ConfigError(f"belief data must be one of {', '.join(BELIEF_DATA)}, got {data!r}")
@@ -95,47 +98,105 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
     base = rooms.unwrapped
     label_spaces = (base.room_labels, base.object_vocabulary, base.label_space)
 
+    quiet = {} if progress or "progress" not in agent_options(name) else {"progress": False}
+
     def new_agent():
-        return make_agent(name, *label_spaces, **options)
+        return make_agent(name, *label_spaces, **{**quiet, **options})
 
     agent = new_agent()
-    if set(agent.needs) != {"objects"}:
+    view_keys = belief_view_keys(agent, name)
+    if view_keys and data != "views":
         rooms.close()
-        raise ConfigError(f"the belief's agent reads what has been seen ('objects'); {name!r} reads {list(agent.needs)}")
+        raise ConfigError(f"the belief {name!r} reads views ({list(view_keys)}): it trains on partial views "
+                          "(belief data 'views'), not on whole rooms' objects")
     if not agent.trainable:
         examples = []
     elif data == "rooms":
         examples = [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
                     for i, r in enumerate(base.records)]
+    elif view_keys:   # views are rendered again on each pass, never all held in memory
+        examples = PartialViews(split, view_keys, progress=progress, **(view_env or {}))
     else:
         examples = partial_view_examples(split, progress=progress, with_scenes=True, **(view_env or {}))
     rooms.close()
     return new_agent, examples
 
 
+def belief_view_keys(agent, name: str) -> tuple[str, ...]:
+    """The per-view keys a belief's agent reads besides what has been seen (``objects``); an agent
+    that reads anything else (object positions, whole-room lists) cannot be a belief."""
+    from roomenv.envs.base import IMAGE_KEYS
+
+    other = sorted(set(agent.needs) - {"objects", *IMAGE_KEYS})
+    if "objects" not in agent.needs or other:
+        raise ConfigError(f"the belief's agent reads what has been seen ('objects', and optionally the views: "
+                          f"{', '.join(IMAGE_KEYS)}); {name!r} reads {list(agent.needs)}")
+    return tuple(k for k in IMAGE_KEYS if k in agent.needs)
+
+
 def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIEW_SEED, progress: bool = True,
-                          with_scenes: bool = False, **env_kwargs) -> list:
+                          with_scenes: bool = False, view_keys=(), **env_kwargs) -> list:
     """Training examples of what a policy sees: in every room of ``split``, from ``starts`` start
     poses (reset seeds ``seed``, ``seed + 1``, ...), a turn in place through 360 degrees; each
     step's ``seen_objects`` (the union so far, the first view included) is one example
-    ``({"objects": seen}, label)`` (``(scene_id, example)`` with ``with_scenes``). A classifier
-    trained on whole rooms is over-confident and wrong on the one or two objects of a first view;
-    this is the distribution the belief is asked about."""
-    env = gym.make(ENV_ID, split=split, obs_keys=("seen_objects",), **{**POLICY_ENV, "progress": False, **env_kwargs})
+    ``({"objects": seen}, label)`` (``(scene_id, example)`` with ``with_scenes``; ``view_keys``: the
+    step's view too, e.g. ``depth``). A classifier trained on whole rooms is over-confident and wrong
+    on the one or two objects of a first view; this is the distribution the belief is asked about."""
+    examples = _turns_in_place(split, starts, seed, progress, view_keys, env_kwargs)
+    return list(examples) if with_scenes else [example for _, example in examples]
+
+
+class PartialViews:
+    """:func:`partial_view_examples` with ``view_keys``, re-iterable and rendered again on each pass
+    (3 starts x 13 steps x 201 train rooms = 7,839 views: 0.5 GB of 128 x 128 depth alone)."""
+
+    def __init__(self, split: str, view_keys, starts: int = VIEW_STARTS, seed: int = VIEW_SEED,
+                 progress: bool = True, **env_kwargs):
+        self.split, self.view_keys, self.starts, self.seed = split, tuple(view_keys), starts, seed
+        self.progress, self.env_kwargs = progress, env_kwargs
+        env = _turning_env(split, (), env_kwargs)
+        self.n_examples = len(episode_plan(env, starts, seed)) * (_full_turn(env) + 1)
+        env.close()
+
+    def __len__(self) -> int:
+        return self.n_examples
+
+    def __iter__(self):
+        for _, example in _turns_in_place(self.split, self.starts, self.seed, self.progress, self.view_keys,
+                                          self.env_kwargs):
+            yield example
+
+
+def _turning_env(split: str, view_keys, env_kwargs: dict):
+    return gym.make(ENV_ID, split=split, obs_keys=("seen_objects", *view_keys),
+                    **{**POLICY_ENV, "progress": False, **env_kwargs})
+
+
+def _full_turn(env) -> int:
     from agents.policies import RotatePolicy
 
-    turns = RotatePolicy(env).budget   # a full turn in place
-    examples = []
-    for index, reset_seed in tqdm(episode_plan(env, starts, seed), desc=f"belief views ({split})",
-                                  disable=not progress):
-        obs, info = env.reset(seed=reset_seed, options={"episode_index": index})
-        label, scene = info["label_indices"][0], env.unwrapped.record.scene_id
-        examples.append((scene, ({"objects": obs["seen_objects"].copy()}, label)))
-        for _ in range(turns):
-            obs, *_ = env.step(1)   # turn left
-            examples.append((scene, ({"objects": obs["seen_objects"].copy()}, label)))
-    env.close()
-    return examples if with_scenes else [example for _, example in examples]
+    return RotatePolicy(env).budget
+
+
+def _turns_in_place(split: str, starts: int, seed: int, progress: bool, view_keys, env_kwargs: dict):
+    """(scene id, ({"objects": seen, **view}, label)) for each step of a turn in place from each start."""
+    env = _turning_env(split, view_keys, env_kwargs)
+    turns = _full_turn(env)
+
+    def example(obs, label):
+        return {"objects": obs["seen_objects"].copy(), **{k: obs[k] for k in view_keys}}, label
+
+    try:
+        for index, reset_seed in tqdm(episode_plan(env, starts, seed), desc=f"belief views ({split})",
+                                      disable=not progress):
+            obs, info = env.reset(seed=reset_seed, options={"episode_index": index})
+            label, scene = info["label_indices"][0], env.unwrapped.record.scene_id
+            yield scene, example(obs, label)
+            for _ in range(turns):
+                obs, *_ = env.step(1)   # turn left
+                yield scene, example(obs, label)
+    finally:
+        env.close()
 
 
 def episode_plan(env, starts: int, seed: int) -> list[tuple[int, int]]:

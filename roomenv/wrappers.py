@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from roomenv.envs.base import IMAGE_KEYS
 from roomenv.errors import ConfigError
 
 
@@ -60,6 +63,11 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     so the belief changes only when the camera shows something new). Log-probabilities are clipped
     to [-clip, 0] so the space is bounded (SB3 accepts it).
 
+    An agent that reads images too (``rgb``/``depth``/``semantic`` in its ``needs``, e.g. ``fused``:
+    objects x depth) is an image agent summed over the views seen: the belief is the normalised sum
+    of its scores for every distinct view of the episode so far, each read with the objects seen so
+    far (as ``roomenv bench`` sums a room's view scores); it changes at every new view.
+
     ``held_out`` (optional) maps scene ids to agents to use in those houses instead of ``agent``:
     cross-fitting, where each training house gets a classifier that was trained without it, so a
     policy learns on a belief as often right (and as sure) as it will be in houses it has never seen."""
@@ -79,20 +87,42 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         if unknown:
             raise ConfigError(f"RoomBelief's held_out names scenes this env does not have: {unknown[:5]}")
         self.agent, self.objects_key, self.clip = agent, objects_key, float(clip)
+        self.view_keys = tuple(k for k in IMAGE_KEYS if k in getattr(agent, "needs", ()))
+        missing = [k for k in self.view_keys if k not in env.observation_space.spaces]
+        if missing:
+            raise ConfigError(f"RoomBelief's agent reads {missing}, which the env does not observe: add them to "
+                              "its obs_keys")
         n_labels = len(env.unwrapped.room_labels)
         self.observation_space = spaces.Dict({**env.observation_space.spaces,
                                               "belief": spaces.Box(-self.clip, 0.0, (n_labels,), np.float32)})
         self._cache: dict[tuple, np.ndarray] = {}
+        self._views: dict[bytes, dict] = {}   # the episode's distinct views (image agents only)
+
+    def reset(self, **kwargs):
+        self._views = {}
+        return super().reset(**kwargs)
 
     def observation(self, observation):
         seen = np.asarray(observation[self.objects_key])
         scene = self.env.unwrapped.record.scene_id if self.held_out else None
+        agent = self.held_out.get(scene, self.agent)
+        if self.view_keys:
+            return {**observation, "belief": self._views_belief(agent, observation, seen)}
         key = (scene if scene in self.held_out else None, seen.tobytes())
         if key not in self._cache:
-            agent = self.held_out.get(scene, self.agent)
             scores = agent.scores({**observation, "objects": seen})
             self._cache[key] = np.clip(np.asarray(scores, dtype=np.float32), -self.clip, 0.0)
         return {**observation, "belief": self._cache[key].copy()}
+
+    def _views_belief(self, agent, observation, seen) -> np.ndarray:
+        view = {k: np.asarray(observation[k]) for k in self.view_keys}
+        digest = hashlib.sha1(b"".join(np.ascontiguousarray(view[k]).tobytes() for k in self.view_keys)).digest()
+        self._views.setdefault(digest, view)   # a blocked step shows the same view: it counts once
+        batch = [{**v, "objects": seen} for v in self._views.values()]
+        scores = agent.batch_scores(batch) if hasattr(agent, "batch_scores") else [agent.scores(o) for o in batch]
+        total = np.asarray(scores, dtype=np.float64).sum(axis=0)
+        total -= total.max()
+        return np.clip(total - np.log(np.exp(total).sum()), -self.clip, 0.0).astype(np.float32)
 
 
 class AnswerFromBelief(gym.ActionWrapper, gym.utils.RecordConstructorArgs):

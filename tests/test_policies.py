@@ -82,8 +82,45 @@ def test_belief_data_must_be_views_or_rooms():
 
     with pytest.raises(ValueError, match="belief data must be one of views, rooms, got 'pixels'"):
         fit_belief_agent(data="pixels")
-    with pytest.raises(ValueError, match=r"the belief's agent reads what has been seen \('objects'\); 'cnn' reads"):
+    with pytest.raises(ValueError, match=r"the belief's agent reads what has been seen \('objects', and optionally "
+                       r"the views: rgb, depth, semantic\); 'graphsage' reads \['object_labels', 'object_mask'\]"):
+        fit_belief_agent("graphsage", split="test", data="rooms", progress=False)
+    with pytest.raises(ValueError, match=r"'cnn' reads \['rgb'\]"):      # views without what has been seen
         fit_belief_agent("cnn", split="test", data="rooms", progress=False)
+    with pytest.raises(ValueError, match=r"the belief 'fused' reads views \(\['depth'\]\): it trains on partial views"):
+        fit_belief_agent("fused", split="test", data="rooms", progress=False)
+
+
+def test_a_belief_that_reads_depth_sums_the_views_seen():
+    """``fused`` (objects x depth) as the belief: trained on the partial views of a turn in place with
+    their depth images, it scores every distinct view of the episode with the objects seen so far."""
+    from eval.policy_eval import PartialViews, fit_belief_agent, partial_view_examples
+
+    views = PartialViews("test", ("depth",), starts=1, seed=5, progress=False, resolution=32)
+    objects_only = partial_view_examples("test", starts=1, seed=5, progress=False, resolution=32)
+    assert len(views) == len(objects_only)
+    for (view, label), (expected, expected_label) in zip(views, objects_only[:26]):   # rendered anew, the same
+        np.testing.assert_array_equal(view["objects"], expected["objects"])
+        assert label == expected_label and view["depth"].shape == (32, 32)
+    env = gym.make("RoomClassifyActive-v0", **SMALL, obs_keys=("seen_objects", "steps"))
+    agent = fit_belief_agent("fused", split="test", progress=False, view_env={"resolution": 32}, object_C=0.1)
+    assert agent.object_C == 0.1 and agent.objects_model is not None
+    with pytest.raises(ValueError, match=r"RoomBelief's agent reads \['depth'\], which the env does not observe"):
+        RoomBelief(env, agent)
+    env = RoomBelief(gym.make("RoomClassifyActive-v0", **SMALL, obs_keys=("seen_objects", "steps", "depth")), agent)
+    obs, _ = env.reset(seed=2)
+    seen_views = [obs["depth"]]
+    for _ in range(3):
+        obs, *_ = env.step(1)
+        seen_views.append(obs["depth"])
+    total = sum(agent.scores({"depth": d, "objects": obs["seen_objects"]}) for d in seen_views)
+    np.testing.assert_allclose(obs["belief"], np.clip(total - np.logaddexp.reduce(total), -30, 0), atol=1e-4)
+    raw = {k: v for k, v in obs.items() if k != "belief"}
+    np.testing.assert_array_equal(env.observation(raw)["belief"], obs["belief"])   # the same view counts once
+    obs, _ = env.reset(seed=2)                                                     # a new episode starts afresh
+    first = agent.scores({"depth": obs["depth"], "objects": obs["seen_objects"]})
+    np.testing.assert_allclose(obs["belief"], np.clip(first, -30, 0), atol=1e-4)
+    env.close()
 
 
 def test_cross_fitted_beliefs_never_saw_their_house(belief_agent):
@@ -288,6 +325,12 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
     assert (tmp_path / "a" / "accuracy_vs_steps.png").is_file() and (tmp_path / "a" / "trajectories.png").is_file()
     assert main(["policy", "eval", "--policy", "spin", "--out", str(tmp_path / "c"), "--quiet"]) == 1
     assert "unknown policy 'spin'" in capsys.readouterr().err
+    assert main(["policy", "eval", "--policy", "rotate", "--belief-options", '{"Cee": 1}', "--belief-data", "rooms",
+                 "--out", str(tmp_path / "d"), "--quiet"]) == 1
+    assert "agent 'logreg' has no option(s) ['Cee']" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as usage:
+        main(["policy", "eval", "--policy", "rotate", "--belief-options", "[1]", "--out", str(tmp_path / "e")])
+    assert usage.value.code == 2 and "--belief-options: must be a JSON object, got [1]" in capsys.readouterr().err
 
 
 def test_policy_train_cli_with_two_processes(tmp_path, capsys):
@@ -302,7 +345,7 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "trained PPO for 128 steps" in printed
     # the model is chosen on the validation rooms among the checkpoints and the final model
     training = json.loads((out / "training.json").read_text())
-    assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4} and training["cross_fitted"]
+    assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4, "options": {}} and training["cross_fitted"]
     assert training["env"] == {"step_cost": 0.02, "resolution": 32, "max_steps": 8}
     selection = training["selection"]
     names = [c["model"] for c in selection["candidates"]]
