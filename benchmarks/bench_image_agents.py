@@ -4,7 +4,7 @@
 
 Renders the views of a few built-in test rooms (the paper's every fourth pose, up to 25), trains
 each image agent briefly on them, then times ``batch_scores`` over each room's views (one batch
-per room, as ``roomenv bench`` scores them), fresh features each pass (the feature cache is
+per room, as ``roomenv bench`` scores them), fresh features each pass (the feature caches are
 cleared), and prints images per second. Target: >= 30 images/s at 224x224 on 2 cores.
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 
 import roomenv  # noqa: F401
 from agents import make_agent
-from agents import image_features
+from agents import depth_geometry, image_features
 
 
 def room_views(env, index):
@@ -49,6 +49,7 @@ def main(argv=None):
         rates = []
         for _ in range(3):
             image_features._CACHE.clear()
+            depth_geometry._CACHE.clear()
             start = time.perf_counter()
             for views, _ in rooms:
                 agent.batch_scores(views)
