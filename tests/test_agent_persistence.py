@@ -19,7 +19,8 @@ def room(names, spacing=0.5):
     ids[: len(names)] = [VOCAB.index(n) for n in names]
     positions = np.zeros((8, 3), np.float32)
     positions[: len(names), 0] = np.arange(len(names)) * spacing
-    return {"rgb": rgb, "objects": hot, "visible_objects": hot, "object_labels": ids, "object_mask": (ids >= 0).astype(np.int8),
+    depth = np.full((32, 32), 1.0 + 0.7 * len(names), np.float32) + np.linspace(0, 0.5, 32, dtype=np.float32)
+    return {"rgb": rgb, "depth": depth, "objects": hot, "visible_objects": hot, "object_labels": ids, "object_mask": (ids >= 0).astype(np.int8),
             "object_positions": positions, "room_size": np.array([4.0, 3.0, 2.5], np.float32)}
 
 
