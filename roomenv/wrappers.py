@@ -232,7 +232,7 @@ def policy_features(observation: dict, max_steps: float, space: spaces.Dict, nov
         strips = np.array_split(band, PolicyFeatures.DEPTH_BINS, axis=1)
         out["depth"] = np.clip([np.median(s) / 10.0 for s in strips], 0.0, 1.0).astype(np.float32)
     if "rgb" in space.spaces:
-        size = space["rgb"].shape[0]
+        size = max(space["rgb"].shape)   # square; a trained SB3 model's space is channels first (3, N, N)
         from PIL import Image
 
         out["rgb"] = np.asarray(Image.fromarray(observation["rgb"]).resize((size, size), Image.BILINEAR))

@@ -284,15 +284,18 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     from agents.ppo import train_ppo
 
     summary = train_ppo(belief_agent, tmp_path / "lstm", timesteps=256, n_envs=1, seed=0, split="test",
-                        progress=False, checkpoints=1, algo="recurrent-ppo", resolution=32)
+                        progress=False, checkpoints=1, algo="recurrent-ppo", rgb_size=36, resolution=32)
     assert summary["algo"] == "recurrent-ppo" and summary["policy_kwargs"] == {"lstm_hidden_size": 64}
+    assert summary["rgb_size"] == 36
     with pytest.raises(Exception, match="unknown algorithm 'a2c'; available: ppo, recurrent-ppo"):
         train_ppo(belief_agent, tmp_path / "a2c", timesteps=8, n_envs=1, algo="a2c")
     assert not (tmp_path / "a2c").exists()   # refused before anything is written
-    env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
     model = str(tmp_path / "lstm" / "model.zip")
+    with pytest.raises(ValueError, match=r"reads \['rgb'\]: add them to the env's obs_keys"):
+        make_policy(model, make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth")))
+    env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth", "rgb"))
     policy = make_policy(model, env)
-    assert type(policy.model).__name__ == "RecurrentPPO"
+    assert type(policy.model).__name__ == "RecurrentPPO" and policy.space["rgb"].shape == (3, 36, 36)  # SB3: channels first
     fresh = run(env, policy, seed=0)[0]
     assert policy.state is not None and policy.state[0].shape == (1, 1, 64)   # (layers, envs, units)
     run(env, policy, seed=1)
