@@ -147,11 +147,12 @@ class PPOPolicy(Policy):
 
     name = "ppo"
 
-    def __init__(self, env, path: str):
+    def __init__(self, env, path: str, loaded: tuple | None = None):
+        """``loaded``: ``agents.ppo.load_model(path)``'s (model, space), where the caller has read it."""
         super().__init__(env)
         from agents.ppo import load_model, trained_env_settings
 
-        self.model, self.space = load_model(path)
+        self.model, self.space = loaded if loaded is not None else load_model(path)
         trained, base = trained_env_settings(path), env.unwrapped
         here = {"resolution": (base.width, base.height), "max_steps": base.max_steps,
                 "visible_range": base.visible_range}

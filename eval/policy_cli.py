@@ -173,9 +173,13 @@ def run_eval(args):
     out = prepare_dir(args.out)
     belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
                               **args.belief_options)
-    wants_rgb = any(name.endswith(".zip") and _reads_rgb(name) for name in names)
+    from agents.ppo import load_model
+
+    models = {name: load_model(name) for name in names if name.endswith(".zip")}   # each zip read once
+    wants_rgb = any("rgb" in space.spaces for _, space in models.values())
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
-    policies = {name: make_policy(name, env) for name in names}   # unknown names fail before any episode
+    policies = {name: make_policy(name, env, **({"loaded": models[name]} if name in models else {}))
+                for name in names}   # unknown names fail before any episode
     plan = episode_plan(env, args.starts, args.seed)
     results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
                           "belief_data": args.belief_data, "belief_options": args.belief_options, **settings,
@@ -190,12 +194,6 @@ def run_eval(args):
     paths.insert(0, atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n"))
     print(table)
     print("wrote " + ", ".join(str(p) for p in paths))
-
-
-def _reads_rgb(path: str) -> bool:
-    from agents.ppo import load_model
-
-    return "rgb" in load_model(path)[1].spaces
 
 
 def policy_table(results: dict) -> str:

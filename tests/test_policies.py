@@ -257,7 +257,7 @@ def test_answer_from_belief_and_policy_features(belief_agent):
     env.close()
 
 
-def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_path):
+def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_path, monkeypatch):
     from agents.ppo import train_ppo
 
     summary = train_ppo(belief_agent, tmp_path / "ppo", timesteps=256, n_envs=1, seed=0, split="test",
@@ -278,6 +278,18 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
         (tmp_path / "bad.zip").write_bytes(b"not a zip")
         make_policy(str(tmp_path / "bad.zip"), env)
     env.close()
+    # roomenv policy eval reads the zip once, both to see what the model reads and to act with it
+    import agents.ppo
+    from eval.cli import main
+
+    loads, load = [], agents.ppo.load_model
+    monkeypatch.setattr(agents.ppo, "load_model", lambda path: loads.append(path) or load(path))
+    model = str(tmp_path / "ppo" / "model.zip")
+    assert main(["policy", "eval", "--policy", model, "--split", "test", "--starts", "1", "--belief-data", "rooms",
+                 "--resolution", "32", "--out", str(tmp_path / "eval"), "--quiet"]) == 0
+    assert loads == [model]
+    row = json.loads((tmp_path / "eval" / "results.json").read_text())["policies"][model]
+    assert row["n_episodes"] == 75 and 1 <= row["mean_steps"] <= 20
 
 
 def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(belief_agent, tmp_path):
