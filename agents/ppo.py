@@ -103,7 +103,9 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
     from agents.policies import POLICY_ENV
     from roomenv.wrappers import AnswerFromBelief, PolicyFeatures, RoomBelief
 
-    keys = ["visible_objects", "seen_objects", "steps"] + (["depth"] if depth else []) + (["rgb"] if rgb_size else [])
+    belief_reads = set(getattr(belief_agent, "needs", ()))
+    keys = ["visible_objects", "seen_objects", "steps"] + (["depth"] if depth else []) + \
+        (["rgb"] if rgb_size or "rgb" in belief_reads else [])
     env = gym.make("RoomClassifyActive-v0", split=split, obs_keys=tuple(keys),
                    **{**POLICY_ENV, "step_cost": TRAIN_STEP_COST, "progress": False, **env_kwargs})
     env = PolicyFeatures(AnswerFromBelief(RoomBelief(env, belief_agent, held_out=held_out)), rgb_size=rgb_size)
@@ -123,6 +125,9 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     if timesteps < 1 or n_envs < 1:
         raise ConfigError(f"timesteps and n_envs must be positive, got {timesteps} and {n_envs}")
     cls, policy, policy_kwargs = algorithm(algo)
+    if not depth and "depth" in getattr(belief_agent, "needs", ()):
+        raise ConfigError("the belief reads depth, so the training env renders it and the policy would see it: "
+                          "drop --no-depth or use a belief that reads no depth")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}",

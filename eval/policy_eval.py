@@ -103,22 +103,23 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
     def new_agent():
         return make_agent(name, *label_spaces, **{**quiet, **options})
 
-    agent = new_agent()
-    view_keys = belief_view_keys(agent, name)
-    if view_keys and data != "views":
+    try:
+        agent = new_agent()
+        view_keys = belief_view_keys(agent, name)
+        if view_keys and data != "views":
+            raise ConfigError(f"the belief {name!r} reads views ({list(view_keys)}): it trains on partial views "
+                              "(belief data 'views'), not on whole rooms' objects")
+        if not agent.trainable:
+            examples = []
+        elif data == "rooms":
+            examples = [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
+                        for i, r in enumerate(base.records)]
+        elif view_keys:   # views are rendered again on each pass, never all held in memory
+            examples = PartialViews(split, view_keys, progress=progress, **(view_env or {}))
+        else:
+            examples = partial_view_examples(split, progress=progress, with_scenes=True, **(view_env or {}))
+    finally:
         rooms.close()
-        raise ConfigError(f"the belief {name!r} reads views ({list(view_keys)}): it trains on partial views "
-                          "(belief data 'views'), not on whole rooms' objects")
-    if not agent.trainable:
-        examples = []
-    elif data == "rooms":
-        examples = [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
-                    for i, r in enumerate(base.records)]
-    elif view_keys:   # views are rendered again on each pass, never all held in memory
-        examples = PartialViews(split, view_keys, progress=progress, **(view_env or {}))
-    else:
-        examples = partial_view_examples(split, progress=progress, with_scenes=True, **(view_env or {}))
-    rooms.close()
     return new_agent, examples
 
 
@@ -135,20 +136,21 @@ def belief_view_keys(agent, name: str) -> tuple[str, ...]:
 
 
 def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIEW_SEED, progress: bool = True,
-                          with_scenes: bool = False, view_keys=(), **env_kwargs) -> list:
+                          with_scenes: bool = False, **env_kwargs) -> list:
     """Training examples of what a policy sees: in every room of ``split``, from ``starts`` start
     poses (reset seeds ``seed``, ``seed + 1``, ...), a turn in place through 360 degrees; each
     step's ``seen_objects`` (the union so far, the first view included) is one example
-    ``({"objects": seen}, label)`` (``(scene_id, example)`` with ``with_scenes``; ``view_keys``: the
-    step's view too, e.g. ``depth``). A classifier trained on whole rooms is over-confident and wrong
-    on the one or two objects of a first view; this is the distribution the belief is asked about."""
-    examples = _turns_in_place(split, starts, seed, progress, view_keys, env_kwargs)
+    ``({"objects": seen}, label)`` (``(scene_id, example)`` with ``with_scenes``; :class:`PartialViews`
+    adds each step's view). A classifier trained on whole rooms is over-confident and wrong on the
+    one or two objects of a first view; this is the distribution the belief is asked about."""
+    examples = _turns_in_place(split, starts, seed, progress, (), env_kwargs)
     return list(examples) if with_scenes else [example for _, example in examples]
 
 
 class PartialViews:
-    """:func:`partial_view_examples` with ``view_keys``, re-iterable and rendered again on each pass
-    (3 starts x 13 steps x 201 train rooms = 7,839 views: 0.5 GB of 128 x 128 depth alone)."""
+    """:func:`partial_view_examples` with each step's ``view_keys`` (e.g. ``depth``) in its example,
+    re-iterable and rendered again on each pass, never held in memory (3 starts x 13 steps x 201
+    train rooms = 7,839 views: 0.5 GB of 128 x 128 depth alone)."""
 
     def __init__(self, split: str, view_keys, starts: int = VIEW_STARTS, seed: int = VIEW_SEED,
                  progress: bool = True, **env_kwargs):

@@ -302,6 +302,12 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     with pytest.raises(Exception, match="unknown algorithm 'a2c'; available: ppo, recurrent-ppo"):
         train_ppo(belief_agent, tmp_path / "a2c", timesteps=8, n_envs=1, algo="a2c")
     assert not (tmp_path / "a2c").exists()   # refused before anything is written
+    from agents import make_agent
+
+    depth_belief = make_agent("fused", belief_agent.room_labels, belief_agent.object_vocabulary, "nyuClass")
+    with pytest.raises(ValueError, match="the belief reads depth, so the training env renders it"):
+        train_ppo(depth_belief, tmp_path / "no_depth", timesteps=8, n_envs=1, depth=False)
+    assert not (tmp_path / "no_depth").exists()
     model = str(tmp_path / "lstm" / "model.zip")
     with pytest.raises(ValueError, match=r"reads \['rgb'\]: add them to the env's obs_keys"):
         make_policy(model, make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth")))
