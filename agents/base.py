@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from roomenv.errors import RoomenvError
+from roomenv.errors import ConfigError, RoomenvError
 
 
 class NotFittedError(RoomenvError, RuntimeError):
@@ -60,8 +60,21 @@ class Agent:
         """Distinct object labels of an observation, sorted."""
         if "objects" in obs:
             return [self.object_vocabulary[i] for i in np.flatnonzero(obs["objects"])]
+        if "object_mask" not in obs:
+            raise ConfigError(f"agent {self.name!r} reads the objects, but the observation has only {sorted(obs)}: "
+                              f"observe 'objects' or 'object_labels' and 'object_mask' (the env's obs_keys)")
         mask = np.asarray(obs["object_mask"]).astype(bool)
         return sorted({self.object_vocabulary[i] for i in np.asarray(obs["object_labels"])[mask]})
+
+    def images(self, observations, key: str) -> list:
+        """Each observation's ``key`` image ("rgb", "depth", "semantic"); an observation without it
+        is refused by name, not with a KeyError from inside the agent."""
+        observations = list(observations)
+        for obs in observations:
+            if key not in obs:
+                raise ConfigError(f"agent {self.name!r} reads {key!r} images, but the observation has only "
+                                  f"{sorted(obs)}: render {key!r} too (the env's obs_keys)")
+        return [obs[key] for obs in observations]
 
     def multi_hot(self, obs: dict) -> np.ndarray:
         if "objects" in obs:

@@ -51,7 +51,7 @@ class Blip2CaptionAgent(Agent):
         import torch
 
         tokenizer, processor, network = self.model()
-        pixels = processor(images=[np.asarray(o["rgb"]) for o in observations], return_tensors="pt")["pixel_values"]
+        pixels = processor(images=[np.asarray(i) for i in self.images(observations, "rgb")], return_tensors="pt")["pixel_values"]
         answers = [tokenizer(" " + language.article(r) + ".", add_special_tokens=False)["input_ids"]
                    for r in self.room_labels]
         rows = []

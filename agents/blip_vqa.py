@@ -70,7 +70,7 @@ class BlipVQAAgent(Agent):
         import torch
 
         tokenizer, processor, network = self.model()
-        pixels = processor(images=[np.asarray(o["rgb"]) for o in observations], return_tensors="pt")["pixel_values"]
+        pixels = processor(images=[np.asarray(i) for i in self.images(observations, "rgb")], return_tensors="pt")["pixel_values"]
         text = tokenizer([self.prompt(o) for o in observations], padding=True, return_tensors="pt")
         image = network.vision_model(pixel_values=pixels).last_hidden_state
         states = network.text_encoder(input_ids=text["input_ids"], attention_mask=text["attention_mask"],

@@ -59,7 +59,7 @@ class CLIPAgent(Agent):
 
         _, processor, network = self.model()
         text = self.text_embeddings()
-        pixels = processor(images=[np.asarray(o["rgb"]) for o in observations], return_tensors="pt")["pixel_values"]
+        pixels = processor(images=[np.asarray(i) for i in self.images(observations, "rgb")], return_tensors="pt")["pixel_values"]
         with torch.inference_mode():
             images = torch.nn.functional.normalize(_as_tensor(network.get_image_features(pixel_values=pixels)), dim=-1)
             scale = network.logit_scale.exp() if hasattr(network, "logit_scale") else torch.tensor(100.0)

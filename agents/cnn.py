@@ -36,7 +36,7 @@ class CNNAgent(ViewClassifierAgent):
         self.network = None
 
     def inputs(self, observations) -> np.ndarray:
-        return self.backbone.features([obs["rgb"] for obs in observations])
+        return self.backbone.features(self.images(observations, "rgb"))
 
     def fit(self, examples):
         return self._fine_tune(examples) if self.paper else super().fit(examples)
@@ -81,7 +81,7 @@ class CNNAgent(ViewClassifierAgent):
         import torch
 
         with torch.inference_mode(), self._autocast():
-            logits = self.network(preprocess([obs["rgb"] for obs in observations]))
+            logits = self.network(preprocess(self.images(observations, "rgb")))
         return torch.log_softmax(logits.float(), dim=-1).numpy().astype(np.float64)
 
 

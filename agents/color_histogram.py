@@ -21,4 +21,4 @@ class ColorHistogramAgent(ViewClassifierAgent):
     name = "color-histogram"
 
     def inputs(self, observations) -> np.ndarray:
-        return np.stack([colour_histogram(obs["rgb"]) for obs in observations])
+        return np.stack([colour_histogram(image) for image in self.images(observations, "rgb")])

@@ -75,7 +75,7 @@ class DepthGeometryAgent(ViewClassifierAgent):
         self.hfov_deg = options.number("hfov_deg", hfov_deg, 1.0, 179.0)
 
     def inputs(self, observations) -> np.ndarray:
-        return np.stack([self._descriptor(obs["depth"]) for obs in observations])
+        return np.stack([self._descriptor(depth) for depth in self.images(observations, "depth")])
 
     def _descriptor(self, depth) -> np.ndarray:
         """:func:`depth_geometry`, remembered by the image's bytes (a belief rescores an episode's

@@ -53,8 +53,9 @@ class FusedAgent(Agent):
         self.experts = []   # (weight, view classifier)
         if self.depth_weight:
             self.experts.append((self.depth_weight, DepthGeometryAgent(C=depth_C, hfov_deg=hfov_deg, **common)))
+        rgb_expert = CNNAgent(C=C, weights=weights, dtype=dtype, **common)   # checks its options; loads nothing yet
         if self.image_weight:
-            self.experts.append((self.image_weight, CNNAgent(C=C, weights=weights, dtype=dtype, **common)))
+            self.experts.append((self.image_weight, rgb_expert))
         self.needs = tuple(sorted({"objects", *(key for _, expert in self.experts for key in expert.needs)}))
         self.objects_model = None
 

@@ -29,6 +29,18 @@ DEFAULT_TIMESTEPS = 150_000
 #: 0.501 for 0.015); test rooms, 150,000 steps: 56.7% at 5.6 steps (0.015: 58.0% at 6.8; docs/results.md)
 TRAIN_STEP_COST = 0.02
 PPO_SETTINGS = dict(n_steps=512, batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
+#: env steps per PPO update, whatever the number of envs: each env collects ROLLOUT_STEPS // n_envs
+ROLLOUT_STEPS = 1024
+
+
+def ppo_settings(n_envs: int, rollout_steps: int = ROLLOUT_STEPS) -> dict:
+    """PPO's settings for ``n_envs`` envs: the same rollout (``rollout_steps`` env steps per update)
+    split over the envs, so more envs see more houses per update, not longer rollouts."""
+    if n_envs < 1 or rollout_steps % n_envs or rollout_steps // n_envs < 2:
+        raise ConfigError(f"n_envs must divide the rollout's {rollout_steps} steps into parts of 2 or more steps, "
+                          f"got {n_envs}")
+    return {**PPO_SETTINGS, "n_steps": rollout_steps // n_envs,
+            "batch_size": min(PPO_SETTINGS["batch_size"], rollout_steps)}
 #: ``roomenv policy train --algo``: (module, class, SB3 policy, policy keyword arguments)
 ALGOS = {"ppo": ("stable_baselines3", "PPO", "MultiInputPolicy", {}),
          "recurrent-ppo": ("sb3_contrib", "RecurrentPPO", "MultiInputLstmPolicy", {"lstm_hidden_size": 64})}
@@ -114,7 +126,8 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
 
 def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS, n_envs: int = 2, seed: int = 0,
               split: str = "train", depth: bool = True, rgb_size: int | None = None, progress: bool = True,
-              checkpoints: int = 4, held_out: dict | None = None, algo: str = "ppo", **env_kwargs) -> dict:
+              checkpoints: int = 4, held_out: dict | None = None, algo: str = "ppo",
+              rollout_steps: int = ROLLOUT_STEPS, **env_kwargs) -> dict:
     """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`; ``held_out``: cross-fitted beliefs per
     training house, which take the place of ``belief_agent`` there); write ``model.zip`` (SB3's
     checkpoint), ``checkpoint_<steps>.zip`` along the way and ``training.json`` (settings, the curve
@@ -124,6 +137,7 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
 
     if timesteps < 1 or n_envs < 1:
         raise ConfigError(f"timesteps and n_envs must be positive, got {timesteps} and {n_envs}")
+    settings = ppo_settings(n_envs, rollout_steps)
     cls, policy, policy_kwargs = algorithm(algo)
     if not depth and "depth" in getattr(belief_agent, "needs", ()):
         raise ConfigError("the belief reads depth, so the training env renders it and the policy would see it: "
@@ -136,8 +150,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     vec = SubprocVecEnv(factories, start_method="forkserver") if n_envs > 1 else DummyVecEnv(factories)
     try:
         model = cls(policy, vec, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs or None,
-                    **PPO_SETTINGS)
-        every = max(PPO_SETTINGS["n_steps"], timesteps // max(1, checkpoints) // n_envs)
+                    **settings)
+        every = max(settings["n_steps"], timesteps // max(1, checkpoints) // n_envs)
         model.learn(total_timesteps=timesteps, progress_bar=progress,
                     callback=CheckpointCallback(every, str(out), name_prefix="checkpoint"))
         model.save(out / "model.zip")
@@ -145,7 +159,7 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
         vec.close()
     curve = training_curve(out, n_envs)
     summary = {"algo": algo, "timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
-               "rgb_size": rgb_size, "ppo": PPO_SETTINGS, "policy_kwargs": policy_kwargs, "env": env_kwargs,
+               "rgb_size": rgb_size, "ppo": settings, "policy_kwargs": policy_kwargs, "env": env_kwargs,
                "cross_fitted": bool(held_out), "curve": curve}
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary

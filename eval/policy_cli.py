@@ -27,7 +27,8 @@ def add_parser(sub):
 
     train.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS,
                        help=f"environment steps (default {DEFAULT_TIMESTEPS:,}: under 30 minutes on 2 cores)")
-    train.add_argument("--n-envs", type=int, default=2, help="vectorised envs, one process each")
+    train.add_argument("--n-envs", type=int, default=2, help="vectorised envs, one process each (default 2); "
+                       "they share each update's 1,024 steps, so more envs see more houses per update")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--step-cost", type=float, default=TRAIN_STEP_COST,
                        help=f"reward cost per step while training (default {TRAIN_STEP_COST}; evaluation uses the env's)")
@@ -109,12 +110,13 @@ def env_settings(args) -> dict:
 
 
 def run_train(args):
-    from agents.ppo import ALGOS, train_ppo
+    from agents.ppo import ALGOS, ppo_settings, train_ppo
     from eval.output import prepare_dir
     from eval.policy_eval import cross_fit_beliefs, fit_belief_agent, plot_training
 
     if args.timesteps < 1 or args.n_envs < 1:
         raise ConfigError(f"--timesteps and --n-envs must be positive, got {args.timesteps} and {args.n_envs}")
+    ppo_settings(args.n_envs)  # refuses an --n-envs that does not divide the rollout before anything is written
     if not 0.0 <= args.step_cost <= 1.0:
         raise ConfigError(f"--step-cost must be within 0..1, got {args.step_cost}")
     if args.belief_folds < 1:

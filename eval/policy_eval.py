@@ -72,7 +72,8 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
     if isinstance(examples, PartialViews):
         raise ConfigError(f"cross-fitting holds houses out of beliefs that read only objects; {name!r} reads views")
     if not everything.trainable:
-        return everything, {}   # it learns nothing from the training rooms: nothing to hold out
+        raise ConfigError(f"cross-fitting holds houses out of a trained belief; {name!r} learns nothing from the "
+                          f"training rooms, so there is nothing to hold out: use 1 fold")
     houses = sorted({scene for scene, _ in examples})
     if len(houses) < folds:
         raise ConfigError(f"cannot cross-fit {folds} folds over the {len(houses)} houses of split {split!r}")

@@ -44,6 +44,21 @@ def test_colour_histogram_and_cnn_learn_colour_separated_rooms(tmp_path):
         np.testing.assert_allclose(type(agent).load(tmp_path / f"{name}.pkl").batch_scores(probes), scores, atol=1e-5)
 
 
+def test_agents_refuse_observations_without_what_they_read():
+    train = [(v, KITCHEN) for v in coloured_views(4, (200, 60, 40), 0)] + \
+        [(v, BATHROOM) for v in coloured_views(4, (60, 90, 210), 1)]
+    agent = make_agent("color-histogram", ROOMS, VOCAB, "nyuClass", progress=False).fit(train)
+    no_rgb = {"depth": np.ones((8, 8), np.float32), "objects": np.zeros(len(VOCAB), np.int8)}
+    with pytest.raises(ValueError, match=r"agent 'color-histogram' reads 'rgb' images, but the observation has "
+                                         r"only \['depth', 'objects'\]: render 'rgb' too"):
+        agent.batch_scores(coloured_views(1, (0, 0, 0), 2) + [no_rgb])
+    depth = make_agent("depth-geometry", ROOMS, VOCAB, "nyuClass", progress=False)
+    with pytest.raises(ValueError, match="agent 'depth-geometry' reads 'depth' images"):
+        depth.inputs(coloured_views(1, (0, 0, 0), 2))
+    with pytest.raises(ValueError, match=r"agent 'logreg' reads the objects, but the observation has only \['rgb'\]"):
+        make_agent("logreg", ROOMS, VOCAB, "nyuClass").multi_hot(coloured_views(1, (0, 0, 0), 2)[0])
+
+
 def test_cnn_pretrained_and_scratch_features_differ_and_are_cached():
     from agents.image_features import ImageBackbone
 
@@ -145,6 +160,11 @@ def test_fused_reads_depth_images_and_objects(tmp_path):
         make_agent("fused", ROOMS, VOCAB, "nyuClass", paper=True)
     with pytest.raises(ValueError, match="fused needs a view expert: depth_weight or image_weight above 0"):
         make_agent("fused", ROOMS, VOCAB, "nyuClass", depth_weight=0)
+    # the RGB expert's options are checked even while it is off (image_weight 0), not silently ignored
+    with pytest.raises(ValueError, match=r"dtype must be one of \['auto', 'float32', 'bfloat16'\], got 'float8'"):
+        make_agent("fused", ROOMS, VOCAB, "nyuClass", dtype="float8")
+    with pytest.raises(ValueError, match="C must be >= 1e-06, got -1"):
+        make_agent("fused", ROOMS, VOCAB, "nyuClass", C=-1)
 
 
 def test_visible_objects_observation_agrees_with_the_semantic_image():

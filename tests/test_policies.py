@@ -161,6 +161,14 @@ def test_cross_fitted_beliefs_never_saw_their_house(belief_agent):
     env.close()
 
 
+def test_cross_fitting_refuses_a_belief_that_learns_nothing(monkeypatch):
+    from eval.policy_eval import cross_fit_beliefs
+
+    monkeypatch.setattr(LogRegAgent, "trainable", False)   # no registered objects agent is untrained
+    with pytest.raises(ValueError, match="'logreg' learns nothing from the training rooms, so there is nothing to hold out"):
+        cross_fit_beliefs("logreg", split="test", data="rooms", folds=2, progress=False)
+
+
 def run(env, policy, seed):
     obs, start = env.reset(seed=seed)
     run.start_yaw = start["pose"][3]
@@ -258,12 +266,14 @@ def test_answer_from_belief_and_policy_features(belief_agent):
 
 
 def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_path, monkeypatch):
-    from agents.ppo import train_ppo
+    from agents.ppo import ppo_settings, train_ppo
 
+    # every update reads the same number of env steps, split over the envs
+    assert [ppo_settings(n)["n_steps"] for n in (1, 2, 8)] == [1024, 512, 128]
     summary = train_ppo(belief_agent, tmp_path / "ppo", timesteps=256, n_envs=1, seed=0, split="test",
-                        progress=False, checkpoints=1, resolution=32)
+                        progress=False, checkpoints=1, resolution=32, rollout_steps=256)
     assert (tmp_path / "ppo" / "model.zip").is_file() and (tmp_path / "ppo" / "training.json").is_file()
-    assert summary["curve"] and summary["curve"][-1]["timesteps"] >= 1
+    assert summary["curve"] and summary["curve"][-1]["timesteps"] >= 1 and summary["ppo"]["n_steps"] == 256
     assert json.loads((tmp_path / "ppo" / "training.json").read_text())["timesteps"] == 256
     env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
     first = [run(env, make_policy(str(tmp_path / "ppo" / "model.zip"), env), seed=s)[0] for s in (0, 1)]
@@ -296,7 +306,8 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     from agents.ppo import train_ppo
 
     summary = train_ppo(belief_agent, tmp_path / "lstm", timesteps=256, n_envs=1, seed=0, split="test",
-                        progress=False, checkpoints=1, algo="recurrent-ppo", rgb_size=36, resolution=32)
+                        progress=False, checkpoints=1, algo="recurrent-ppo", rgb_size=36, resolution=32,
+                        rollout_steps=256)
     assert summary["algo"] == "recurrent-ppo" and summary["policy_kwargs"] == {"lstm_hidden_size": 64}
     assert summary["rgb_size"] == 36
     with pytest.raises(Exception, match="unknown algorithm 'a2c'; available: ppo, recurrent-ppo"):
@@ -379,6 +390,8 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert f"model.zip = {selection['chosen']} (best mean return on the val rooms" in printed
     assert main(["policy", "train", "--timesteps", "0", "--out", str(out), "--quiet"]) == 1
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
+    assert main(["policy", "train", "--n-envs", "3", "--out", str(out), "--quiet"]) == 1
+    assert "n_envs must divide the rollout's 1024 steps into parts of 2 or more steps, got 3" in capsys.readouterr().err
     assert main(["policy", "train", "--belief-folds", "0", "--out", str(out), "--quiet"]) == 1
     assert "--belief-folds must be at least 1, got 0" in capsys.readouterr().err
     assert main(["policy", "train", "--belief-folds", "4", "--split", "test", "--out", str(out), "--quiet"]) == 1
