@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import shapely
 import trimesh
 
 from roomenv import labels
@@ -251,8 +252,6 @@ def _openings(wall, doors) -> list[tuple[float, float, float, float]]:
 
 
 def _polygon_mesh(xy: np.ndarray, z: float, up: bool) -> trimesh.Trimesh | None:
-    import shapely
-
     polygon = shapely.Polygon(xy)
     triangles = shapely.constrained_delaunay_triangles(polygon)
     vertices, faces = [], []
@@ -358,48 +357,95 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
     extra = [resources] if resources is not None else ([debian_jar()] if debian_jar() else [])
     store = Resources([*sources, *extra])
     notes: Counter = Counter()
-    wall_height = _float(root, "wallHeight", where, 250.0)
-    levels = {}
-    for index, element in enumerate(root.findall("level")):
-        if element.get("visible") == "false" or element.get("viewable") == "false":
-            continue
-        levels[element.get("id")] = (len(levels), element.get("name", f"level {index}"),
-                                     _float(element, "elevation", where, 0.0), _float(element, "height", where, wall_height))
-    if not levels:
-        levels[None] = (0, "level 0", 0.0, wall_height)
-    hidden = {e.get("id") for e in root.findall("level") if e.get("visible") == "false" or e.get("viewable") == "false"}
+    levels = HomeLevels(root, where)
+    pieces = _pieces(root, where)
+    mappers = {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
+    try:
+        rooms, surfaces, kept_rooms, dropped_rooms = _import_rooms(root, where, levels, notes)
+        walls = _import_walls(root, where, levels, pieces)
+        objects, furniture = _import_furniture(pieces, levels, rooms, store, mappers, notes)
+    finally:
+        store.close()
+    if not rooms:
+        raise HomeFormatError(f"{where}: no room with a valid polygon")
+    for room in rooms:
+        room.object_ids = [o.id for o in objects if o.room_id == room.id]
+    scene_id = _scene_id(path)
+    scene = Scene(scene_id, levels.boxes(rooms), rooms, objects, [], Box(np.min([r.box.lo for r in rooms], 0),
+                                                                       np.max([r.box.hi for r in rooms], 0)),
+                  metadata={"source": "sweethome3d", "sweethome3d_file": str(path),
+                            **{k: root.find(f"property[@name='{k}']").get("value")
+                               for k in ("Author", "Copyright", "License") if root.find(f"property[@name='{k}']") is not None}})
+    for note, count in notes.items():
+        warnings.warn(f"{where}: {note}" + (f" (x{count})" if count > 1 else ""), stacklevel=2)
+    summary = {"home": str(path), "scene": scene_id,
+               "rooms_kept": kept_rooms,
+               "rooms_dropped": dropped_rooms,
+               "objects": {space: m.report.to_dict() for space, m in mappers.items()},
+               "notes": {k: v for k, v in notes.items()}}
+    return ImportedHome(scene, _merged_meshes({"walls": walls, **surfaces}, furniture), summary)
 
-    def level_of(element_level, what: str):
-        if element_level in hidden:
+
+class HomeLevels:
+    """A home's visible levels: (index, name, elevation, height in cm) by level id; elements on a
+    hidden level are left out, elements naming a level the home lacks are refused."""
+
+    def __init__(self, root, where: str):
+        self.where = where
+        wall_height = _float(root, "wallHeight", where, 250.0)
+        self.levels, self.hidden = {}, set()
+        for index, element in enumerate(root.findall("level")):
+            if element.get("visible") == "false" or element.get("viewable") == "false":
+                self.hidden.add(element.get("id"))
+                continue
+            self.levels[element.get("id")] = (len(self.levels), element.get("name", f"level {index}"),
+                                              _float(element, "elevation", where, 0.0),
+                                              _float(element, "height", where, wall_height))
+        if not self.levels:
+            self.levels[None] = (0, "level 0", 0.0, wall_height)
+
+    def of(self, element_level, what: str):
+        """The level an element stands on, or None when that level is hidden."""
+        if element_level in self.hidden:
             return None
         if element_level is None:   # a home without levels, or an element on the first one
-            return min(levels.values())
-        if element_level not in levels:
-            raise HomeFormatError(f"{where}: {what} has level={element_level!r}, which the home does not define "
-                                  f"(levels: {[k for k in levels if k]})")
-        return levels[element_level]
+            return min(self.levels.values())
+        if element_level not in self.levels:
+            raise HomeFormatError(f"{self.where}: {what} has level={element_level!r}, which the home does not define "
+                                  f"(levels: {[k for k in self.levels if k]})")
+        return self.levels[element_level]
 
-    meshes = {"walls": [], "floors": [], "ceilings": []}
-    pieces = _pieces(root, where)
-    # rooms
-    rooms, kept_rooms, dropped_rooms, polygons = [], [], [], []
-    import shapely
+    def boxes(self, rooms) -> list[Level]:
+        """Each level that has rooms, boxed around them."""
+        boxes = []
+        for level_id, name, _, _ in sorted(self.levels.values()):
+            own = [r for r in rooms if r.level_id == level_id]
+            if own:
+                boxes.append(Level(level_id, Box(np.min([r.box.lo for r in own], 0),
+                                                 np.max([r.box.hi for r in own], 0)), name))
+        return boxes
 
+
+def _import_rooms(root, where: str, levels: HomeLevels, notes: Counter):
+    """(rooms, their floor and ceiling meshes, the rooms kept with their label rule, the rooms dropped
+    with the reason): every <room> with a valid polygon becomes a Room, labelled or not."""
+    rooms, kept, dropped = [], [], []
+    surfaces = {"floors": [], "ceilings": []}
     for number, element in enumerate(root.findall("room")):
-        level = level_of(element.get("level"), f"<room> #{number + 1} ({element.get('name', '')!r})")
+        level = levels.of(element.get("level"), f"<room> #{number + 1} ({element.get('name', '')!r})")
         if level is None:
             continue
         points = [(_float(p, "x", where), _float(p, "y", where)) for p in element.findall("point")]
         name = element.get("name", "")
         if len(points) < 3:
             notes[f"<room> {name!r} has {len(points)} point(s) (a polygon needs 3): dropped"] += 1
-            dropped_rooms.append({"name": name, "reason": "fewer than 3 points"})
+            dropped.append({"name": name, "reason": "fewer than 3 points"})
             continue
         xy = _world(points)
         polygon = shapely.Polygon(xy)
         if not polygon.is_valid:
             notes[f"<room> {name!r}: its polygon crosses itself: dropped"] += 1
-            dropped_rooms.append({"name": name, "reason": "self-intersecting polygon"})
+            dropped.append({"name": name, "reason": "self-intersecting polygon"})
             continue
         if polygon.exterior.is_ccw is False:
             xy = xy[::-1]
@@ -408,29 +454,35 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
         label, why = place_room_name(name)
         room_id = len(rooms)
         if label is None:
-            dropped_rooms.append({"name": name, "reason": why})
+            dropped.append({"name": name, "reason": why})
         else:
-            kept_rooms.append({"id": room_id, "name": name, "label": label, "rule": why})
+            kept.append({"id": room_id, "name": name, "label": label, "rule": why})
         lo, hi = np.append(xy.min(0), z0), np.append(xy.max(0), z1)
         rooms.append(Room(room_id, level_id, labels.ROOM_LABEL_CODES.get(label, "-") if label else "-", label,
                           Box(lo, hi), np.append(xy.mean(0), z0), height / 100, floor_polygon=xy))
-        polygons.append((room_id, level_id, shapely.Polygon(xy)))
         if element.get("floorVisible") != "false":
             floor = _polygon_mesh(xy, z0, up=True)
             if floor is not None:
-                meshes["floors"].append(_colored(floor, _argb(_color(element, "floorColor", where) or 0xB4A082)))
+                surfaces["floors"].append(_colored(floor, _argb(_color(element, "floorColor", where) or 0xB4A082)))
         if element.get("ceilingVisible") != "false":
             ceiling = _polygon_mesh(xy, z1 - 0.001, up=False)
             if ceiling is not None:
-                meshes["ceilings"].append(_colored(ceiling, _argb(_color(element, "ceilingColor", where) or 0xFAFAFA)))
-    # walls
+                surfaces["ceilings"].append(_colored(ceiling, _argb(_color(element, "ceilingColor", where) or 0xFAFAFA)))
+    return rooms, surfaces, kept, dropped
+
+
+def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece]) -> list[trimesh.Trimesh]:
+    """Every visible <wall> as boxes, round walls in straight pieces, with openings cut where the
+    doors and windows of its level stand."""
     doors_by_level: dict[int, list[Piece]] = {}   # level index -> its doors and windows
     for piece in pieces:
-        door_level = level_of(piece.level, f"<doorOrWindow> {piece.name!r}") if piece.door_or_window else None
+        door_level = levels.of(piece.level, f"<doorOrWindow> {piece.name!r}") if piece.door_or_window else None
         if door_level is not None:
             doors_by_level.setdefault(door_level[0], []).append(piece)
+    walls = []
+    wall_height = _float(root, "wallHeight", where, 250.0)
     for number, element in enumerate(root.findall("wall")):
-        level = level_of(element.get("level"), f"<wall> {element.get('id', number)!r}")
+        level = levels.of(element.get("level"), f"<wall> {element.get('id', number)!r}")
         if level is None:
             continue
         height = _float(element, "height", where, wall_height)
@@ -440,12 +492,18 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
         level_doors = doors_by_level.get(level[0], [])
         for segment in _arc_segments(wall, element, where):
             for box in _wall_pieces(segment, _openings(segment, level_doors)):
-                meshes["walls"].append(_colored(box, color))
-    # furniture: one object each
-    objects, furniture, ids = [], [], []
-    mappers = {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
+                walls.append(_colored(box, color))
+    return walls
+
+
+def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room], resources: Resources,
+                      mappers: dict, notes: Counter) -> tuple[list[Object], list[tuple[trimesh.Trimesh, int]]]:
+    """(objects, (mesh, object id) per object): one object per visible piece of furniture, in the
+    room whose floor polygon on its level holds its centre (-1: none)."""
+    polygons = [(room.id, room.level_id, shapely.Polygon(room.floor_polygon)) for room in rooms]
+    objects, furniture = [], []
     for piece in pieces:
-        level = level_of(piece.level, f"<pieceOfFurniture> {piece.name!r}")
+        level = levels.of(piece.level, f"<pieceOfFurniture> {piece.name!r}")
         if level is None:
             continue
         if min(piece.width, piece.depth, piece.height) <= 0:
@@ -453,54 +511,36 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
                   f"height {piece.height:g}): dropped"] += 1
             continue
         piece.elevation += level[2]
-        mesh = _model_mesh(piece, store, notes)
+        mesh = _model_mesh(piece, resources, notes)
         mesh.apply_translation([0, 0, piece.elevation / 100])
         center_xy = _world([[piece.x, piece.y]])[0]
         point = shapely.Point(center_xy)
         room_id = next((rid for rid, lid, poly in polygons if lid == level[0] and poly.covers(point)), -1)
         nyu, mpcat = mappers["nyuClass"](piece.name), mappers["mpcat40"](piece.name)
-        category = _category_index(nyu, mpcat)
         object_id = len(objects)
         angle = -piece.angle
         axis0, axis1 = [math.cos(angle), math.sin(angle), 0.0], [-math.sin(angle), math.cos(angle), 0.0]
         radii = [piece.width / 200, piece.depth / 200, piece.height / 200]
         center = [center_xy[0], center_xy[1], piece.elevation / 100 + piece.height / 200]
-        objects.append(Object(object_id, room_id, category, piece.name, nyu, mpcat,
+        objects.append(Object(object_id, room_id, _category_index(nyu, mpcat), piece.name, nyu, mpcat,
                               OrientedBox(center, axis0, axis1, radii)))
-        furniture.append(mesh)
-        ids.append(np.full(len(mesh.faces), object_id, dtype=np.int32))
-    store.close()
-    if not rooms:
-        raise HomeFormatError(f"{where}: no room with a valid polygon")
-    for room in rooms:
-        room.object_ids = [o.id for o in objects if o.room_id == room.id]
-    level_boxes = []
-    for level_id, name, elevation, height in sorted(levels.values()):
-        own = [r for r in rooms if r.level_id == level_id]
-        if own:
-            level_boxes.append(Level(level_id, Box(np.min([r.box.lo for r in own], 0), np.max([r.box.hi for r in own], 0)), name))
-    scene_id = _scene_id(path)
-    scene = Scene(scene_id, level_boxes, rooms, objects, [], Box(np.min([r.box.lo for r in rooms], 0),
-                                                                np.max([r.box.hi for r in rooms], 0)),
-                  metadata={"source": "sweethome3d", "sweethome3d_file": str(path),
-                            **{k: root.find(f"property[@name='{k}']").get("value")
-                               for k in ("Author", "Copyright", "License") if root.find(f"property[@name='{k}']") is not None}})
-    out_meshes = {}
+        furniture.append((mesh, object_id))
+    return objects, furniture
+
+
+def _merged_meshes(surfaces: dict, furniture) -> dict:
+    """One mesh per kind (walls, floors, ceilings: object id -1 on every face) and one for the
+    furniture, each face carrying its object's id."""
+    meshes = {}
     for name in ("walls", "floors", "ceilings"):
-        if meshes[name]:
-            merged = trimesh.util.concatenate(meshes[name])
-            out_meshes[f"sh3d_{name}"] = (merged, np.full(len(merged.faces), -1, dtype=np.int32))
+        if surfaces[name]:
+            merged = trimesh.util.concatenate(surfaces[name])
+            meshes[f"sh3d_{name}"] = (merged, np.full(len(merged.faces), -1, dtype=np.int32))
     if furniture:
-        merged = trimesh.util.concatenate(furniture)
-        out_meshes["sh3d_furniture"] = (merged, np.concatenate(ids))
-    for note, count in notes.items():
-        warnings.warn(f"{where}: {note}" + (f" (x{count})" if count > 1 else ""), stacklevel=2)
-    summary = {"home": str(path), "scene": scene_id,
-               "rooms_kept": kept_rooms,
-               "rooms_dropped": dropped_rooms,
-               "objects": {space: m.report.to_dict() for space, m in mappers.items()},
-               "notes": {k: v for k, v in notes.items()}}
-    return ImportedHome(scene, out_meshes, summary)
+        merged = trimesh.util.concatenate([mesh for mesh, _ in furniture])
+        meshes["sh3d_furniture"] = (merged, np.concatenate([np.full(len(mesh.faces), object_id, dtype=np.int32)
+                                                            for mesh, object_id in furniture]))
+    return meshes
 
 
 def _arc_segments(wall, element, where):
