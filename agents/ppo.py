@@ -28,22 +28,23 @@ DEFAULT_TIMESTEPS = 150_000
 #: once the belief stops improving. 0.02 had the best val return with the partial-view belief (0.517 against
 #: 0.501 for 0.015); test rooms, 150,000 steps: 56.7% at 5.6 steps (0.015: 58.0% at 6.8; docs/results.md)
 TRAIN_STEP_COST = 0.02
-PPO_SETTINGS = dict(n_steps=512, batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
+PPO_SETTINGS = dict(batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
 #: env steps per PPO update, whatever the number of envs: each env collects ROLLOUT_STEPS // n_envs
 ROLLOUT_STEPS = 1024
+#: ``roomenv policy train --algo``: (module, class, SB3 policy, policy keyword arguments)
+ALGOS = {"ppo": ("stable_baselines3", "PPO", "MultiInputPolicy", {}),
+         "recurrent-ppo": ("sb3_contrib", "RecurrentPPO", "MultiInputLstmPolicy", {"lstm_hidden_size": 64})}
 
 
 def ppo_settings(n_envs: int, rollout_steps: int = ROLLOUT_STEPS) -> dict:
     """PPO's settings for ``n_envs`` envs: the same rollout (``rollout_steps`` env steps per update)
-    split over the envs, so more envs see more houses per update, not longer rollouts."""
+    split over the envs (``n_steps`` each), so more envs see more houses per update, not longer
+    rollouts."""
     if n_envs < 1 or rollout_steps % n_envs or rollout_steps // n_envs < 2:
         raise ConfigError(f"n_envs must divide the rollout's {rollout_steps} steps into parts of 2 or more steps, "
                           f"got {n_envs}")
-    return {**PPO_SETTINGS, "n_steps": rollout_steps // n_envs,
+    return {"n_steps": rollout_steps // n_envs, **PPO_SETTINGS,
             "batch_size": min(PPO_SETTINGS["batch_size"], rollout_steps)}
-#: ``roomenv policy train --algo``: (module, class, SB3 policy, policy keyword arguments)
-ALGOS = {"ppo": ("stable_baselines3", "PPO", "MultiInputPolicy", {}),
-         "recurrent-ppo": ("sb3_contrib", "RecurrentPPO", "MultiInputLstmPolicy", {"lstm_hidden_size": 64})}
 
 
 def algorithm(algo: str):
