@@ -146,7 +146,8 @@ def run_train(args):
     if args.select_on != "none":
         from eval.policy_eval import select_checkpoint
 
-        summary["selection"] = select_checkpoint(out, belief, args.select_on, progress=not args.quiet, **settings)
+        summary["selection"] = select_checkpoint(out, belief, args.select_on, progress=not args.quiet,
+                                                 rgb=args.rgb_size is not None, **settings)
         chosen = next(r for r in summary["selection"]["candidates"] if r["model"] == summary["selection"]["chosen"])
         print(f"model.zip = {chosen['model']} (best mean return on the {args.select_on} rooms: {chosen['mean_return']:.3f}, "
               f"{100 * chosen['accuracy']:.1f}% at {chosen['mean_steps']:.2f} steps)")

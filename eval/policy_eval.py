@@ -328,10 +328,11 @@ def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Pa
 
 
 def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int = 2, seed: int = 0,
-                      progress: bool = True, **env_kwargs) -> dict:
+                      progress: bool = True, rgb: bool = False, **env_kwargs) -> dict:
     """Evaluate every checkpoint of a PPO run (and its final model) on ``split`` and make the best
     one ``model.zip`` (the highest mean return; fewer steps on a tie); the final model is kept as
-    ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting."""
+    ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting.
+    ``rgb``: the models read the view (trained with ``rgb_size``), so the env renders it."""
     import shutil
 
     from agents.policies import make_policy
@@ -340,7 +341,7 @@ def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int =
     final = out / "final_model.zip"
     shutil.copyfile(out / "model.zip", final)
     candidates = sorted(out.glob("checkpoint_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])) + [final]
-    env = make_active_env(split, belief_agent, progress=progress, **env_kwargs)
+    env = make_active_env(split, belief_agent, rgb=rgb, progress=progress, **env_kwargs)
     plan = episode_plan(env, starts, seed)
     rows = []
     for path in candidates:

@@ -333,6 +333,12 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     policy.reset()
     assert policy.state is None and policy.episode_start.tolist() == [True]
     env.close()
+    # choosing a checkpoint of a run that reads the view renders the view (--rgb-size with --select-on val)
+    from eval.policy_eval import select_checkpoint
+
+    selection = select_checkpoint(tmp_path / "lstm", belief_agent, "test", starts=1, progress=False, rgb=True,
+                                  resolution=32)
+    assert selection["chosen"] in [c["model"] for c in selection["candidates"]] and len(selection["candidates"]) == 2
 
 
 def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
