@@ -146,8 +146,7 @@ def run_train(args):
     if args.select_on != "none":
         from eval.policy_eval import select_checkpoint
 
-        summary["selection"] = select_checkpoint(out, belief, args.select_on, progress=not args.quiet,
-                                                 rgb=args.rgb_size is not None, **settings)
+        summary["selection"] = select_checkpoint(out, belief, args.select_on, progress=not args.quiet, **settings)
         chosen = next(r for r in summary["selection"]["candidates"] if r["model"] == summary["selection"]["chosen"])
         print(f"model.zip = {chosen['model']} (best mean return on the {args.select_on} rooms: {chosen['mean_return']:.3f}, "
               f"{100 * chosen['accuracy']:.1f}% at {chosen['mean_steps']:.2f} steps)")
@@ -159,7 +158,7 @@ def run_train(args):
 def run_eval(args):
     from agents.policies import make_policy
     from eval.output import atomic_write, prepare_dir
-    from eval.policy_eval import (episode_plan, evaluate_policy, fit_belief_agent, make_active_env,
+    from eval.policy_eval import (episode_plan, evaluate_policy, fit_belief_agent, load_models, make_active_env,
                                   plot_accuracy_vs_steps, plot_trajectories)
 
     names = [n.strip() for n in args.policy.split(",") if n.strip()]
@@ -176,10 +175,7 @@ def run_eval(args):
     out = prepare_dir(args.out)
     belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
                               **args.belief_options)
-    from agents.ppo import load_model
-
-    models = {name: load_model(name) for name in names if name.endswith(".zip")}   # each zip read once
-    wants_rgb = any("rgb" in space.spaces for _, space in models.values())
+    models, wants_rgb = load_models(name for name in names if name.endswith(".zip"))   # each zip read once
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
     policies = {name: make_policy(name, env, **({"loaded": models[name]} if name in models else {}))
                 for name in names}   # unknown names fail before any episode

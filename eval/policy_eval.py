@@ -327,25 +327,35 @@ def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Pa
     return path
 
 
+def load_models(paths) -> tuple[dict, bool]:
+    """Each PPO zip read once: ({path: (model, observation space)}, whether any reads ``rgb``, so
+    that the env renders the view for it)."""
+    from agents.ppo import load_model
+
+    models = {str(path): load_model(path) for path in paths}
+    return models, any("rgb" in space.spaces for _, space in models.values())
+
+
 def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int = 2, seed: int = 0,
-                      progress: bool = True, rgb: bool = False, **env_kwargs) -> dict:
+                      progress: bool = True, **env_kwargs) -> dict:
     """Evaluate every checkpoint of a PPO run (and its final model) on ``split`` and make the best
     one ``model.zip`` (the highest mean return; fewer steps on a tie); the final model is kept as
-    ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting.
-    ``rgb``: the models read the view (trained with ``rgb_size``), so the env renders it."""
+    ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting."""
     import shutil
 
-    from agents.policies import make_policy
+    from agents.policies import PPOPolicy
 
     out = Path(out)
     final = out / "final_model.zip"
     shutil.copyfile(out / "model.zip", final)
     candidates = sorted(out.glob("checkpoint_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])) + [final]
-    env = make_active_env(split, belief_agent, rgb=rgb, progress=progress, **env_kwargs)
+    models, wants_rgb = load_models(candidates)
+    env = make_active_env(split, belief_agent, rgb=wants_rgb, progress=progress, **env_kwargs)
     plan = episode_plan(env, starts, seed)
     rows = []
     for path in candidates:
-        row = evaluate_policy(env, make_policy(str(path), env), plan, progress, f"{split}: {path.name}")
+        policy = PPOPolicy(env, str(path), loaded=models[str(path)])
+        row = evaluate_policy(env, policy, plan, progress, f"{split}: {path.name}")
         rows.append({"model": path.name, "accuracy": row["accuracy"], "mean_steps": row["mean_steps"],
                      "mean_return": row["mean_return"]})
     env.close()

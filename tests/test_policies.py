@@ -336,8 +336,7 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     # choosing a checkpoint of a run that reads the view renders the view (--rgb-size with --select-on val)
     from eval.policy_eval import select_checkpoint
 
-    selection = select_checkpoint(tmp_path / "lstm", belief_agent, "test", starts=1, progress=False, rgb=True,
-                                  resolution=32)
+    selection = select_checkpoint(tmp_path / "lstm", belief_agent, "test", starts=1, progress=False, resolution=32)
     assert selection["chosen"] in [c["model"] for c in selection["candidates"]] and len(selection["candidates"]) == 2
 
 
