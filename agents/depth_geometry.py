@@ -21,19 +21,16 @@ split, never on test: room-wise 45-47% (cross-validation) and 49.4% (val) for an
 
 from __future__ import annotations
 
-import hashlib
-from collections import OrderedDict
-
 import numpy as np
 
+from agents.feature_cache import FeatureCache
 from agents.view_classifier import ViewClassifierAgent
 from roomenv import options
 from roomenv.errors import ConfigError
 
 GRID = 56
 N_FEATURES = 42
-CACHE_LIMIT = 4096   # descriptors (x 42 float32: under 1 MB)
-_CACHE: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
+_CACHE = FeatureCache(limit=4096)   # descriptors (x 42 float32: under 1 MB)
 _LOG_BINS = dict(bins=12, range=(np.log(0.1), np.log(12.0)))
 
 
@@ -80,10 +77,7 @@ class DepthGeometryAgent(ViewClassifierAgent):
     def _descriptor(self, depth) -> np.ndarray:
         """:func:`depth_geometry`, remembered by the image's bytes (a belief rescores an episode's
         views at every step; ``roomenv bench`` scores each view once)."""
-        depth = np.ascontiguousarray(depth)
-        key = (self.hfov_deg, depth.shape, hashlib.sha1(depth.tobytes()).digest())
+        key = _CACHE.key(depth, self.hfov_deg)
         if key not in _CACHE:
             _CACHE[key] = depth_geometry(depth, self.hfov_deg)
-            if len(_CACHE) > CACHE_LIMIT:
-                _CACHE.popitem(last=False)
         return _CACHE[key]

@@ -10,12 +10,11 @@ and in float32 elsewhere. Features are cached in memory by the image's bytes, so
 
 from __future__ import annotations
 
-import hashlib
-from collections import OrderedDict
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from agents.feature_cache import FeatureCache
 from agents.models import ModelNotAvailableError, resolve_dtype
 from roomenv.errors import ConfigError
 
@@ -25,8 +24,7 @@ if TYPE_CHECKING:
 INPUT_SIZE = 224
 FEATURES = 1280
 BATCH = 32
-_CACHE: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
-CACHE_LIMIT = 40_000   # views (x 1280 float32 = 200 MB at most)
+_CACHE = FeatureCache(limit=40_000)   # views (x 1280 float32 = 200 MB at most)
 
 
 def lite0_weights_path() -> str:
@@ -98,8 +96,7 @@ class ImageBackbone:
         import torch
 
         images = list(images)
-        keys = [(self.weights, self.seed, self.dtype, hashlib.sha1(np.ascontiguousarray(i).tobytes()).digest())
-                for i in images]
+        keys = [_CACHE.key(image, self.weights, self.seed, self.dtype) for image in images]
         missing = [n for n, key in enumerate(keys) if key not in _CACHE]
         network = self.network if missing else None   # built outside inference mode (stays trainable)
         for start in range(0, len(missing), BATCH):
@@ -108,8 +105,6 @@ class ImageBackbone:
                 out = pooled_features(network, preprocess([images[n] for n in chunk]), self.dtype).numpy()
             for n, row in zip(chunk, out):
                 _CACHE[keys[n]] = row.astype(np.float32)
-                if len(_CACHE) > CACHE_LIMIT:
-                    _CACHE.popitem(last=False)
             if progress is not None:
                 progress.update(len(chunk))
         return np.stack([_CACHE[key] for key in keys]) if keys else np.zeros((0, FEATURES), np.float32)

@@ -162,9 +162,9 @@ class PPOPolicy(Policy):
                           "training.json) but acts in an env with " + ", ".join(f"{k}={here[k]}" for k in differ),
                           stacklevel=2)
         self.max_steps = float(base.max_steps)
-        from roomenv.wrappers import Novelty
+        from roomenv.wrappers import Motion, Novelty
 
-        self.novelty = Novelty()
+        self.novelty, self.motion = Novelty(), Motion(base.turn)
         self.state, self.episode_start = None, np.ones((1,), dtype=bool)
         missing = [k for k in ("depth", "rgb") if k in self.space.spaces and k not in env.observation_space.spaces]
         if missing:
@@ -176,11 +176,12 @@ class PPOPolicy(Policy):
     def act(self, obs) -> int:
         from roomenv.wrappers import policy_features
 
-        features = policy_features(obs, self.max_steps, self.space, self.novelty)
+        features = policy_features(obs, self.max_steps, self.space, self.novelty, self.motion)
         action, self.state = self.model.predict(features, state=self.state, episode_start=self.episode_start,
                                                 deterministic=True)
         self.episode_start = np.zeros((1,), dtype=bool)
         action = int(action)
+        self.motion.moved(action)
         return action if action < self.n_moves else self.answer(obs)
 
 

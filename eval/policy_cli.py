@@ -35,6 +35,9 @@ def add_parser(sub):
     train.add_argument("--split", default="train", choices=["train", "val", "test"])
     train.add_argument("--rgb-size", type=int, help="also feed the policy the view downscaled to N x N (N >= 36)")
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
+    train.add_argument("--mirror", action="store_true",
+                       help="train on mirrored episodes too (half of them: the policy's view, depth strips and "
+                            "turns mirrored left to right), so the turn direction comes from what it sees")
     add_belief_options(train)
     add_env_options(train)
     train.add_argument("--belief-folds", type=int, default=BELIEF_FOLDS,
@@ -137,6 +140,7 @@ def run_train(args):
         held_out = None
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
                         rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, algo=args.algo,
+                        mirror=args.mirror,
                         step_cost=args.step_cost, **settings)
     summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds,
                          "options": args.belief_options}

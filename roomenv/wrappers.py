@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import math
 
 import gymnasium as gym
 import numpy as np
@@ -163,7 +164,9 @@ class PolicyFeatures(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     ``seen`` (distinct labels seen so far / 10), ``steps`` (steps / max_steps), ``depth`` (median
     depth of 8 vertical strips of the view's middle third / 10 m, where the env observes depth),
     ``novelty`` (labels first seen at this step / 5, steps since a step last showed a new label /
-    12: a memoryless policy's cue that looking on has stopped paying) and optionally ``rgb``
+    12: a memoryless policy's cue that looking on has stopped paying), ``motion`` (the last move
+    one-hot - forward, left, right - and the net turn so far in full turns, left positive, in
+    [-1, 1]: a memoryless policy's way to keep turning the way it started) and optionally ``rgb``
     downscaled to ``rgb_size`` pixels."""
 
     DEPTH_BINS = 8
@@ -183,7 +186,8 @@ class PolicyFeatures(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
                  "confidence": spaces.Box(0.0, 1.0, (2,), np.float32),
                  "seen": spaces.Box(0.0, 10.0, (1,), np.float32),
                  "steps": spaces.Box(0.0, 1.0, (1,), np.float32),
-                 "novelty": spaces.Box(0.0, 1.0, (2,), np.float32)}
+                 "novelty": spaces.Box(0.0, 1.0, (2,), np.float32),
+                 "motion": spaces.Box(-1.0, 1.0, (4,), np.float32)}
         if "depth" in keys:
             space["depth"] = spaces.Box(0.0, 1.0, (self.DEPTH_BINS,), np.float32)
         if rgb_size is not None:
@@ -191,9 +195,14 @@ class PolicyFeatures(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         self.observation_space = spaces.Dict(space)
 
         self.novelty = Novelty()
+        self.motion = Motion(env.unwrapped.turn)
+
+    def step(self, action):
+        self.motion.moved(action)
+        return super().step(action)
 
     def observation(self, observation):
-        return policy_features(observation, self.max_steps, self.observation_space, self.novelty)
+        return policy_features(observation, self.max_steps, self.observation_space, self.novelty, self.motion)
 
 
 class Novelty:
@@ -213,9 +222,34 @@ class Novelty:
         return np.array([min(1.0, new / 5), min(1.0, self.since / 12)], dtype=np.float32)
 
 
-def policy_features(observation: dict, max_steps: float, space: spaces.Dict, novelty: Novelty | None = None) -> dict:
+class Motion:
+    """How the episode has moved so far: (last move one-hot - forward, turn left, turn right - and
+    the net turn in full turns, left positive, clipped to [-1, 1]). ``moved(action)`` records each
+    action (the active env's: 0 forward, 1 left, 2 right; others leave the heading alone); it starts
+    over where ``steps`` is 0."""
+
+    def __init__(self, turn: float):
+        self.full_turn = 2 * math.pi / float(turn)   # turns in a full circle
+        self.last, self.net = None, 0
+
+    def moved(self, action) -> None:
+        self.last = int(np.asarray(action).ravel()[0])
+        self.net += {1: 1, 2: -1}.get(self.last, 0)
+
+    def update(self, observation: dict) -> np.ndarray:
+        if int(np.asarray(observation["steps"]).ravel()[0]) == 0:
+            self.last, self.net = None, 0
+        out = np.zeros(4, np.float32)
+        if self.last in (0, 1, 2):
+            out[self.last] = 1.0
+        out[3] = np.clip(self.net / self.full_turn, -1.0, 1.0)
+        return out
+
+
+def policy_features(observation: dict, max_steps: float, space: spaces.Dict, novelty: Novelty | None = None,
+                    motion: Motion | None = None) -> dict:
     """:class:`PolicyFeatures`' transform, usable outside the wrapper (a loaded policy acting, with
-    its own :class:`Novelty` when the model reads ``novelty``)."""
+    its own :class:`Novelty` and :class:`Motion` when the model reads ``novelty`` / ``motion``)."""
     belief = np.exp(np.asarray(observation["belief"], dtype=np.float64))
     belief = (belief / belief.sum()).astype(np.float32)
     top = np.sort(belief)[::-1]
@@ -226,6 +260,10 @@ def policy_features(observation: dict, max_steps: float, space: spaces.Dict, nov
         if novelty is None:
             raise ConfigError("policy_features needs a Novelty tracker for a space with 'novelty'")
         out["novelty"] = novelty.update(observation)
+    if "motion" in space.spaces:
+        if motion is None:
+            raise ConfigError("policy_features needs a Motion tracker for a space with 'motion'")
+        out["motion"] = motion.update(observation)
     if "depth" in space.spaces:
         depth = np.asarray(observation["depth"])
         band = depth[depth.shape[0] // 3: 2 * depth.shape[0] // 3]

@@ -244,8 +244,14 @@ def test_answer_from_belief_and_policy_features(belief_agent):
     check_env(env, skip_render_check=True)
     sb3_check_env(env, warn=True)
     obs, _ = env.reset(seed=0)
-    assert set(obs) == {"belief", "confidence", "seen", "steps", "depth", "novelty"}
-    assert obs["novelty"].tolist() == [0.0, 0.0]
+    assert set(obs) == {"belief", "confidence", "seen", "steps", "depth", "novelty", "motion"}
+    assert obs["novelty"].tolist() == [0.0, 0.0] and obs["motion"].tolist() == [0.0, 0.0, 0.0, 0.0]
+    # motion: the last move one-hot (forward, left, right), the net turn in full turns (left positive)
+    for action, expected in [(2, [0, 0, 1, -1 / 12]), (2, [0, 0, 1, -2 / 12]), (1, [0, 1, 0, -1 / 12]),
+                             (0, [1, 0, 0, -1 / 12])]:
+        np.testing.assert_allclose(env.step(action)[0]["motion"], expected, atol=1e-6)
+    obs, _ = env.reset(seed=0)
+    assert obs["motion"].tolist() == [0.0, 0.0, 0.0, 0.0]               # starts over with the episode
     # novelty: labels first seen at a step / 5, steps since a step last showed one / 12
     seen, since = int(np.count_nonzero(env.unwrapped._copy_obs()["seen_objects"])), 0
     for _ in range(12):
@@ -263,6 +269,36 @@ def test_answer_from_belief_and_policy_features(belief_agent):
     with pytest.raises(ValueError, match="invalid action"):
         inner.action(env.unwrapped.n_moves + 1)
     env.close()
+
+
+def test_mirrored_episodes_mirror_the_policys_inputs_and_turns(belief_agent):
+    from agents.ppo import MirrorEpisodes
+    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures
+
+    def features_env():
+        keys = ("visible_objects", "seen_objects", "steps", "depth")
+        return PolicyFeatures(AnswerFromBelief(make_env(belief_agent, obs_keys=keys)))
+
+    plain, mirror = features_env(), MirrorEpisodes(features_env())
+    flags = [mirror.reset(seed=s)[1]["mirrored"] for s in range(12)]
+    assert flags == [mirror.reset(seed=s)[1]["mirrored"] for s in range(12)]     # drawn from the reset seed
+    assert 0 < sum(flags) < 12
+    seed = flags.index(True)
+    seen, _ = mirror.reset(seed=seed)
+    obs, _ = plain.reset(seed=seed)
+    for mirrored_action, action in [(1, 2), (1, 2), (2, 1), (0, 0)]:
+        np.testing.assert_array_equal(seen["depth"], obs["depth"][::-1])
+        np.testing.assert_array_equal(seen["motion"], obs["motion"][[0, 2, 1, 3]] * [1, 1, 1, -1])
+        for key in ("belief", "confidence", "seen", "steps", "novelty"):
+            np.testing.assert_array_equal(seen[key], obs[key])
+        seen, *_ = mirror.step(mirrored_action)   # "left" in the mirror is a right turn in the room
+        obs, *_ = plain.step(action)
+    assert not np.array_equal(obs["depth"], obs["depth"][::-1])
+    unmirrored = flags.index(False)
+    np.testing.assert_array_equal(mirror.reset(seed=unmirrored)[0]["depth"], plain.reset(seed=unmirrored)[0]["depth"])
+    with pytest.raises(ValueError, match="MirrorEpisodes wraps PolicyFeatures"):
+        MirrorEpisodes(make_env(belief_agent))
+    plain.close(), mirror.close()
 
 
 def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_path, monkeypatch):
