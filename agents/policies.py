@@ -162,9 +162,12 @@ class PPOPolicy(Policy):
                           "training.json) but acts in an env with " + ", ".join(f"{k}={here[k]}" for k in differ),
                           stacklevel=2)
         self.max_steps = float(base.max_steps)
-        from roomenv.wrappers import Motion, Novelty
+        from roomenv.wrappers import MirrorFrame, Motion, Novelty
 
         self.novelty, self.motion = Novelty(), Motion(base.turn)
+        #: a model trained with mirror "deeper-left" acts in that frame (MirrorEpisodes); "random" was
+        #: only a training augmentation
+        self.frame = MirrorFrame("deeper-left") if getattr(self.model, "roomenv_mirror", None) == "deeper-left" else None
         self.state, self.episode_start = None, np.ones((1,), dtype=bool)
         missing = [k for k in ("depth", "rgb") if k in self.space.spaces and k not in env.observation_space.spaces]
         if missing:
@@ -177,10 +180,14 @@ class PPOPolicy(Policy):
         from roomenv.wrappers import policy_features
 
         features = policy_features(obs, self.max_steps, self.space, self.novelty, self.motion)
+        if self.frame is not None:
+            if self.episode_start[0]:
+                self.frame.start(features)
+            features = self.frame.features(features)
         action, self.state = self.model.predict(features, state=self.state, episode_start=self.episode_start,
                                                 deterministic=True)
         self.episode_start = np.zeros((1,), dtype=bool)
-        action = int(action)
+        action = int(action) if self.frame is None else self.frame.action(action)
         self.motion.moved(action)
         return action if action < self.n_moves else self.answer(obs)
 

@@ -20,7 +20,6 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from roomenv.envs.active import TURN_LEFT, TURN_RIGHT
 from roomenv.errors import ConfigError, MissingFileError
 
 #: defaults chosen to train within 30 minutes on 2 CPU cores (see docs/results.md)
@@ -111,55 +110,40 @@ class BeliefShaping(gym.Wrapper):
 
 
 class MirrorEpisodes(gym.Wrapper):
-    """Training augmentation: half the episodes (drawn from each reset's seed) are seen in a mirror -
-    the policy's depth strips and view reversed left to right, left and right swapped in its
-    ``motion`` and in its actions - so the policy learns alike on a room and on its mirror image, a
-    room just as plausible. Belief, confidence, seen-object count, steps and novelty do not change
-    under a mirror. A policy that learns on both cannot prefer one turn direction for its own sake:
-    which way to turn has to come from what the view shows (without it PPO always turns left, though
-    turning toward the deeper half of the first view shows more of the room sooner)."""
+    """Episodes in a :class:`~roomenv.wrappers.MirrorFrame`: ``mode`` "random" mirrors half the
+    episodes (drawn from each reset's seed; training augmentation: a policy that learns alike on a
+    room and its mirror image cannot prefer a turn direction for its own sake) and "deeper-left"
+    those whose first view is deeper on the right (the policy then acts in the same frame in
+    evaluation: :class:`agents.policies.PPOPolicy` reads the mode from the model). Without either,
+    PPO always turns left, though turning toward the deeper half of the first view shows more of
+    the room sooner."""
 
-    def __init__(self, env: gym.Env, seed: int = 0):
+    def __init__(self, env: gym.Env, seed: int = 0, mode: str = "random"):
+        from roomenv.wrappers import MirrorFrame, PolicyFeatures
+
         super().__init__(env)
-        from roomenv.wrappers import PolicyFeatures
-
         if not isinstance(env, PolicyFeatures):
-            raise ConfigError(f"MirrorEpisodes wraps PolicyFeatures (it mirrors the policy's inputs), got {type(env).__name__}")
-        self.rng, self.mirrored = np.random.default_rng(seed), False
+            raise ConfigError(f"MirrorEpisodes wraps PolicyFeatures (it mirrors the policy's inputs), got "
+                              f"{type(env).__name__}")
+        self.frame, self.rng = MirrorFrame(mode), np.random.default_rng(seed)
 
     def reset(self, *, seed=None, options=None):
         if seed is not None:
             self.rng = np.random.default_rng([seed, 1])
         obs, info = self.env.reset(seed=seed, options=options)
-        self.mirrored = bool(self.rng.integers(2))
-        return self._mirror(obs), {**info, "mirrored": self.mirrored}
+        self.frame.start(obs, self.rng)
+        return self.frame.features(obs), {**info, "mirrored": self.frame.mirrored}
 
     def step(self, action):
-        action = int(np.asarray(action))
-        if self.mirrored and action in (TURN_LEFT, TURN_RIGHT):
-            action = TURN_LEFT + TURN_RIGHT - action
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        return self._mirror(obs), reward, terminated, truncated, {**info, "mirrored": self.mirrored}
-
-    def _mirror(self, obs: dict) -> dict:
-        if not self.mirrored:
-            return obs
-        obs = dict(obs)
-        if "depth" in obs:
-            obs["depth"] = obs["depth"][::-1].copy()
-        if "rgb" in obs:
-            obs["rgb"] = obs["rgb"][:, ::-1].copy()
-        if "motion" in obs:
-            forward, left, right, net = obs["motion"]
-            obs["motion"] = np.array([forward, right, left, -net], dtype=np.float32)
-        return obs
+        obs, reward, terminated, truncated, info = self.env.step(self.frame.action(action))
+        return self.frame.features(obs), reward, terminated, truncated, {**info, "mirrored": self.frame.mirrored}
 
 
 def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_size: int | None = None,
-                 shaping: float = 1.0, held_out: dict | None = None, mirror: bool = False, **env_kwargs):
+                 shaping: float = 1.0, held_out: dict | None = None, mirror: str | None = None, **env_kwargs):
     """One training env: the active env, its belief (``held_out``: per-house cross-fitted agents, see
     :func:`eval.policy_eval.cross_fit_beliefs`), the answer action, the policy features and, with
-    ``mirror``, :class:`MirrorEpisodes`."""
+    ``mirror`` (a mode of :data:`roomenv.wrappers.MIRROR_MODES`), :class:`MirrorEpisodes`."""
     from agents.policies import POLICY_ENV
     from roomenv.wrappers import AnswerFromBelief, PolicyFeatures, RoomBelief
 
@@ -170,14 +154,14 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
                    **{**POLICY_ENV, "step_cost": TRAIN_STEP_COST, "progress": False, **env_kwargs})
     env = PolicyFeatures(AnswerFromBelief(RoomBelief(env, belief_agent, held_out=held_out)), rgb_size=rgb_size)
     if mirror:
-        env = MirrorEpisodes(env, seed)
+        env = MirrorEpisodes(env, seed, mode=mirror)
     return RandomStarts(BeliefShaping(env, shaping) if shaping else env, seed)
 
 
 def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS, n_envs: int = 2, seed: int = 0,
               split: str = "train", depth: bool = True, rgb_size: int | None = None, progress: bool = True,
               checkpoints: int = 4, held_out: dict | None = None, algo: str = "ppo",
-              rollout_steps: int = ROLLOUT_STEPS, mirror: bool = False, **env_kwargs) -> dict:
+              rollout_steps: int = ROLLOUT_STEPS, mirror: str | None = None, **env_kwargs) -> dict:
     """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`; ``held_out``: cross-fitted beliefs per
     training house, which take the place of ``belief_agent`` there); write ``model.zip`` (SB3's
     checkpoint), ``checkpoint_<steps>.zip`` along the way and ``training.json`` (settings, the curve
@@ -192,6 +176,12 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     if not depth and "depth" in getattr(belief_agent, "needs", ()):
         raise ConfigError("the belief reads depth, so the training env renders it and the policy would see it: "
                           "drop --no-depth or use a belief that reads no depth")
+    if mirror is not None:
+        from roomenv.wrappers import MirrorFrame
+
+        MirrorFrame(mirror)   # refuses an unknown mode here, not in a worker
+        if mirror == "deeper-left" and not depth:
+            raise ConfigError("mirror 'deeper-left' compares the depth strips of the first view: drop --no-depth")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}",
@@ -201,6 +191,7 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     try:
         model = cls(policy, vec, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs or None,
                     **settings)
+        model.roomenv_mirror = mirror   # saved in the zip: PPOPolicy acts in the same frame
         every = max(settings["n_steps"], timesteps // max(1, checkpoints) // n_envs)
         model.learn(total_timesteps=timesteps, progress_bar=progress,
                     callback=CheckpointCallback(every, str(out), name_prefix="checkpoint"))

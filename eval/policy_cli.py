@@ -19,6 +19,7 @@ def add_parser(sub):
         dest="action", required=True)
     train = policy.add_parser("train", help="train a PPO policy on the built-in train houses")
     from agents.ppo import ALGOS, DEFAULT_TIMESTEPS, TRAIN_STEP_COST
+    from roomenv.wrappers import MIRROR_MODES
 
     train.add_argument("--algo", default="ppo", choices=list(ALGOS),
                        help="ppo (SB3's PPO, an MLP policy) or recurrent-ppo (sb3-contrib's RecurrentPPO, "
@@ -35,9 +36,11 @@ def add_parser(sub):
     train.add_argument("--split", default="train", choices=["train", "val", "test"])
     train.add_argument("--rgb-size", type=int, help="also feed the policy the view downscaled to N x N (N >= 36)")
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
-    train.add_argument("--mirror", action="store_true",
-                       help="train on mirrored episodes too (half of them: the policy's view, depth strips and "
-                            "turns mirrored left to right), so the turn direction comes from what it sees")
+    train.add_argument("--mirror", choices=MIRROR_MODES,
+                       help="episodes seen in a mirror (the policy's depth strips, view and turns mirrored left "
+                            "to right): random (half of them, an augmentation) or deeper-left (those whose first "
+                            "view is deeper on the right, so the policy's left turns toward the deeper side; the "
+                            "model acts in that frame in evaluation too)")
     add_belief_options(train)
     add_env_options(train)
     train.add_argument("--belief-folds", type=int, default=BELIEF_FOLDS,

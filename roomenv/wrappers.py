@@ -246,6 +246,57 @@ class Motion:
         return out
 
 
+#: how :class:`MirrorFrame` frames an episode for a policy: "random" - half the episodes, drawn at
+#: random, are seen in a mirror (training augmentation); "deeper-left" - an episode is seen in a mirror
+#: when its first view's right half is deeper, so that the policy's "turn left" turns toward the deeper
+#: half of the room
+MIRROR_MODES = ("random", "deeper-left")
+
+
+class MirrorFrame:
+    """An episode of :func:`policy_features` seen in a mirror, or not: mirrored, the depth strips and
+    the view are reversed left to right, ``motion``'s left and right swap and its net turn changes
+    sign, and the policy's turn actions swap (its left is the room's right). Belief, confidence,
+    seen-object count, steps and novelty do not change under a mirror; a mirrored room is a room
+    just as plausible. ``start(features, rng)`` decides it for a new episode (``mode``: see
+    :data:`MIRROR_MODES`)."""
+
+    def __init__(self, mode: str):
+        if mode not in MIRROR_MODES:
+            raise ConfigError(f"mirror mode must be one of {', '.join(MIRROR_MODES)}, got {mode!r}")
+        self.mode, self.mirrored = mode, False
+
+    def start(self, features: dict, rng: np.random.Generator | None = None) -> bool:
+        if self.mode == "random":
+            if rng is None:
+                raise ConfigError("MirrorFrame('random') draws from a random generator: pass rng")
+            self.mirrored = bool(rng.integers(2))
+        else:
+            if "depth" not in features:
+                raise ConfigError("MirrorFrame('deeper-left') compares the view's depth strips: the policy must read depth")
+            strips = features["depth"]
+            self.mirrored = bool(strips[len(strips) // 2:].mean() > strips[:len(strips) // 2].mean())
+        return self.mirrored
+
+    def features(self, features: dict) -> dict:
+        if not self.mirrored:
+            return features
+        features = dict(features)
+        if "depth" in features:
+            features["depth"] = features["depth"][::-1].copy()
+        if "rgb" in features:
+            features["rgb"] = features["rgb"][:, ::-1].copy()
+        if "motion" in features:
+            forward, left, right, net = features["motion"]
+            features["motion"] = np.array([forward, right, left, -net], dtype=np.float32)
+        return features
+
+    def action(self, action: int) -> int:
+        """The policy's action as the env's (turns swap when mirrored)."""
+        action = int(np.asarray(action))
+        return 3 - action if self.mirrored and action in (1, 2) else action
+
+
 def policy_features(observation: dict, max_steps: float, space: spaces.Dict, novelty: Novelty | None = None,
                     motion: Motion | None = None) -> dict:
     """:class:`PolicyFeatures`' transform, usable outside the wrapper (a loaded policy acting, with

@@ -301,6 +301,47 @@ def test_mirrored_episodes_mirror_the_policys_inputs_and_turns(belief_agent):
     plain.close(), mirror.close()
 
 
+def test_a_deeper_left_model_acts_in_evaluation_as_in_training(belief_agent, tmp_path):
+    from agents.ppo import MirrorEpisodes, train_ppo
+    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures
+
+    with pytest.raises(ValueError, match="mirror mode must be one of random, deeper-left, got 'sideways'"):
+        train_ppo(belief_agent, tmp_path / "bad", timesteps=256, n_envs=1, split="test", mirror="sideways")
+    with pytest.raises(ValueError, match="drop --no-depth"):
+        train_ppo(belief_agent, tmp_path / "bad", timesteps=256, n_envs=1, split="test", mirror="deeper-left",
+                  depth=False)
+    assert not (tmp_path / "bad").exists()
+    train_ppo(belief_agent, tmp_path / "ppo", timesteps=256, n_envs=1, seed=0, split="test", progress=False,
+              checkpoints=1, resolution=32, rollout_steps=256, mirror="deeper-left")
+    path = str(tmp_path / "ppo" / "model.zip")
+    keys = ("visible_objects", "seen_objects", "steps", "depth")
+    env = make_env(belief_agent, obs_keys=keys)
+    policy = make_policy(path, env)
+    assert policy.frame is not None and policy.frame.mode == "deeper-left"
+    training = MirrorEpisodes(PolicyFeatures(AnswerFromBelief(make_env(belief_agent, obs_keys=keys))),
+                              mode="deeper-left")
+    mirrored = set()
+    for seed in range(6):   # the same env actions, the model acting on the training wrapper's frame
+        features, info = training.reset(seed=seed)
+        mirrored.add(info["mirrored"])
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        done, first = False, True
+        while not done:
+            expected, _ = policy.model.predict(features, episode_start=np.array([first]), deterministic=True)
+            first = False
+            action = policy.act(obs)
+            in_env = training.frame.action(expected)
+            assert action == (in_env if in_env < env.unwrapped.n_moves else env.unwrapped.n_moves
+                              + int(np.argmax(obs["belief"])))
+            features, _, terminated, truncated, _ = training.step(expected)
+            obs, _, done_env, cut, _ = env.step(action)
+            done = terminated or truncated
+            assert done == (done_env or cut)
+    assert mirrored == {True, False}
+    env.close(), training.close()
+
+
 def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_path, monkeypatch):
     from agents.ppo import ppo_settings, train_ppo
 
