@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from roomenv.envs.active import FORWARD, TURN_LEFT, TURN_RIGHT
 from roomenv.envs.base import IMAGE_KEYS
 from roomenv.errors import ConfigError
 
@@ -234,14 +235,14 @@ class Motion:
 
     def moved(self, action) -> None:
         self.last = int(np.asarray(action).ravel()[0])
-        self.net += {1: 1, 2: -1}.get(self.last, 0)
+        self.net += {TURN_LEFT: 1, TURN_RIGHT: -1}.get(self.last, 0)
 
     def update(self, observation: dict) -> np.ndarray:
         if int(np.asarray(observation["steps"]).ravel()[0]) == 0:
             self.last, self.net = None, 0
         out = np.zeros(4, np.float32)
-        if self.last in (0, 1, 2):
-            out[self.last] = 1.0
+        if self.last in (FORWARD, TURN_LEFT, TURN_RIGHT):
+            out[[FORWARD, TURN_LEFT, TURN_RIGHT].index(self.last)] = 1.0
         out[3] = np.clip(self.net / self.full_turn, -1.0, 1.0)
         return out
 
@@ -294,7 +295,9 @@ class MirrorFrame:
     def action(self, action: int) -> int:
         """The policy's action as the env's (turns swap when mirrored)."""
         action = int(np.asarray(action))
-        return 3 - action if self.mirrored and action in (1, 2) else action
+        if self.mirrored and action in (TURN_LEFT, TURN_RIGHT):
+            return TURN_LEFT + TURN_RIGHT - action
+        return action
 
 
 def policy_features(observation: dict, max_steps: float, space: spaces.Dict, novelty: Novelty | None = None,
