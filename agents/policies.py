@@ -162,12 +162,16 @@ class PPOPolicy(Policy):
                           "training.json) but acts in an env with " + ", ".join(f"{k}={here[k]}" for k in differ),
                           stacklevel=2)
         self.max_steps = float(base.max_steps)
-        from roomenv.wrappers import MirrorFrame, Motion, Novelty
+        from roomenv.wrappers import MIRROR_MODES, MirrorFrame, Motion, Novelty
 
         self.novelty, self.motion = Novelty(), Motion(base.turn)
         #: a model trained with mirror "deeper-left" acts in that frame (MirrorEpisodes); "random" was
         #: only a training augmentation
-        self.frame = MirrorFrame("deeper-left") if getattr(self.model, "roomenv_mirror", None) == "deeper-left" else None
+        mirror = getattr(self.model, "roomenv_mirror", None)
+        if mirror not in (None, *MIRROR_MODES):
+            raise ConfigError(f"the PPO model {path} was trained in mirror mode {mirror!r}, which this roomenv does "
+                              f"not know (it knows {', '.join(MIRROR_MODES)})")
+        self.frame = MirrorFrame(mirror) if mirror == "deeper-left" else None
         self.state, self.episode_start = None, np.ones((1,), dtype=bool)
         missing = [k for k in ("depth", "rgb") if k in self.space.spaces and k not in env.observation_space.spaces]
         if missing:

@@ -47,6 +47,16 @@ def ppo_settings(n_envs: int, rollout_steps: int = ROLLOUT_STEPS) -> dict:
             "batch_size": min(PPO_SETTINGS["batch_size"], rollout_steps)}
 
 
+def check_mirror(mirror: str | None, depth: bool) -> None:
+    """Refuse a mirror mode the training env could not use, before anything is written or started."""
+    from roomenv.wrappers import MIRROR_MODES
+
+    if mirror is not None and mirror not in MIRROR_MODES:
+        raise ConfigError(f"mirror mode must be one of {', '.join(MIRROR_MODES)}, got {mirror!r}")
+    if mirror == "deeper-left" and not depth:
+        raise ConfigError("mirror 'deeper-left' compares the depth strips of the first view: drop --no-depth")
+
+
 def algorithm(algo: str):
     """(the SB3 algorithm class, its policy name, the policy's keyword arguments) for ``algo``."""
     if algo not in ALGOS:
@@ -176,12 +186,7 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     if not depth and "depth" in getattr(belief_agent, "needs", ()):
         raise ConfigError("the belief reads depth, so the training env renders it and the policy would see it: "
                           "drop --no-depth or use a belief that reads no depth")
-    if mirror is not None:
-        from roomenv.wrappers import MirrorFrame
-
-        MirrorFrame(mirror)   # refuses an unknown mode here, not in a worker
-        if mirror == "deeper-left" and not depth:
-            raise ConfigError("mirror 'deeper-left' compares the depth strips of the first view: drop --no-depth")
+    check_mirror(mirror, depth)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}",

@@ -116,13 +116,14 @@ def env_settings(args) -> dict:
 
 
 def run_train(args):
-    from agents.ppo import ALGOS, ppo_settings, train_ppo
+    from agents.ppo import ALGOS, check_mirror, ppo_settings, train_ppo
     from eval.output import prepare_dir
     from eval.policy_eval import cross_fit_beliefs, fit_belief_agent, plot_training
 
     if args.timesteps < 1 or args.n_envs < 1:
         raise ConfigError(f"--timesteps and --n-envs must be positive, got {args.timesteps} and {args.n_envs}")
     ppo_settings(args.n_envs)  # refuses an --n-envs that does not divide the rollout before anything is written
+    check_mirror(args.mirror, depth=not args.no_depth)
     if not 0.0 <= args.step_cost <= 1.0:
         raise ConfigError(f"--step-cost must be within 0..1, got {args.step_cost}")
     if args.belief_folds < 1:

@@ -339,6 +339,10 @@ def test_a_deeper_left_model_acts_in_evaluation_as_in_training(belief_agent, tmp
             done = terminated or truncated
             assert done == (done_env or cut)
     assert mirrored == {True, False}
+    policy.model.roomenv_mirror = "sideways"
+    policy.model.save(tmp_path / "odd.zip")
+    with pytest.raises(ValueError, match="trained in mirror mode 'sideways', which this roomenv does not know"):
+        make_policy(str(tmp_path / "odd.zip"), env)
     env.close(), training.close()
 
 
@@ -474,6 +478,11 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
     assert main(["policy", "train", "--n-envs", "3", "--out", str(out), "--quiet"]) == 1
     assert "n_envs must divide the rollout's 1024 steps into parts of 2 or more steps, got 3" in capsys.readouterr().err
+    refused = tmp_path / "refused"
+    assert main(["policy", "train", "--mirror", "deeper-left", "--no-depth", "--out", str(refused), "--quiet"]) == 1
+    assert "mirror 'deeper-left' compares the depth strips of the first view: drop --no-depth" in \
+        capsys.readouterr().err
+    assert not refused.exists()   # refused before the belief is trained or the folder made
     assert main(["policy", "train", "--belief-folds", "0", "--out", str(out), "--quiet"]) == 1
     assert "--belief-folds must be at least 1, got 0" in capsys.readouterr().err
     assert main(["policy", "train", "--belief-folds", "4", "--split", "test", "--out", str(out), "--quiet"]) == 1
