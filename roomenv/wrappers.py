@@ -300,6 +300,15 @@ class MirrorFrame:
         return action
 
 
+def depth_strips(depth, bins: int | None = None) -> np.ndarray:
+    """How far the camera sees across the view: the median depth of the middle third of the image
+    rows in each of ``bins`` (:attr:`PolicyFeatures.DEPTH_BINS`) columns, in tens of metres, in [0, 1]."""
+    depth = np.asarray(depth)
+    band = depth[depth.shape[0] // 3: 2 * depth.shape[0] // 3]
+    strips = np.array_split(band, bins or PolicyFeatures.DEPTH_BINS, axis=1)
+    return np.clip([np.median(s) / 10.0 for s in strips], 0.0, 1.0).astype(np.float32)
+
+
 def policy_features(observation: dict, max_steps: float, space: spaces.Dict, novelty: Novelty | None = None,
                     motion: Motion | None = None) -> dict:
     """:class:`PolicyFeatures`' transform, usable outside the wrapper (a loaded policy acting, with
@@ -319,10 +328,7 @@ def policy_features(observation: dict, max_steps: float, space: spaces.Dict, nov
             raise ConfigError("policy_features needs a Motion tracker for a space with 'motion'")
         out["motion"] = motion.update(observation)
     if "depth" in space.spaces:
-        depth = np.asarray(observation["depth"])
-        band = depth[depth.shape[0] // 3: 2 * depth.shape[0] // 3]
-        strips = np.array_split(band, PolicyFeatures.DEPTH_BINS, axis=1)
-        out["depth"] = np.clip([np.median(s) / 10.0 for s in strips], 0.0, 1.0).astype(np.float32)
+        out["depth"] = depth_strips(observation["depth"])
     if "rgb" in space.spaces:
         size = max(space["rgb"].shape)   # square; a trained SB3 model's space is channels first (3, N, N)
         from PIL import Image
