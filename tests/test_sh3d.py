@@ -200,6 +200,62 @@ def test_a_sh3d_zip_carries_its_own_models(tmp_path):
     assert imported.scene.id == "sh3d_Mine"
 
 
+def three_material_cube(top: str, sides: str, bottom: str) -> str:
+    """CUBE_OBJ without its MTL, its faces in three materials: top and bottom (model y, which is up)
+    two faces each, the sides eight."""
+    lines = [line for line in CUBE_OBJ.splitlines() if line.startswith("v ")]
+    faces = [line for line in CUBE_OBJ.splitlines() if line.startswith("f ")]
+    sides_faces = faces[:4] + faces[6:8] + faces[10:]
+    return "\n".join(lines + [f"usemtl {bottom}", *faces[4:6], f"usemtl {top}", *faces[8:10],
+                              f"usemtl {sides}", *sides_faces]) + "\n"
+
+
+def _truncated_class(jar) -> bytes:
+    from roomenv.scene.sh3d import OBJ_LOADER_CLASS
+
+    with zipfile.ZipFile(jar) as archive:
+        return archive.read(OBJ_LOADER_CLASS)[:5000]   # cut inside the constant pool
+
+
+def test_models_without_their_own_materials_get_java3d_defaults(jar, tmp_path):
+    """Most catalog models name Java3D's default materials ("flblonde", "white") in usemtl without any
+    MTL; a model's own MTL still wins over a default of the same name; a name nothing defines is grey."""
+    from roomenv.scene.sh3d import OBJ_LOADER_CLASS, class_strings, default_materials
+
+    with zipfile.ZipFile(jar) as archive:
+        defaults = default_materials(archive.read(OBJ_LOADER_CLASS))
+    assert b"newmtl flblonde\nKa 0.4449 0.2632 0.0509\nKd 0.5714 0.3283 0.0443\n" in defaults
+    assert defaults.count(b"newmtl ") > 50
+    assert default_materials(None) == b"" and class_strings(b"not a class") == []
+    assert class_strings(jar.read_bytes()[:64]) == []   # a zip, not a class file
+    assert class_strings(defaults_class := _truncated_class(jar)) == [] and defaults_class
+
+    home = HOME.format(extra="").replace("missing/fridge.obj", "0/cube.obj")
+    path = tmp_path / "Defaults.sh3d"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("0/cube.obj", "mtllib cube.mtl\n" + three_material_cube("flblonde", "white", "nosuch"))
+        archive.writestr("0/cube.mtl", "newmtl white\nKd 0.9 0.1 0.1\n")      # the model's own "white" is red
+    with pytest.warns(UserWarning, match=r"model '0/cube.obj' uses materials no MTL defines \(nosuch\): drawn grey"):
+        imported = import_home(path, jar, embedding=False)
+    mesh, _ = imported.meshes["sh3d_furniture"]
+    z = mesh.triangles_center[:, 2]
+    colours = np.asarray(mesh.visual.face_colors)[:, :3]
+    top, bottom = z > z.max() - 1e-6, z < z.min() + 1e-6
+    assert {tuple(c) for c in colours[top]} == {(146, 84, 11)}                 # Java3D's flblonde
+    assert {tuple(c) for c in colours[~top & ~bottom]} == {(230, 26, 26)}     # the model's own white
+    assert {tuple(c) for c in colours[bottom]} == {(160, 160, 160)}           # nothing defines it
+
+
+def test_the_examples_furniture_has_its_materials_colours(studio):
+    _, home, _ = studio
+    mesh, _ = home.meshes["sh3d_furniture"]
+    colours = np.asarray(mesh.visual.face_colors)[:, :3]
+    grey = (colours == 160).all(axis=1)
+    assert grey.mean() < 0.01                      # 97.7% of the Studio's furniture faces before the defaults
+    assert len({tuple(c) for c in colours}) > 20
+
+
 def test_import_every_debian_example(jar, tmp_path, capsys):
     assert main(["houses", "import-sh3d-examples", "--out", str(tmp_path), "--no-embedding"]) == 0
     out = capsys.readouterr().out

@@ -7,7 +7,9 @@ where doors and windows stand; room polygons give floors, ceilings and region bo
 furniture is its OBJ model (from the home's zip, a folder or a jar) turned by ``modelRotation``,
 mirrored by ``modelMirrored``, scaled to ``width`` x ``depth`` x ``height``, turned by ``angle``
 and set at ``x``, ``y``, ``elevation``, coloured by its ``color``, its ``<material>`` colours or the
-model's own materials. Each piece is one object, in the room whose polygon holds it on its level.
+model's own materials (its MTL files, and for names they do not define Java3D's default OBJ
+materials - "white", "flblonde", "silver", ... - which most of the furniture catalog's models name
+without any MTL; Sweet Home 3D's OBJ loader carries them, and they are read from Debian's jar). Each piece is one object, in the room whose polygon holds it on its level.
 
 Names: rooms through :func:`roomenv.labels.map_room_name`, objects through
 :func:`roomenv.labels.map_object_names`; unnamed rooms, outdoor spaces and names that map to no
@@ -18,6 +20,7 @@ kept and dropped, with reasons.
 from __future__ import annotations
 
 import math
+import re
 import sys
 import tempfile
 import warnings
@@ -56,6 +59,42 @@ def debian_jar() -> Path | None:
     return None
 
 
+#: the one MTL file a model is loaded with (trimesh reads a single ``mtllib``): defaults, then the model's own
+MATERIAL_LIBRARY = "roomenv_materials.mtl"
+#: Sweet Home 3D's OBJ loader, whose string constants hold Java3D's default OBJ material library
+OBJ_LOADER_CLASS = "com/eteks/sweethome3d/j3d/OBJLoader.class"
+#: bytes after the tag of each constant-pool entry of a Java class file, but UTF-8 strings (JVM spec 4.4)
+_CONSTANT_SIZES = {3: 4, 4: 4, 5: 8, 6: 8, 7: 2, 8: 2, 9: 4, 10: 4, 11: 4, 12: 4, 15: 3, 16: 2, 17: 4, 18: 4,
+                   19: 2, 20: 2}
+
+
+def class_strings(data: bytes) -> list[bytes]:
+    """The UTF-8 constants of a Java class file; [] where it is not one or is cut short."""
+    if data[:4] != b"\xca\xfe\xba\xbe" or len(data) < 10:
+        return []
+    count, offset, index, strings = int.from_bytes(data[8:10], "big"), 10, 1, []
+    while index < count:
+        if offset >= len(data):
+            return []
+        tag = data[offset]
+        if tag == 1:
+            length = int.from_bytes(data[offset + 1:offset + 3], "big")
+            strings.append(data[offset + 3:offset + 3 + length])
+            offset += 3 + length
+        elif tag in _CONSTANT_SIZES:
+            offset += 1 + _CONSTANT_SIZES[tag]
+        else:
+            return []
+        index += 2 if tag in (5, 6) else 1   # longs and doubles take two entries
+    return strings
+
+
+def default_materials(class_file: bytes | None) -> bytes:
+    """Java3D's default OBJ materials (an MTL text) from Sweet Home 3D's OBJ loader class; b"" without it."""
+    texts = [text for text in class_strings(class_file or b"") if text.startswith(b"newmtl ")]
+    return max(texts, key=len, default=b"")
+
+
 class Resources:
     """Model files by their path in Home.xml, looked up in zips (a .sh3d, a jar) and folders."""
 
@@ -74,6 +113,16 @@ class Resources:
         for source in self.sources:
             if isinstance(source, zipfile.ZipFile):
                 source.close()
+
+    def default_materials(self) -> bytes:
+        """Java3D's default OBJ materials, from these resources' jar or else Debian's (b"": neither)."""
+        if not hasattr(self, "_defaults"):
+            data = self.read(OBJ_LOADER_CLASS)
+            if data is None and debian_jar() is not None:
+                with zipfile.ZipFile(debian_jar()) as jar:
+                    data = jar.read(OBJ_LOADER_CLASS) if OBJ_LOADER_CLASS in jar.namelist() else None
+            self._defaults = default_materials(data)
+        return self._defaults
 
     def read(self, name: str) -> bytes | None:
         for source in self.sources:
@@ -305,16 +354,27 @@ def _model_mesh(piece: Piece, resources: Resources, notes: Counter) -> trimesh.T
 
 
 def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -> list[trimesh.Trimesh]:
-    """An OBJ model's parts with vertex colours (its MTL's colours, or the piece's overrides)."""
+    """An OBJ model's parts with vertex colours: its materials' colours (its MTL files first, then
+    Java3D's defaults for the names they leave out, as Sweet Home 3D does), or the piece's overrides."""
     folder = piece.model.rsplit("/", 1)[0] if "/" in piece.model else ""
+    lines = data.decode("latin-1").splitlines()
+    libraries = [resources.default_materials()]   # first, so that the model's own definitions win
+    for line in lines:
+        if line.startswith("mtllib"):
+            for name in line.split()[1:]:
+                mtl = resources.read(f"{folder}/{name}" if folder else name)
+                if mtl is not None:
+                    libraries.append(mtl)
+    library = b"\n".join(text for text in libraries if text)
+    used = {line.split(None, 1)[1].strip() for line in lines if line.startswith("usemtl ") and len(line.split()) > 1}
+    defined = {name.decode("latin-1") for name in re.findall(rb"^newmtl[ \t]+(.+?)\s*$", library, re.M)}
+    undefined = used - defined - set(piece.materials)
+    if undefined and piece.color is None:
+        notes[f"model {piece.model!r} uses materials no MTL defines ({', '.join(sorted(undefined))}): drawn grey"] += 1
+    lines = ([f"mtllib {MATERIAL_LIBRARY}"] if library else []) + [line for line in lines if not line.startswith("mtllib")]
     with tempfile.TemporaryDirectory() as tmp:
-        (Path(tmp) / "model.obj").write_bytes(data)
-        for line in data.decode("latin-1").splitlines():
-            if line.startswith("mtllib"):
-                for name in line.split()[1:]:
-                    mtl = resources.read(f"{folder}/{name}" if folder else name)
-                    if mtl is not None:
-                        (Path(tmp) / name).write_bytes(mtl)
+        (Path(tmp) / "model.obj").write_bytes("\n".join(lines).encode("latin-1"))
+        (Path(tmp) / MATERIAL_LIBRARY).write_bytes(library)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
