@@ -19,15 +19,32 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
+def positive(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"a positive whole number, got {text!r}")
+    return int(text)
+
+
+def step_costs(text: str) -> list[float]:
+    try:
+        costs = [float(c) for c in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"step costs are numbers separated by commas, got {text!r}") from None
+    if any(not c >= 0 for c in costs):
+        raise argparse.ArgumentTypeError(f"step costs must be >= 0, got {text!r}")
+    return costs
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--starts", type=int, default=6, help="start poses per room (default 6)")
+    parser.add_argument("--starts", type=positive, default=6, help="start poses per room (default 6)")
     parser.add_argument("--seed", type=int, default=10, help="first reset seed (default 10)")
     parser.add_argument("--direction", default="deeper", choices=("left", "deeper"),
                         help="turn left, or toward the deeper half of the first view (default)")
-    parser.add_argument("--costs", default="0.004,0.01,0.015", help="step costs of the rule (comma-separated)")
+    parser.add_argument("--costs", type=step_costs, default="0.004,0.01,0.015",
+                        help="step costs of the rule (comma-separated; default 0.004,0.01,0.015)")
     args = parser.parse_args(argv)
-    costs = [float(c) for c in args.costs.split(",")]
+    costs = args.costs
 
     from eval.policy_eval import episode_plan, fit_belief_agent, make_active_env
     from eval.stopping_rules import StoppingRule, belief_steps, record_turns, score_stops

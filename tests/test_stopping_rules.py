@@ -105,3 +105,19 @@ def test_recorded_turns_are_what_the_env_shows():
         record_turns(gym.make("RoomClassifyActive-v0", split="test", resolution=32,
                               obs_keys=("visible_objects", "steps")), [(0, 0)], progress=False)
     env.close()
+
+
+def test_the_analysis_script_refuses_bad_arguments_by_name(capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "stopping_analysis.py"
+    spec = importlib.util.spec_from_file_location("stopping_analysis", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    for argv, message in ((["--costs", "0.01,x"], "step costs are numbers separated by commas, got '0.01,x'"),
+                          (["--costs", "-0.1"], "step costs must be >= 0, got '-0.1'"),
+                          (["--starts", "0"], "a positive whole number, got '0'")):
+        with pytest.raises(SystemExit) as exit_:
+            script.main(argv)
+        assert exit_.value.code == 2 and message in capsys.readouterr().err
