@@ -247,6 +247,68 @@ def test_models_without_their_own_materials_get_java3d_defaults(jar, tmp_path):
     assert {tuple(c) for c in colours[bottom]} == {(160, 160, 160)}           # nothing defines it
 
 
+def png(rgb, size=4) -> bytes:
+    import io
+
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    pixels = np.zeros((size, size, 3), dtype=np.uint8)
+    pixels[:, : size // 2] = rgb[0]   # two halves: the mean colour is their average
+    pixels[:, size // 2:] = rgb[1]
+    Image.fromarray(pixels).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
+    """Floors, ceilings, walls and model materials with a texture image are drawn in its mean colour
+    (a colour attribute still wins); a missing image is noted and the colour falls back."""
+    room = ("<room level='level0' name='Kitchen'>"
+            "<texture attribute='ceilingTexture' name='Plaster' image='9' width='50' height='50'/>"
+            "<texture attribute='floorTexture' name='Oak' image='3' width='100' height='75'/>"
+            "<point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/><point x='0' y='300'/></room>")
+    wall = ("<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'>"
+            "<texture attribute='rightSideTexture' name='Brick' image='5' width='20' height='20'/></wall>")
+    home = HOME.format(extra="").replace("missing/fridge.obj", "0/cube.obj")
+    home = home.replace(home[home.index("  <room"):home.index("  <pieceOfFurniture")], room + wall + "\n")
+    path = tmp_path / "Textured.sh3d"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("3", png([(200, 100, 0), (100, 50, 0)]))        # floor: mean (150, 75, 0)
+        archive.writestr("5", png([(10, 20, 30), (30, 40, 50)]))         # wall: mean (20, 30, 40)
+        archive.writestr("0/cube.obj", "mtllib cube.mtl\n" + three_material_cube("wood", "red", "lost"))
+        archive.writestr("0/cube.mtl", "newmtl wood\nKd 1 1 1\nmap_Kd -s 1 1 1 wood.png\n\n"
+                                       "newmtl red\nKd 0.9 0.1 0.1\n\nnewmtl lost\nKd 0 0 1\nmap_Kd gone.png\n")
+        archive.writestr("0/wood.png", png([(0, 200, 100), (0, 100, 50)]))   # mean (0, 150, 75)
+    with pytest.warns(UserWarning) as caught:
+        imported = import_home(path, embedding=False)
+    messages = " ".join(str(w.message) for w in caught)
+    assert "<room> ceilingTexture: texture image '9' not found in the resources: drawn in its colour" in messages
+    assert "model '0/cube.obj': texture image '0/gone.png' not found in the resources" in messages
+
+    def colours(kind):
+        return {tuple(int(v) for v in c) for c in np.asarray(imported.meshes[kind][0].visual.face_colors)[:, :3]}
+
+    assert colours("sh3d_floors") == {(150, 75, 0)}
+    assert colours("sh3d_ceilings") == {(250, 250, 250)}     # its image is missing: the default ceiling colour
+    assert colours("sh3d_walls") == {(20, 30, 40)}
+    furniture = imported.meshes["sh3d_furniture"][0]
+    z = furniture.triangles_center[:, 2]
+    face_colours = np.asarray(furniture.visual.face_colors)[:, :3]
+    top, bottom = z > z.max() - 1e-6, z < z.min() + 1e-6
+    assert {tuple(c) for c in face_colours[top]} == {(0, 150, 75)}          # the texture, not Kd's white
+    assert {tuple(c) for c in face_colours[~top & ~bottom]} == {(230, 26, 26)}
+    assert {tuple(c) for c in face_colours[bottom]} == {(0, 0, 255)}        # its image is gone: Kd
+
+    coloured = home.replace("name='Kitchen'>", "name='Kitchen' floorColor='FF102030'>")
+    with zipfile.ZipFile(tmp_path / "Coloured.sh3d", "w") as archive:
+        archive.writestr("Home.xml", coloured)
+        archive.writestr("3", png([(200, 100, 0), (100, 50, 0)]))
+    with pytest.warns(UserWarning):
+        imported = import_home(tmp_path / "Coloured.sh3d", embedding=False)
+    assert colours("sh3d_floors") == {(16, 32, 48)}                           # the colour attribute wins
+
+
 def test_the_examples_furniture_has_its_materials_colours(studio):
     _, home, _ = studio
     mesh, _ = home.meshes["sh3d_furniture"]

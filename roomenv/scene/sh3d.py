@@ -9,7 +9,10 @@ mirrored by ``modelMirrored``, scaled to ``width`` x ``depth`` x ``height``, tur
 and set at ``x``, ``y``, ``elevation``, coloured by its ``color``, its ``<material>`` colours or the
 model's own materials (its MTL files, and for names they do not define Java3D's default OBJ
 materials - "white", "flblonde", "silver", ... - which most of the furniture catalog's models name
-without any MTL; Sweet Home 3D's OBJ loader carries them, and they are read from Debian's jar). Each piece is one object, in the room whose polygon holds it on its level.
+without any MTL; Sweet Home 3D's OBJ loader carries them, and they are read from Debian's jar).
+Textures (a material's ``map_Kd``, a room's ``floorTexture``/``ceilingTexture``, a wall's
+``leftSideTexture``/``rightSideTexture``) are drawn in their image's mean colour, as the built-in
+houses' textured furniture parts are; a colour attribute wins over a texture. Each piece is one object, in the room whose polygon holds it on its level.
 
 Names: rooms through :func:`roomenv.labels.map_room_name`, objects through
 :func:`roomenv.labels.map_object_names`; unnamed rooms, outdoor spaces and names that map to no
@@ -19,6 +22,7 @@ kept and dropped, with reasons.
 
 from __future__ import annotations
 
+import io
 import math
 import re
 import sys
@@ -33,6 +37,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 import trimesh
+from PIL import Image, UnidentifiedImageError
 
 from roomenv import labels
 from roomenv.errors import MissingFileError, RoomenvError
@@ -252,6 +257,52 @@ def _argb(value: int) -> tuple[int, int, int, int]:
     return ((value >> 16) & 255, (value >> 8) & 255, value & 255, 255)
 
 
+def _image_colour(name: str, resources: Resources, notes: Counter, what: str) -> tuple | None:
+    """The mean colour of a texture image in the resources (as the built-in furniture's textured
+    parts get theirs; the renderer draws Sweet Home 3D surfaces in one colour each); None, with a
+    note, where it is missing or unreadable."""
+    data = resources.read(name)
+    if data is None:
+        notes[f"{what}: texture image {name!r} not found in the resources: drawn in its colour"] += 1
+        return None
+    try:
+        with Image.open(io.BytesIO(data)) as image:
+            pixels = np.asarray(image.convert("RGB").resize((16, 16))).reshape(-1, 3)
+    except (OSError, ValueError, UnidentifiedImageError) as error:
+        notes[f"{what}: texture image {name!r} cannot be read ({type(error).__name__}): drawn in its colour"] += 1
+        return None
+    return (*(int(round(c)) for c in pixels.mean(axis=0)), 255)
+
+
+def _surface_colour(element, attributes: tuple[str, ...], resources: Resources, where: str, notes: Counter,
+                    default: int) -> tuple:
+    """A room's or wall's colour: its first ``<attr>Color`` set, else the mean colour of its first
+    ``<texture attribute='<attr>Texture'>`` image, else ``default`` (ARGB)."""
+    for attribute in attributes:
+        color = _color(element, f"{attribute}Color", where)
+        if color is not None:
+            return _argb(color)
+    for attribute in attributes:
+        for texture in element.findall("texture"):
+            if texture.get("attribute") == f"{attribute}Texture" and texture.get("image"):
+                rgba = _image_colour(texture.get("image"), resources, notes, f"<{element.tag}> {attribute}Texture")
+                if rgba is not None:
+                    return rgba
+    return _argb(default)
+
+
+def _texture_maps(library: bytes) -> dict[str, str]:
+    """Material name -> its ``map_Kd`` image (the last word of the line: options come first)."""
+    maps, material = {}, None
+    for line in library.decode("latin-1").splitlines():
+        words = line.split()
+        if len(words) >= 2 and words[0] == "newmtl":
+            material = line.split(None, 1)[1].strip()
+        elif len(words) >= 2 and words[0] == "map_Kd" and material is not None:
+            maps[material] = words[-1]
+    return maps
+
+
 def _wall_pieces(wall, openings) -> list[trimesh.Trimesh]:
     """A straight wall as boxes, with the openings (t0, t1, z0, z1 along the wall, cm) cut out."""
     x0, y0, x1, y1, thickness, height, z_base = wall
@@ -366,6 +417,7 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -
                 if mtl is not None:
                     libraries.append(mtl)
     library = b"\n".join(text for text in libraries if text)
+    textures = _texture_maps(library)
     used = {line.split(None, 1)[1].strip() for line in lines if line.startswith("usemtl ") and len(line.split()) > 1}
     defined = {name.decode("latin-1") for name in re.findall(rb"^newmtl[ \t]+(.+?)\s*$", library, re.M)}
     undefined = used - defined - set(piece.materials)
@@ -391,9 +443,13 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -
             override = piece.color if piece.color is not None else piece.materials.get(material)
             if override is not None:
                 rgba = _argb(override)
-            else:   # the MTL's diffuse colour (TextureVisuals.to_color fails without uv)
-                color = getattr(getattr(geometry.visual, "material", None), "main_color", None)
-                rgba = tuple(int(c) for c in color) if color is not None else (160, 160, 160, 255)
+            else:   # the texture's mean colour, or the MTL's diffuse colour (TextureVisuals.to_color fails without uv)
+                image = textures.get(material)
+                rgba = _image_colour(f"{folder}/{image}" if folder else image, resources, notes,
+                                     f"model {piece.model!r}") if image else None
+                if rgba is None:
+                    color = getattr(getattr(geometry.visual, "material", None), "main_color", None)
+                    rgba = tuple(int(c) for c in color) if color is not None else (160, 160, 160, 255)
             parts.append(_colored(trimesh.Trimesh(geometry.vertices, geometry.faces, process=False), rgba))
     if not parts:
         mesh = trimesh.creation.box([1.0, 1.0, 1.0])
@@ -421,8 +477,8 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
     pieces = _pieces(root, where)
     mappers = {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
     try:
-        rooms, surfaces, kept_rooms, dropped_rooms = _import_rooms(root, where, levels, notes)
-        walls = _import_walls(root, where, levels, pieces)
+        rooms, surfaces, kept_rooms, dropped_rooms = _import_rooms(root, where, levels, store, notes)
+        walls = _import_walls(root, where, levels, pieces, store, notes)
         objects, furniture = _import_furniture(pieces, levels, rooms, store, mappers, notes)
     finally:
         store.close()
@@ -486,7 +542,7 @@ class HomeLevels:
         return boxes
 
 
-def _import_rooms(root, where: str, levels: HomeLevels, notes: Counter):
+def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, notes: Counter):
     """(rooms, their floor and ceiling meshes, the rooms kept with their label rule, the rooms dropped
     with the reason): every <room> with a valid polygon becomes a Room, labelled or not."""
     rooms, kept, dropped = [], [], []
@@ -523,15 +579,18 @@ def _import_rooms(root, where: str, levels: HomeLevels, notes: Counter):
         if element.get("floorVisible") != "false":
             floor = _polygon_mesh(xy, z0, up=True)
             if floor is not None:
-                surfaces["floors"].append(_colored(floor, _argb(_color(element, "floorColor", where) or 0xB4A082)))
+                surfaces["floors"].append(_colored(floor, _surface_colour(element, ("floor",), resources, where, notes,
+                                                                          0xB4A082)))
         if element.get("ceilingVisible") != "false":
             ceiling = _polygon_mesh(xy, z1 - 0.001, up=False)
             if ceiling is not None:
-                surfaces["ceilings"].append(_colored(ceiling, _argb(_color(element, "ceilingColor", where) or 0xFAFAFA)))
+                surfaces["ceilings"].append(_colored(ceiling, _surface_colour(element, ("ceiling",), resources, where,
+                                                                              notes, 0xFAFAFA)))
     return rooms, surfaces, kept, dropped
 
 
-def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece]) -> list[trimesh.Trimesh]:
+def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], resources: Resources,
+                  notes: Counter) -> list[trimesh.Trimesh]:
     """Every visible <wall> as boxes, round walls in straight pieces, with openings cut where the
     doors and windows of its level stand."""
     doors_by_level: dict[int, list[Piece]] = {}   # level index -> its doors and windows
@@ -548,7 +607,7 @@ def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece]) -> 
         height = _float(element, "height", where, wall_height)
         wall = (_float(element, "xStart", where), _float(element, "yStart", where), _float(element, "xEnd", where),
                 _float(element, "yEnd", where), _float(element, "thickness", where, 10.0), height, level[2])
-        color = _argb(_color(element, "leftSideColor", where) or _color(element, "rightSideColor", where) or 0xEBE8E1)
+        color = _surface_colour(element, ("leftSide", "rightSide"), resources, where, notes, 0xEBE8E1)
         level_doors = doors_by_level.get(level[0], [])
         for segment in _arc_segments(wall, element, where):
             for box in _wall_pieces(segment, _openings(segment, level_doors)):
