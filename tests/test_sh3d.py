@@ -268,7 +268,9 @@ def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
             "<texture attribute='floorTexture' name='Oak' image='3' width='100' height='75'/>"
             "<point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/><point x='0' y='300'/></room>")
     wall = ("<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'>"
-            "<texture attribute='rightSideTexture' name='Brick' image='5' width='20' height='20'/></wall>")
+            "<texture attribute='rightSideTexture' name='Brick' image='5' width='20' height='20'/></wall>"
+            "<wall level='level0' xStart='400' yStart='0' xEnd='400' yEnd='300' height='250' thickness='10'>"
+            "<texture attribute='leftSideTexture' name='Broken' image='7' width='20' height='20'/></wall>")
     home = HOME.format(extra="").replace("missing/fridge.obj", "0/cube.obj")
     home = home.replace(home[home.index("  <room"):home.index("  <pieceOfFurniture")], room + wall + "\n")
     path = tmp_path / "Textured.sh3d"
@@ -280,18 +282,21 @@ def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
         archive.writestr("0/cube.mtl", "newmtl wood\nKd 1 1 1\nmap_Kd -s 1 1 1 wood.png\n\n"
                                        "newmtl red\nKd 0.9 0.1 0.1\n\nnewmtl lost\nKd 0 0 1\nmap_Kd gone.png\n")
         archive.writestr("0/wood.png", png([(0, 200, 100), (0, 100, 50)]))   # mean (0, 150, 75)
+        archive.writestr("7", b"not an image")
     with pytest.warns(UserWarning) as caught:
         imported = import_home(path, embedding=False)
     messages = " ".join(str(w.message) for w in caught)
     assert "<room> ceilingTexture: texture image '9' not found in the resources: drawn in its colour" in messages
     assert "model '0/cube.obj': texture image '0/gone.png' not found in the resources" in messages
+    assert "<wall> leftSideTexture: texture image '7' cannot be read (UnidentifiedImageError): drawn in its colour" \
+        in messages
 
     def colours(kind):
         return {tuple(int(v) for v in c) for c in np.asarray(imported.meshes[kind][0].visual.face_colors)[:, :3]}
 
     assert colours("sh3d_floors") == {(150, 75, 0)}
     assert colours("sh3d_ceilings") == {(250, 250, 250)}     # its image is missing: the default ceiling colour
-    assert colours("sh3d_walls") == {(20, 30, 40)}
+    assert colours("sh3d_walls") == {(20, 30, 40), (235, 232, 225)}     # the broken one: the default wall colour
     furniture = imported.meshes["sh3d_furniture"][0]
     z = furniture.triangles_center[:, 2]
     face_colours = np.asarray(furniture.visual.face_colors)[:, :3]
