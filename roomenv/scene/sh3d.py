@@ -104,7 +104,7 @@ class Resources:
     """Model files by their path in Home.xml, looked up in zips (a .sh3d, a jar) and folders."""
 
     def __init__(self, sources):
-        self.sources = []
+        self.sources, self._defaults = [], None
         for source in sources:
             source = Path(source)
             if source.is_dir():
@@ -121,7 +121,7 @@ class Resources:
 
     def default_materials(self) -> bytes:
         """Java3D's default OBJ materials, from these resources' jar or else Debian's (b"": neither)."""
-        if not hasattr(self, "_defaults"):
+        if self._defaults is None:
             data = self.read(OBJ_LOADER_CLASS)
             if data is None and debian_jar() is not None:
                 with zipfile.ZipFile(debian_jar()) as jar:
