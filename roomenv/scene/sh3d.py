@@ -12,7 +12,8 @@ materials - "white", "flblonde", "silver", ... - which most of the furniture cat
 without any MTL; Sweet Home 3D's OBJ loader carries them, and they are read from Debian's jar).
 Textures (a material's ``map_Kd``, a room's ``floorTexture``/``ceilingTexture``, a wall's
 ``leftSideTexture``/``rightSideTexture``) are drawn in their image's mean colour, as the built-in
-houses' textured furniture parts are; a colour attribute wins over a texture. Each piece is one object, in the room whose polygon holds it on its level.
+houses' textured furniture parts are; a colour attribute wins over a texture. Each piece is one
+object, in the room whose polygon holds it on its level.
 
 Names: rooms through :func:`roomenv.labels.map_room_name`, objects through
 :func:`roomenv.labels.map_object_names`; unnamed rooms, outdoor spaces and names that map to no
