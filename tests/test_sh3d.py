@@ -314,6 +314,33 @@ def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
     assert colours("sh3d_floors") == {(16, 32, 48)}                           # the colour attribute wins
 
 
+def test_each_side_of_a_wall_has_its_own_colour(tmp_path):
+    """Sweet Home 3D's left side is on the left walking from (xStart, yStart) to (xEnd, yEnd) in the
+    plan, whose y points down: the Kitchen (plan y 0..300) lies to the right of the wall along y = 0."""
+    walls = ("<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10' "
+             "leftSideColor='FFFF0000' rightSideColor='FF0000FF'/>"
+             "<wall level='level0' xStart='400' yStart='300' xEnd='0' yEnd='300' height='250' thickness='10' "
+             "rightSideColor='FF00FF00'/>")
+    home = HOME.format(extra="").replace(
+        "<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'/>", walls)
+    path = tmp_path / "Home.xml"
+    path.write_text(home)
+    with pytest.warns(UserWarning):   # the fridge's model is missing
+        imported = import_home(path, tmp_path, embedding=False)
+    mesh, _ = imported.meshes["sh3d_walls"]
+    colours = np.asarray(mesh.visual.face_colors)[:, :3]
+    normals, centres = mesh.face_normals, mesh.triangles_center
+    north = centres[:, 1] > -1.5                      # the first wall, at world y = 0 (plan y = 0)
+
+    def seen(wall, facing_y):
+        return {tuple(int(v) for v in c) for c in colours[wall & (normals[:, 1] * facing_y > 0.9)]}
+
+    assert seen(north, -1) == {(0, 0, 255)}          # into the kitchen: its right side
+    assert seen(north, +1) == {(255, 0, 0)}          # away from it: its left side
+    assert seen(~north, +1) == {(0, 255, 0)}         # the second wall runs the other way: the kitchen is on its right
+    assert seen(~north, -1) == {(235, 232, 225)}     # its left side has no colour: the default
+
+
 def test_the_examples_furniture_has_its_materials_colours(studio):
     _, home, _ = studio
     mesh, _ = home.meshes["sh3d_furniture"]

@@ -2,7 +2,8 @@
 
 Geometry: Sweet Home 3D's units are centimetres with the plan's y pointing down; here x stays,
 y flips (world y = -plan y) and z is up, in metres. Levels give elevations and heights; walls are
-extruded with their thickness and height (round walls in 8 straight pieces), with openings cut
+extruded with their thickness and height (round walls in 8 straight pieces), each side in its own
+colour, with openings cut
 where doors and windows stand; room polygons give floors, ceilings and region boxes; each piece of
 furniture is its OBJ model (from the home's zip, a folder or a jar) turned by ``modelRotation``,
 mirrored by ``modelMirrored``, scaled to ``width`` x ``depth`` x ``height``, turned by ``angle``
@@ -608,12 +609,28 @@ def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], res
         height = _float(element, "height", where, wall_height)
         wall = (_float(element, "xStart", where), _float(element, "yStart", where), _float(element, "xEnd", where),
                 _float(element, "yEnd", where), _float(element, "thickness", where, 10.0), height, level[2])
-        color = _surface_colour(element, ("leftSide", "rightSide"), resources, where, notes, 0xEBE8E1)
+        left, right = (_surface_colour(element, (side,), resources, where, notes, 0xEBE8E1)
+                       for side in ("leftSide", "rightSide"))
         level_doors = doors_by_level.get(level[0], [])
         for segment in _arc_segments(wall, element, where):
             for box in _wall_pieces(segment, _openings(segment, level_doors)):
-                walls.append(_colored(box, color))
+                walls.append(_two_sided(box, segment, left, right))
     return walls
+
+
+def _two_sided(box: trimesh.Trimesh, segment, left, right) -> trimesh.Trimesh:
+    """A wall box coloured as Sweet Home 3D splits a wall at its centre line: each face in the colour
+    of the side its centre lies on. The left side is on the left walking from the wall's start to
+    its end in the plan (whose y points down): in the world, the start-to-end direction turned 90
+    degrees counter-clockwise."""
+    x0, y0, x1, y1 = segment[:4]
+    box = box.copy()
+    box.unmerge_vertices()   # every face its own vertices, so that vertex colours are face colours
+    left_normal = np.array([y1 - y0, x1 - x0]) / max(math.hypot(x1 - x0, y1 - y0), 1e-9)
+    on_left = (box.triangles_center[:, :2] - _world([[x0, y0]])[0]) @ left_normal > 0
+    colors = np.where(on_left[:, None], np.array(left, np.uint8), np.array(right, np.uint8))
+    box.visual = trimesh.visual.ColorVisuals(box, vertex_colors=np.repeat(colors, 3, axis=0))
+    return box
 
 
 def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room], resources: Resources,
