@@ -71,6 +71,7 @@ def run(args):
     from agents import make_agent
     from eval.benchmark import BenchConfig, run_benchmark
     from eval.output import prepare_dir
+    from eval.environment import software_environment
     from eval.reports import markdown_table, write_all
 
     names = tuple(a.strip() for a in args.agents.split(",") if a.strip())
@@ -147,7 +148,7 @@ def run(args):
         extra_train_label_space=args.extra_train_label_space,
         agent_options=options, progress=not args.quiet, workers=args.workers, ray_address=args.ray_address)
     prepare_dir(args.out)   # an unwritable --out fails now, not after hours of work
-    results = run_benchmark(config)
+    results = {**run_benchmark(config), "environment": software_environment()}
     paths = write_all(results, args.out)
     print(markdown_table(results))
     print("wrote " + ", ".join(str(p) for p in paths))

@@ -165,6 +165,7 @@ def run_train(args):
 
 def run_eval(args):
     from agents.policies import make_policy
+    from eval.environment import software_environment
     from eval.output import atomic_write, prepare_dir
     from eval.policy_eval import (episode_plan, evaluate_policy, fit_belief_agent, load_models, make_active_env,
                                   plot_accuracy_vs_steps, plot_trajectories)
@@ -192,7 +193,8 @@ def run_eval(args):
                           "belief_data": args.belief_data, "belief_options": args.belief_options, **settings,
                           "n_rooms": len(env.unwrapped.records)},
                "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
-                            for name, policy in policies.items()}}
+                            for name, policy in policies.items()},
+               "environment": software_environment()}
     paths = [plot_accuracy_vs_steps(results, out / "accuracy_vs_steps.png"),
              plot_trajectories(env, results, out / "trajectories.png")]
     env.close()

@@ -57,6 +57,13 @@ def test_bench_contract_on_room_object_files(jsonl_pair, tmp_path, capsys):
         assert row["n_rooms"] == 13
     assert results["agents"]["logreg"]["accuracy"] == 1.0
     assert results["agents"]["majority"]["accuracy"] < 0.6
+    import numpy
+    import sklearn
+
+    environment = results["environment"]   # what the numbers were computed with
+    assert environment["packages"]["numpy"] == numpy.__version__
+    assert environment["packages"]["scikit-learn"] == sklearn.__version__
+    assert environment["python"].count(".") == 2 and environment["platform"]
     assert (out / "results.csv").read_text().startswith("agent,accuracy,image_accuracy")
     assert "| logreg | **100.0%** |" in (out / "results.md").read_text()
     assert (out / "confusion_logreg.png").is_file() and (out / "per_class_accuracy.png").is_file()

@@ -432,6 +432,7 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
     b = json.loads((tmp_path / "b" / "results.json").read_text())
     assert a == b
     assert a["config"]["belief"] == "logreg" and a["config"]["belief_data"] == "rooms"
+    assert a["environment"]["packages"]["stable-baselines3"] and a["environment"]["packages"]["torch"]
     assert a["config"]["resolution"] == 64 and a["config"]["max_steps"] == 20 and a["config"]["visible_range"] == 4
     rows = a["policies"]
     assert set(rows) == {"answer-now", "rotate", "greedy"}
