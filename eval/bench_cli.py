@@ -70,8 +70,8 @@ def add_parser(sub):
 def run(args):
     from agents import make_agent
     from eval.benchmark import BenchConfig, run_benchmark
-    from eval.output import prepare_dir
     from eval.environment import software_environment
+    from eval.output import prepare_dir
     from eval.reports import markdown_table, write_all
 
     names = tuple(a.strip() for a in args.agents.split(",") if a.strip())

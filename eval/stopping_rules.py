@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from roomenv.errors import ConfigError
 
 #: what describes step t of an episode (all known to a policy at that step)
@@ -71,10 +72,11 @@ def record_turns(env, plan, progress: bool = True) -> TurnRecord:
 def heading_order(strips: np.ndarray, turns: int, direction: str) -> list[int]:
     """The headings an episode visits, turn by turn: ``left``, or toward the ``deeper`` half of the
     first view (the right when its four right strips are deeper on average, as MirrorFrame decides)."""
+    from roomenv.wrappers import deeper_on_right
+
     if direction not in DIRECTIONS:
         raise ConfigError(f"direction must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
-    half = len(strips) // 2
-    right = direction == "deeper" and strips[half:].mean() > strips[:half].mean()
+    right = direction == "deeper" and deeper_on_right(strips)
     return [(-t) % turns if right else t for t in range(turns)]
 
 

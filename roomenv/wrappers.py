@@ -275,8 +275,7 @@ class MirrorFrame:
         else:
             if "depth" not in features:
                 raise ConfigError("MirrorFrame('deeper-left') compares the view's depth strips: the policy must read depth")
-            strips = features["depth"]
-            self.mirrored = bool(strips[len(strips) // 2:].mean() > strips[:len(strips) // 2].mean())
+            self.mirrored = deeper_on_right(features["depth"])
         return self.mirrored
 
     def features(self, features: dict) -> dict:
@@ -298,6 +297,12 @@ class MirrorFrame:
         if self.mirrored and action in (TURN_LEFT, TURN_RIGHT):
             return TURN_LEFT + TURN_RIGHT - action
         return action
+
+
+def deeper_on_right(strips) -> bool:
+    """Whether a view's right half of depth strips is deeper on average than its left half."""
+    strips = np.asarray(strips)
+    return bool(strips[len(strips) // 2:].mean() > strips[:len(strips) // 2].mean())
 
 
 def depth_strips(depth, bins: int | None = None) -> np.ndarray:

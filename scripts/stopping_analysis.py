@@ -18,6 +18,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
+from eval.stopping_rules import DIRECTIONS  # noqa: E402  (after the repository root is on the path)
+
 
 def positive(text: str) -> int:
     if not text.isdigit() or int(text) < 1:
@@ -39,7 +41,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--starts", type=positive, default=6, help="start poses per room (default 6)")
     parser.add_argument("--seed", type=int, default=10, help="first reset seed (default 10)")
-    parser.add_argument("--direction", default="deeper", choices=("left", "deeper"),
+    parser.add_argument("--direction", default="deeper", choices=DIRECTIONS,
                         help="turn left, or toward the deeper half of the first view (default)")
     parser.add_argument("--costs", type=step_costs, default="0.004,0.01,0.015",
                         help="step costs of the rule (comma-separated; default 0.004,0.01,0.015)")
@@ -65,10 +67,12 @@ def main(argv=None) -> int:
     for split, (_, correct, _) in steps.items():
         print(f"| {split} ({len(correct)} episodes) | " + " | ".join(f"{100 * a:.1f}" for a in correct.mean(0)) + " |")
 
-    def row(fit, apply, cost):
-        stops = StoppingRule(cost).fit(fit[0], fit[1]).stop_turns(apply[0])
-        accuracy, mean_steps = score_stops(stops, apply[1])
+    def cell(stops, correct):
+        accuracy, mean_steps = score_stops(stops, correct)
         return f"{100 * accuracy:.1f}% at {mean_steps:.2f}"
+
+    def row(fit, apply, cost):
+        return cell(StoppingRule(cost).fit(fit[0], fit[1]).stop_turns(apply[0]), apply[1])
 
     def by_room(split, cost):
         X, correct, room = steps[split]
@@ -76,8 +80,7 @@ def main(argv=None) -> int:
         for fold in (0, 1):
             held = room % 2 == fold
             stops[held] = StoppingRule(cost).fit(X[~held], correct[~held]).stop_turns(X[held])
-        accuracy, mean_steps = score_stops(stops, correct)
-        return f"{100 * accuracy:.1f}% at {mean_steps:.2f}"
+        return cell(stops, correct)
 
     print("\nA learned stopping rule (accuracy at mean steps; a full turn answers after "
           f"{turns - 1} turns: val {100 * steps['val'][1][:, -1].mean():.1f}%, "

@@ -314,6 +314,25 @@ def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
     assert colours("sh3d_floors") == {(16, 32, 48)}                           # the colour attribute wins
 
 
+def test_a_texture_too_large_to_open_is_noted_not_raised(tmp_path, monkeypatch):
+    from PIL import Image
+
+    monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", 10)   # a 16 x 16 image counts as a decompression bomb
+    room = ("<room level='level0' name='Kitchen'><texture attribute='floorTexture' name='Huge' image='3'/>"
+            "<point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/><point x='0' y='300'/></room>")
+    home = HOME.format(extra="")
+    home = home.replace(home[home.index("  <room"):home.index("  <wall")], room + "\n")
+    with zipfile.ZipFile(tmp_path / "Huge.sh3d", "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("3", png([(200, 100, 0), (100, 50, 0)], size=16))
+    with pytest.warns(UserWarning) as caught:
+        imported = import_home(tmp_path / "Huge.sh3d", embedding=False)
+    assert "<room> floorTexture: texture image '3' cannot be read (DecompressionBombError)" in \
+        " ".join(str(w.message) for w in caught)
+    floor = np.asarray(imported.meshes["sh3d_floors"][0].visual.face_colors)[:, :3]
+    assert {tuple(int(v) for v in c) for c in floor} == {(180, 160, 130)}   # the default floor colour
+
+
 def test_each_side_of_a_wall_has_its_own_colour(tmp_path):
     """Sweet Home 3D's left side is on the left walking from (xStart, yStart) to (xEnd, yEnd) in the
     plan, whose y points down: the Kitchen (plan y 0..300) lies to the right of the wall along y = 0."""

@@ -270,26 +270,24 @@ def _image_colour(name: str, resources: Resources, notes: Counter, what: str) ->
     try:
         with Image.open(io.BytesIO(data)) as image:
             pixels = np.asarray(image.convert("RGB").resize((16, 16))).reshape(-1, 3)
-    except (OSError, ValueError, UnidentifiedImageError) as error:
+    except (OSError, ValueError, UnidentifiedImageError, Image.DecompressionBombError) as error:
         notes[f"{what}: texture image {name!r} cannot be read ({type(error).__name__}): drawn in its colour"] += 1
         return None
     return (*(int(round(c)) for c in pixels.mean(axis=0)), 255)
 
 
-def _surface_colour(element, attributes: tuple[str, ...], resources: Resources, where: str, notes: Counter,
-                    default: int) -> tuple:
-    """A room's or wall's colour: its first ``<attr>Color`` set, else the mean colour of its first
-    ``<texture attribute='<attr>Texture'>`` image, else ``default`` (ARGB)."""
-    for attribute in attributes:
-        color = _color(element, f"{attribute}Color", where)
-        if color is not None:
-            return _argb(color)
-    for attribute in attributes:
-        for texture in element.findall("texture"):
-            if texture.get("attribute") == f"{attribute}Texture" and texture.get("image"):
-                rgba = _image_colour(texture.get("image"), resources, notes, f"<{element.tag}> {attribute}Texture")
-                if rgba is not None:
-                    return rgba
+def _surface_colour(element, surface: str, resources: Resources, where: str, notes: Counter, default: int) -> tuple:
+    """A room's or wall side's colour (``surface``: floor, ceiling, leftSide, rightSide): its
+    ``<surface>Color``, else the mean colour of its ``<texture attribute='<surface>Texture'>``
+    image, else ``default`` (ARGB)."""
+    color = _color(element, f"{surface}Color", where)
+    if color is not None:
+        return _argb(color)
+    for texture in element.findall("texture"):
+        if texture.get("attribute") == f"{surface}Texture" and texture.get("image"):
+            rgba = _image_colour(texture.get("image"), resources, notes, f"<{element.tag}> {surface}Texture")
+            if rgba is not None:
+                return rgba
     return _argb(default)
 
 
@@ -581,12 +579,12 @@ def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, no
         if element.get("floorVisible") != "false":
             floor = _polygon_mesh(xy, z0, up=True)
             if floor is not None:
-                surfaces["floors"].append(_colored(floor, _surface_colour(element, ("floor",), resources, where, notes,
+                surfaces["floors"].append(_colored(floor, _surface_colour(element, "floor", resources, where, notes,
                                                                           0xB4A082)))
         if element.get("ceilingVisible") != "false":
             ceiling = _polygon_mesh(xy, z1 - 0.001, up=False)
             if ceiling is not None:
-                surfaces["ceilings"].append(_colored(ceiling, _surface_colour(element, ("ceiling",), resources, where,
+                surfaces["ceilings"].append(_colored(ceiling, _surface_colour(element, "ceiling", resources, where,
                                                                               notes, 0xFAFAFA)))
     return rooms, surfaces, kept, dropped
 
@@ -609,7 +607,7 @@ def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], res
         height = _float(element, "height", where, wall_height)
         wall = (_float(element, "xStart", where), _float(element, "yStart", where), _float(element, "xEnd", where),
                 _float(element, "yEnd", where), _float(element, "thickness", where, 10.0), height, level[2])
-        left, right = (_surface_colour(element, (side,), resources, where, notes, 0xEBE8E1)
+        left, right = (_surface_colour(element, side, resources, where, notes, 0xEBE8E1)
                        for side in ("leftSide", "rightSide"))
         level_doors = doors_by_level.get(level[0], [])
         for segment in _arc_segments(wall, element, where):
