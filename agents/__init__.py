@@ -11,6 +11,7 @@ REGISTRY = {
     "majority": "agents.baselines:MajorityAgent",
     "random": "agents.baselines:RandomAgent",
     "logreg": "agents.baselines:LogRegAgent",
+    "logreg-nearby": "agents.nearby_objects:NearbyObjectsAgent",
     "subset-logreg": "agents.subset_logreg:SubsetLogRegAgent",
     "statistical": "agents.statistical:StatisticalAgent",
     "zero-shot-lm": "agents.zero_shot_lm:ZeroShotLMAgent",

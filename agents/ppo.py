@@ -155,11 +155,11 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
     :func:`eval.policy_eval.cross_fit_beliefs`), the answer action, the policy features and, with
     ``mirror`` (a mode of :data:`roomenv.wrappers.MIRROR_MODES`), :class:`MirrorEpisodes`."""
     from agents.policies import POLICY_ENV
-    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures, RoomBelief
+    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures, RoomBelief, belief_seen_keys
 
     belief_reads = set(getattr(belief_agent, "needs", ()))
     keys = ["visible_objects", "seen_objects", "steps"] + (["depth"] if depth else []) + \
-        (["rgb"] if rgb_size or "rgb" in belief_reads else [])
+        (["rgb"] if rgb_size or "rgb" in belief_reads else []) + list(belief_seen_keys(belief_agent))
     env = gym.make("RoomClassifyActive-v0", split=split, obs_keys=tuple(keys),
                    **{**POLICY_ENV, "step_cost": TRAIN_STEP_COST, "progress": False, **env_kwargs})
     env = PolicyFeatures(AnswerFromBelief(RoomBelief(env, belief_agent, held_out=held_out)), rgb_size=rgb_size)

@@ -15,7 +15,7 @@ import roomenv  # noqa: F401  (registers the envs)
 from agents.policies import POLICY_ENV
 from eval.output import atomic_path
 from roomenv.errors import ConfigError
-from roomenv.wrappers import RoomBelief
+from roomenv.wrappers import SEEN_KEYS, RoomBelief, belief_seen_keys
 
 ENV_ID = "RoomClassifyActive-v0"
 
@@ -24,7 +24,8 @@ def make_active_env(split: str, belief_agent, rgb: bool = False, **kwargs):
     """The active env of a split, wrapped in :class:`RoomBelief`; ``depth`` for the policies that
     judge free space by it (rendered in the same pass), ``rgb`` only when a policy reads it."""
     rgb = rgb or "rgb" in getattr(belief_agent, "needs", ())
-    keys = ("visible_objects", "seen_objects", "steps", "depth") + (("rgb",) if rgb else ())
+    keys = ("visible_objects", "seen_objects", "steps", "depth") + (("rgb",) if rgb else ()) + \
+        belief_seen_keys(belief_agent)
     env = gym.make(ENV_ID, split=split, obs_keys=keys, **{**POLICY_ENV, **kwargs})
     return RoomBelief(env, belief_agent)
 
@@ -107,8 +108,9 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
     try:
         agent = new_agent()
         view_keys = belief_view_keys(agent, name)
-        if view_keys and data != "views":
-            raise ConfigError(f"the belief {name!r} reads views ({list(view_keys)}): it trains on partial views "
+        seen_keys = belief_seen_keys(agent)
+        if (view_keys or seen_keys) and data != "views":
+            raise ConfigError(f"the belief {name!r} reads {list(view_keys or seen_keys)}: it trains on partial views "
                               "(belief data 'views'), not on whole rooms' objects")
         if not agent.trainable:
             examples = []
@@ -116,35 +118,39 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
             examples = [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
                         for i, r in enumerate(base.records)]
         elif view_keys:   # views are rendered again on each pass, never all held in memory
-            examples = PartialViews(split, view_keys, progress=progress, **(view_env or {}))
+            examples = PartialViews(split, (*view_keys, *seen_keys), progress=progress, **(view_env or {}))
         else:
-            examples = partial_view_examples(split, progress=progress, with_scenes=True, **(view_env or {}))
+            examples = partial_view_examples(split, progress=progress, with_scenes=True, keys=seen_keys,
+                                             **(view_env or {}))
     finally:
         rooms.close()
     return new_agent, examples
 
 
 def belief_view_keys(agent, name: str) -> tuple[str, ...]:
-    """The per-view keys a belief's agent reads besides what has been seen (``objects``); an agent
-    that reads anything else (object positions, whole-room lists) cannot be a belief."""
+    """The per-view keys a belief's agent reads besides what has been seen (``objects``, optionally
+    :data:`SEEN_KEYS`); an agent that reads anything else (object positions, whole-room lists)
+    cannot be a belief."""
     from roomenv.envs.base import IMAGE_KEYS
 
-    other = sorted(set(agent.needs) - {"objects", *IMAGE_KEYS})
+    other = sorted(set(agent.needs) - {"objects", *SEEN_KEYS, *IMAGE_KEYS})
     if "objects" not in agent.needs or other:
-        raise ConfigError(f"the belief's agent reads what has been seen ('objects', and optionally the views: "
-                          f"{', '.join(IMAGE_KEYS)}); {name!r} reads {list(agent.needs)}")
+        raise ConfigError(f"the belief's agent reads what has been seen ('objects', optionally "
+                          f"{', '.join(SEEN_KEYS)}, and the views: {', '.join(IMAGE_KEYS)}); {name!r} reads "
+                          f"{list(agent.needs)}")
     return tuple(k for k in IMAGE_KEYS if k in agent.needs)
 
 
 def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIEW_SEED, progress: bool = True,
-                          with_scenes: bool = False, **env_kwargs) -> list:
+                          with_scenes: bool = False, keys=(), **env_kwargs) -> list:
     """Training examples of what a policy sees: in every room of ``split``, from ``starts`` start
     poses (reset seeds ``seed``, ``seed + 1``, ...), a turn in place through 360 degrees; each
     step's ``seen_objects`` (the union so far, the first view included) is one example
     ``({"objects": seen}, label)`` (``(scene_id, example)`` with ``with_scenes``; :class:`PartialViews`
-    adds each step's view). A classifier trained on whole rooms is over-confident and wrong on the
-    one or two objects of a first view; this is the distribution the belief is asked about."""
-    examples = _turns_in_place(split, starts, seed, progress, (), env_kwargs)
+    adds each step's view; ``keys``, e.g. ``("seen_distance",)``, adds those keys of the step's
+    observation). A classifier trained on whole rooms is over-confident and wrong on the one or two
+    objects of a first view; this is the distribution the belief is asked about."""
+    examples = _turns_in_place(split, starts, seed, progress, tuple(keys), env_kwargs)
     return list(examples) if with_scenes else [example for _, example in examples]
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections import OrderedDict
 
 import gymnasium as gym
 import numpy as np
@@ -58,12 +59,22 @@ def object_names(observation: dict, env: gym.Env) -> list[str]:
     return [vocabulary[i] for i in np.flatnonzero(observation["objects"])]
 
 
+#: what the active env accumulates over an episode that a belief's agent may read besides ``objects``
+SEEN_KEYS = ("seen_distance",)
+
+
+def belief_seen_keys(agent) -> tuple[str, ...]:
+    """The keys of :data:`SEEN_KEYS` a belief's agent reads (the active env must observe them)."""
+    return tuple(k for k in SEEN_KEYS if k in getattr(agent, "needs", ()))
+
+
 class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     """Adds ``belief``: a frozen classifier's log-probabilities over the room labels for what has been
     seen so far. ``agent`` is any object with ``scores(observation)`` (an agent of ``agents/``, fitted);
     it reads the observation with ``objects`` set to ``obs[objects_key]`` (default ``seen_objects``,
-    so the belief changes only when the camera shows something new). Log-probabilities are clipped
-    to [-clip, 0] so the space is bounded (SB3 accepts it).
+    so the belief changes only when the camera shows something new; an agent that also reads
+    ``seen_distance``, such as ``logreg-nearby``, changes when something is seen nearer too).
+    Log-probabilities are clipped to [-clip, 0] so the space is bounded (SB3 accepts it).
 
     An agent that reads images too (``rgb``/``depth``/``semantic`` in its ``needs``, e.g. ``fused``:
     objects x depth) is an image agent summed over the views seen: the belief is the normalised sum
@@ -73,6 +84,9 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     ``held_out`` (optional) maps scene ids to agents to use in those houses instead of ``agent``:
     cross-fitting, where each training house gets a classifier that was trained without it, so a
     policy learns on a belief as often right (and as sure) as it will be in houses it has never seen."""
+
+    #: beliefs kept for what was seen (a training run sees the same few object sets again and again)
+    CACHE_SIZE = 4096
 
     def __init__(self, env: gym.Env, agent, objects_key: str = "seen_objects", clip: float = 30.0,
                  held_out: dict | None = None):
@@ -89,15 +103,18 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         if unknown:
             raise ConfigError(f"RoomBelief's held_out names scenes this env does not have: {unknown[:5]}")
         self.agent, self.objects_key, self.clip = agent, objects_key, float(clip)
-        self.view_keys = tuple(k for k in IMAGE_KEYS if k in getattr(agent, "needs", ()))
-        missing = [k for k in self.view_keys if k not in env.observation_space.spaces]
+        needs = tuple(getattr(agent, "needs", ()))
+        self.view_keys = tuple(k for k in IMAGE_KEYS if k in needs)
+        #: what else the agent reads of the episode so far (e.g. ``seen_distance``): part of the cache key
+        self.seen_keys = tuple(k for k in needs if k not in IMAGE_KEYS and k != "objects")
+        missing = [k for k in (*self.view_keys, *self.seen_keys) if k not in env.observation_space.spaces]
         if missing:
             raise ConfigError(f"RoomBelief's agent reads {missing}, which the env does not observe: add them to "
                               "its obs_keys")
         n_labels = len(env.unwrapped.room_labels)
         self.observation_space = spaces.Dict({**env.observation_space.spaces,
                                               "belief": spaces.Box(-self.clip, 0.0, (n_labels,), np.float32)})
-        self._cache: dict[tuple, np.ndarray] = {}
+        self._cache: OrderedDict[tuple, np.ndarray] = OrderedDict()   # least recently used first
         self._views: dict[bytes, dict] = {}   # the episode's distinct views (image agents only)
 
     def reset(self, **kwargs):
@@ -110,10 +127,15 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         agent = self.held_out.get(scene, self.agent)
         if self.view_keys:
             return {**observation, "belief": self._views_belief(agent, observation, seen)}
-        key = (scene if scene in self.held_out else None, seen.tobytes())
-        if key not in self._cache:
+        key = (scene if scene in self.held_out else None, seen.tobytes(),
+               *(np.asarray(observation[k]).tobytes() for k in self.seen_keys))
+        if key in self._cache:
+            self._cache.move_to_end(key)
+        else:
             scores = agent.scores({**observation, "objects": seen})
             self._cache[key] = np.clip(np.asarray(scores, dtype=np.float32), -self.clip, 0.0)
+            if len(self._cache) > self.CACHE_SIZE:
+                self._cache.popitem(last=False)
         return {**observation, "belief": self._cache[key].copy()}
 
     def _views_belief(self, agent, observation, seen) -> np.ndarray:

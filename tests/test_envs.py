@@ -404,6 +404,43 @@ def test_visible_range_counts_only_near_object_pixels(tmp_path):
         gym.make("RoomClassifyActive-v0", visible_range=0.0, **SMALL)
 
 
+def test_visible_and_seen_distance_are_the_nearest_object_of_each_label():
+    """visible_distance: per label, the median depth of the nearest visible object's pixels (computed
+    here from the semantic and depth images); seen_distance: its running minimum, seen exactly where
+    seen_objects is; a view cache without depth still gives the same distances."""
+    from roomenv.envs.base import NOT_VISIBLE
+
+    keys = ("semantic", "depth", "visible_objects", "visible_distance", "seen_objects", "seen_distance")
+    env = gym.make("RoomClassifyActive-v0", max_steps=12, obs_keys=keys, **SMALL)
+    only = gym.make("RoomClassifyActive-v0", max_steps=12, obs_keys=("seen_distance",), **SMALL)
+    obs, _ = env.reset(seed=4)
+    only.reset(seed=4)
+    base = env.unwrapped
+    nearest_so_far = np.full(len(base.object_vocabulary), NOT_VISIBLE, np.float32)
+    nearer = 0
+    for step in range(12):
+        if step:
+            obs = env.step(1)[0]
+            assert (only.step(1)[0]["seen_distance"] == obs["seen_distance"]).all()
+        assert env.observation_space.contains(obs)
+        expected = np.full(len(base.object_vocabulary), NOT_VISIBLE, np.float32)
+        semantic, depth = obs["semantic"], obs["depth"]
+        for object_id in np.unique(semantic[semantic >= 0]):
+            pixels = semantic == object_id
+            label = base._id_to_label[object_id] if object_id < len(base._id_to_label) else -1
+            if pixels.sum() >= base.visible_min_pixels and label >= 0:
+                expected[label] = min(expected[label], np.median(depth[pixels]))
+        np.testing.assert_allclose(obs["visible_distance"], expected, rtol=1e-6)
+        np.testing.assert_array_equal(obs["visible_distance"] < NOT_VISIBLE, obs["visible_objects"] == 1)
+        nearer += int((expected < nearest_so_far).any() & (nearest_so_far < NOT_VISIBLE).any())
+        nearest_so_far = np.minimum(nearest_so_far, expected)
+        np.testing.assert_array_equal(obs["seen_distance"], nearest_so_far)
+        np.testing.assert_array_equal(obs["seen_distance"] < NOT_VISIBLE, obs["seen_objects"] == 1)
+    assert 0 < obs["seen_distance"].min() < 10 and nearer >= 1
+    env.close()
+    only.close()
+
+
 def test_active_env_observes_only_what_the_camera_has_shown():
     env = gym.make("RoomClassifyActive-v0", max_steps=12, obs_keys=("semantic", "visible_objects", "seen_objects",
                                                                     "steps"), **SMALL)

@@ -82,13 +82,47 @@ def test_belief_data_must_be_views_or_rooms():
 
     with pytest.raises(ValueError, match="belief data must be one of views, rooms, got 'pixels'"):
         fit_belief_agent(data="pixels")
-    with pytest.raises(ValueError, match=r"the belief's agent reads what has been seen \('objects', and optionally "
-                       r"the views: rgb, depth, semantic\); 'graphsage' reads \['object_labels', 'object_mask'\]"):
+    with pytest.raises(ValueError, match=r"the belief's agent reads what has been seen \('objects', optionally "
+                       r"seen_distance, and the views: rgb, depth, semantic\); 'graphsage' reads "
+                       r"\['object_labels', 'object_mask'\]"):
         fit_belief_agent("graphsage", split="test", data="rooms", progress=False)
     with pytest.raises(ValueError, match=r"'cnn' reads \['rgb'\]"):      # views without what has been seen
         fit_belief_agent("cnn", split="test", data="rooms", progress=False)
-    with pytest.raises(ValueError, match=r"the belief 'fused' reads views \(\['depth'\]\): it trains on partial views"):
+    with pytest.raises(ValueError, match=r"the belief 'fused' reads \['depth'\]: it trains on partial views"):
         fit_belief_agent("fused", split="test", data="rooms", progress=False)
+    with pytest.raises(ValueError, match=r"the belief 'logreg-nearby' reads \['seen_distance'\]: it trains on partial"):
+        fit_belief_agent("logreg-nearby", split="test", data="rooms", progress=False)
+
+
+def test_a_belief_that_reads_how_near_things_were_seen():
+    """``logreg-nearby`` as the belief: trained on partial views that carry each step's seen_distance;
+    in the env its belief is its scores for what has been seen and how near, and it changes when
+    something is seen for the first time or nearer than before, never otherwise."""
+    from eval.policy_eval import fit_belief_agent, make_active_env, partial_view_examples
+
+    examples = partial_view_examples("test", starts=1, seed=5, progress=False, keys=("seen_distance",),
+                                     resolution=32)
+    first, _ = examples[0]
+    assert sorted(first) == ["objects", "seen_distance"]
+    np.testing.assert_array_equal(first["seen_distance"] < 1000, first["objects"] == 1)
+    agent = fit_belief_agent("logreg-nearby", split="test", progress=False, view_env={"resolution": 32})
+    env = make_active_env("test", agent, resolution=32, max_steps=14, progress=False)
+    assert "seen_distance" in env.observation_space.spaces
+    obs, _ = env.reset(seed=1)
+    changes = nearer_only = 0
+    for action in (0, 0, 1, 0, 0, 1, 1, 0, 0, 2, 0, 0, 1):   # walking brings things nearer
+        new, *_ = env.step(action)
+        same_objects = (new["seen_objects"] == obs["seen_objects"]).all()
+        if same_objects and (new["seen_distance"] == obs["seen_distance"]).all():
+            np.testing.assert_array_equal(new["belief"], obs["belief"])
+        elif not np.array_equal(new["belief"], obs["belief"]):
+            changes += 1
+            nearer_only += int(same_objects)
+        np.testing.assert_allclose(new["belief"], np.clip(agent.scores({**new, "objects": new["seen_objects"]}),
+                                                          -30, 0), atol=1e-5)
+        obs = new
+    assert changes >= 4 and nearer_only >= 2
+    env.close()
 
 
 def test_a_belief_that_reads_depth_sums_the_views_seen():

@@ -8,7 +8,10 @@ one answer action per room label. Reward: +1 for a right answer, 0 for a wrong o
 
 Observations: the agent knows only what its camera has shown - ``rgb`` (``depth``, ``semantic`` on
 request), ``visible_objects`` (multi-hot of the labels covering enough pixels of the current
-view), ``seen_objects`` (their union over the episode) and ``steps`` (steps taken). The whole
+view), ``seen_objects`` (their union over the episode), on request ``visible_distance`` and
+``seen_distance`` (per label, how far away its nearest visible object is in this view / the
+nearest it has been seen this episode, in metres; :data:`~roomenv.envs.base.NOT_VISIBLE` for a
+label not seen: what a detector with a depth camera reports) and ``steps`` (steps taken). The whole
 room's object lists (``objects``, ``object_labels``, ...) are not observations here: with them an
 agent could answer at the first step without looking (RoomClassify-v0 keeps them).
 """
@@ -21,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 
 from roomenv import options
-from roomenv.envs.base import STRUCTURE_KEYS, RoomEnvBase
+from roomenv.envs.base import NOT_VISIBLE, STRUCTURE_KEYS, RoomEnvBase
 from roomenv.sim.freespace import Pose
 from roomenv.errors import EnvStateError
 
@@ -30,7 +33,7 @@ FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(5)
 
 class RoomClassifyActiveEnv(RoomEnvBase):
     default_obs_keys = ("rgb", "visible_objects", "seen_objects", "steps")
-    extra_obs_keys = ("seen_objects", "steps")
+    extra_obs_keys = ("seen_objects", "seen_distance", "steps")
     excluded_obs_keys = ("objects", *STRUCTURE_KEYS)
     needs_meshes = True
     excluded_reason = ("the agent knows only what its camera has shown (visible_objects, seen_objects); with the "
@@ -42,6 +45,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         super().__init__(**kwargs)
         self.done = False
         self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
+        self.seen_distance = np.full(len(self.object_vocabulary), NOT_VISIBLE, dtype=np.float32)
         self.step_cost = options.number("step_cost", step_cost, 0.0, 1.0)
         self.forward_step = options.number("forward_step", forward_step, 0.01, 5.0)
         self.turn = math.radians(options.number("turn_deg", turn_deg, 1.0, 180.0))
@@ -65,6 +69,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         self.steps = 0
         self.done = False
         self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
+        self.seen_distance = np.full(len(self.object_vocabulary), NOT_VISIBLE, dtype=np.float32)
         self.trajectory = [self.pose]
         self._free = sim.free_space(record.room_id)
         self._obs = self._observation(self.pose, self.pitch)
@@ -102,6 +107,8 @@ class RoomClassifyActiveEnv(RoomEnvBase):
     def _space(self, key: str) -> spaces.Space:
         if key == "seen_objects":
             return spaces.MultiBinary(len(self.object_vocabulary))
+        if key == "seen_distance":
+            return super()._space("visible_distance")
         if key == "steps":
             return spaces.Box(0, self.max_steps, (1,), np.int64)
         return super()._space(key)
@@ -110,13 +117,21 @@ class RoomClassifyActiveEnv(RoomEnvBase):
     def needs_visible(self) -> bool:
         return "seen_objects" in self.obs_keys
 
+    @property
+    def needs_distance(self) -> bool:
+        return "seen_distance" in self.obs_keys or super().needs_distance
+
     def _observation(self, pose, pitch: float = 0.0) -> dict:
-        """The view's keys, ``seen_objects`` (the union of every view's visible objects so far) and
-        ``steps`` (steps taken)."""
+        """The view's keys, ``seen_objects`` (the union of every view's visible objects so far),
+        ``seen_distance`` (per label, the nearest it has been seen so far, in metres) and ``steps``
+        (steps taken)."""
         obs = self._view_obs(pose, pitch)
         if "visible_objects" in obs:
             self.seen = np.maximum(self.seen, obs["visible_objects"])
+        if "visible_distance" in obs:
+            self.seen_distance = np.minimum(self.seen_distance, obs["visible_distance"])
         obs["seen_objects"] = self.seen.copy()
+        obs["seen_distance"] = self.seen_distance.copy()
         obs["steps"] = np.array([self.steps], dtype=np.int64)
         return {k: obs[k] for k in self.obs_keys}
 

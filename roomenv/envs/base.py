@@ -21,12 +21,14 @@ from roomenv.errors import ConfigError
 
 IMAGE_KEYS = ("rgb", "depth", "semantic")
 #: per-view keys computed from the rendered images (not whole-room facts)
-VIEW_KEYS = (*IMAGE_KEYS, "visible_objects")
+VIEW_KEYS = (*IMAGE_KEYS, "visible_objects", "visible_distance")
 STRUCTURE_KEYS = ("room_size", "object_labels", "object_positions", "object_mask")
-ALL_KEYS = (*IMAGE_KEYS, "visible_objects", "objects", *STRUCTURE_KEYS)
+ALL_KEYS = (*IMAGE_KEYS, "visible_objects", "visible_distance", "objects", *STRUCTURE_KEYS)
 DEFAULT_KEYS = ("rgb", "objects", *STRUCTURE_KEYS)
 LANGUAGE_KEYS = ("objects", "object_labels", "object_mask")
 MAX_DISTANCE = 1000.0  # metres: bound of depth, sizes and positions (the far plane is at 100 m)
+#: ``visible_distance`` / ``seen_distance`` of a label no visible object has
+NOT_VISIBLE = MAX_DISTANCE
 
 
 CEILING_CLEARANCE = 0.05  # metres: the camera stays at least this far below a room's top
@@ -142,6 +144,7 @@ class RoomEnvBase(gym.Env):
             "semantic": lambda: spaces.Box(-1, np.iinfo(np.int32).max, (h, w), np.int32),
             "objects": lambda: spaces.MultiBinary(v),
             "visible_objects": lambda: spaces.MultiBinary(v),
+            "visible_distance": lambda: spaces.Box(0.0, NOT_VISIBLE, (v,), np.float32),
             "room_size": lambda: spaces.Box(0.0, MAX_DISTANCE, (3,), np.float32),
             "object_labels": lambda: spaces.Box(-1, v - 1, (n,), np.int64),
             "object_positions": lambda: spaces.Box(-MAX_DISTANCE, MAX_DISTANCE, (n, 3), np.float32),
@@ -194,8 +197,8 @@ class RoomEnvBase(gym.Env):
 
                 self._gl_context = create_egl_context()
             cache_keys = [k for k in IMAGE_KEYS if k in self.obs_keys]
-            if {"visible_objects", "seen_objects"} & set(self.obs_keys):
-                needed = ["semantic"] + (["depth"] if self.visible_range is not None else [])
+            if self.needs_visible or {"visible_objects", "visible_distance"} & set(self.obs_keys):
+                needed = ["semantic"] + (["depth"] if self.visible_range is not None or self.needs_distance else [])
                 cache_keys += [k for k in needed if k not in cache_keys]
             self._sim = Simulator(self.record.scene_path, self.width, self.height, self.hfov_deg,
                                   self.backend, gl_context=self._gl_context, view_cache=self.view_cache,
@@ -263,7 +266,8 @@ class RoomEnvBase(gym.Env):
         return kept
 
     def _view_obs(self, pose: Pose, pitch: float = 0.0) -> dict:
-        wanted = [k for k in VIEW_KEYS if k in self.obs_keys or (k == "visible_objects" and self.needs_visible)]
+        wanted = [k for k in VIEW_KEYS if k in self.obs_keys or (k == "visible_objects" and self.needs_visible)
+                  or (k == "visible_distance" and self.needs_distance)]
         if not wanted and self.render_mode is None:
             return {}
         view = self.simulator().render(pose, pitch)
@@ -274,6 +278,8 @@ class RoomEnvBase(gym.Env):
         obs = {k: view[k] for k in wanted if k in IMAGE_KEYS}
         if "visible_objects" in wanted:
             obs["visible_objects"] = self.visible_objects(view["semantic"], view.get("depth"))
+        if "visible_distance" in wanted:
+            obs["visible_distance"] = self.visible_distance(view["semantic"], view["depth"])
         return obs
 
     @property
@@ -281,23 +287,46 @@ class RoomEnvBase(gym.Env):
         """Whether views compute ``visible_objects`` even when it is not an observation key."""
         return False
 
-    def visible_objects(self, semantic: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
-        """Multi-hot of the labels of objects covering at least ``visible_min_pixels`` pixels (with
-        ``visible_range``: pixels at most that far away, by ``depth``)."""
+    @property
+    def needs_distance(self) -> bool:
+        """Whether views compute ``visible_distance`` (and so render depth) even when it is not an
+        observation key."""
+        return "visible_distance" in self.obs_keys
+
+    def visible_instances(self, semantic: np.ndarray, depth: np.ndarray | None = None) -> tuple:
+        """The objects a view shows: (object ids, their vocabulary indices, the mask of the pixels that
+        count), for objects with a label in this space covering at least ``visible_min_pixels``
+        pixels (with ``visible_range``: pixels at most that far away, by ``depth``)."""
         near = semantic >= 0
         if self.visible_range is not None:
             if depth is None:
                 raise ConfigError("visible_range needs the view's depth")
             near &= depth <= self.visible_range
         ids = semantic[near].ravel()
+        if not ids.size:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), near
+        counts = np.bincount(ids, minlength=len(self._id_to_label) - 1)
+        seen = np.flatnonzero(counts >= self.visible_min_pixels)
+        seen = seen[seen < len(self._id_to_label)]
+        label = self._id_to_label[seen]
+        return seen[label >= 0], label[label >= 0], near
+
+    def visible_objects(self, semantic: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
+        """Multi-hot of the labels of the objects the view shows (:meth:`visible_instances`)."""
         hot = np.zeros(len(self.object_vocabulary), dtype=np.int8)
-        if ids.size:
-            counts = np.bincount(ids, minlength=len(self._id_to_label) - 1)
-            seen = np.flatnonzero(counts >= self.visible_min_pixels)
-            seen = seen[seen < len(self._id_to_label)]
-            label = self._id_to_label[seen]
-            hot[label[label >= 0]] = 1
+        hot[self.visible_instances(semantic, depth)[1]] = 1
         return hot
+
+    def visible_distance(self, semantic: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """Per label, how far away (metres of depth) the nearest object of that label the view shows
+        is: the median depth of its pixels that count (what a detector with a depth camera reports);
+        :data:`NOT_VISIBLE` for a label no visible object has."""
+        ids, labels_, counted = self.visible_instances(semantic, depth)
+        distance = np.full(len(self.object_vocabulary), NOT_VISIBLE, dtype=np.float32)
+        for object_id, label in zip(ids, labels_):
+            d = float(np.median(depth[counted & (semantic == object_id)]))
+            distance[label] = min(distance[label], d)
+        return distance
 
     def _observation(self, pose: Pose | None, pitch: float = 0.0) -> dict:
         obs = self._language_obs()
