@@ -64,6 +64,7 @@ def test_bench_contract_on_room_object_files(jsonl_pair, tmp_path, capsys):
     assert environment["packages"]["numpy"] == numpy.__version__
     assert environment["packages"]["scikit-learn"] == sklearn.__version__
     assert environment["python"].count(".") == 2 and environment["platform"]
+    assert isinstance(environment["differs_from_lock"], dict)    # the repository's requirements.lock was read
     assert (out / "results.csv").read_text().startswith("agent,accuracy,image_accuracy")
     assert "| logreg | **100.0%** |" in (out / "results.md").read_text()
     assert (out / "confusion_logreg.png").is_file() and (out / "per_class_accuracy.png").is_file()
