@@ -6,7 +6,8 @@ Measures frames/s and peak memory of: the moderngl renderer and the embree ray-c
 house; env.step for one RoomClassify-v0 env and for 2 async envs; the renderer on a ~1M-triangle
 mesh (a grid of built-in houses) with frustum + occlusion culling, frustum culling only, and none;
 and RoomClassifyActive-v0 wrapped in RoomBelief at 128x128 on one core (a child process pinned to
-CPU 0 with LP_NUM_THREADS=1), driven by the rotate policy, resets included.
+CPU 0 with LP_NUM_THREADS=1), driven by the rotate policy, resets included, with each belief of
+BELIEFS.
 """
 
 from __future__ import annotations
@@ -64,19 +65,27 @@ def tiled_mesh(mesh, copies: int, spacing: float, textured: bool = True):
     return SceneMesh(parts)
 
 
-def active_steps_per_second(frames: int) -> float:
-    """RoomClassifyActive-v0 + RoomBelief (logreg belief) at 128x128, rotate policy, resets included."""
+#: the beliefs measured: the issue's logreg on whole rooms' objects, and logreg-nearby (objects and
+#: how near they were seen, trained on partial views: it also reads each view's distances)
+BELIEFS = ("logreg", "logreg-nearby")
+
+
+def active_steps_per_second(frames: int, belief_name: str = "logreg") -> float:
+    """RoomClassifyActive-v0 + RoomBelief at 128x128, rotate policy, resets included."""
     import gymnasium as gym
 
     import roomenv  # noqa: F401
     from agents.baselines import LogRegAgent
     from agents.policies import make_policy
-    from eval.policy_eval import make_active_env
+    from eval.policy_eval import fit_belief_agent, make_active_env
 
-    rooms = gym.make("RoomClassify-v0", split="train", obs_keys=("objects",), progress=False)
-    base = rooms.unwrapped
-    belief = LogRegAgent.for_env(rooms).fit([(base.language_observation(i), base.room_labels.index(r.label))
-                                             for i, r in enumerate(base.records)])
+    if belief_name == "logreg":
+        rooms = gym.make("RoomClassify-v0", split="train", obs_keys=("objects",), progress=False)
+        base = rooms.unwrapped
+        belief = LogRegAgent.for_env(rooms).fit([(base.language_observation(i), base.room_labels.index(r.label))
+                                                 for i, r in enumerate(base.records)])
+    else:
+        belief = fit_belief_agent(belief_name, progress=False)
     env = make_active_env("test", belief)
     policy = make_policy("rotate", env)
     obs, _ = env.reset(seed=0)
@@ -95,16 +104,17 @@ def active_steps_per_second(frames: int) -> float:
     return rate
 
 
-def active_row(frames: int):
+def active_row(frames: int, belief_name: str = "logreg"):
     """The active-env rate measured in a child process on one core."""
     import os
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, __file__, "--active-only", "--frames", str(frames)], check=True,
-                         capture_output=True, text=True, env={**os.environ, "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+    out = subprocess.run([sys.executable, __file__, "--active-only", "--frames", str(frames), "--belief", belief_name],
+                         check=True, capture_output=True, text=True,
+                         env={**os.environ, "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
                          preexec_fn=lambda: os.sched_setaffinity(0, {0}))
-    return ("RoomClassifyActive-v0 + RoomBelief, 128x128, 1 core (rotate policy, resets included)",
+    return (f"RoomClassifyActive-v0 + RoomBelief ({belief_name}), 128x128, 1 core (rotate policy, resets included)",
             float(out.stdout.strip().splitlines()[-1]), float("nan"))
 
 
@@ -114,10 +124,11 @@ def main():
     parser.add_argument("--resolution", type=int, default=224)
     parser.add_argument("--house", type=int, default=32, help="built-in house seed (default: a test house)")
     parser.add_argument("--active-only", action="store_true", help="only the active-env rate (steps/s), in this process")
+    parser.add_argument("--belief", default="logreg", choices=BELIEFS, help="the belief of --active-only (default logreg)")
     args = parser.parse_args()
     res = args.resolution
     if args.active_only:
-        print(f"{active_steps_per_second(max(args.frames, 300)):.2f}")
+        print(f"{active_steps_per_second(max(args.frames, 300), args.belief):.2f}")
         return
 
     import gymnasium as gym
@@ -177,7 +188,7 @@ def main():
     rows.append(("RoomClassify-v0 env.step, 2 async envs (total steps/s)",
                  steps / (time.perf_counter() - start), rss_mb()))
     envs.close()
-    rows.append(active_row(args.frames))
+    rows.extend(active_row(args.frames, name) for name in BELIEFS)
 
     print(f"\n{'what':<72} {'per s':>9} {'peak RSS MB':>12}")
     for name, rate, rss in rows:

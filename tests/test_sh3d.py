@@ -2,6 +2,7 @@
 trip, render, and have free space in the right rooms; malformed homes give clear errors."""
 
 import xml.etree.ElementTree as ET
+import warnings
 import zipfile
 
 import numpy as np
@@ -312,6 +313,27 @@ def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
     with pytest.warns(UserWarning):
         imported = import_home(tmp_path / "Coloured.sh3d", embedding=False)
     assert colours("sh3d_floors") == {(16, 32, 48)}                           # the colour attribute wins
+
+
+def test_windows_paths_in_a_model_s_mtllib_and_map_kd_are_found(tmp_path):
+    """Models exported on Windows name their MTL and textures with backslashes."""
+    home = HOME.format(extra="").replace("missing/fridge.obj", "0/cube.obj")
+    path = tmp_path / "Windows.sh3d"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("0/cube.obj", "mtllib materials\\cube.mtl\n" + three_material_cube("wood", "red", "blue"))
+        archive.writestr("0/materials/cube.mtl", "newmtl wood\nKd 1 1 1\nmap_Kd textures\\wood.png\n\n"
+                                                 "newmtl red\nKd 0.9 0.1 0.1\n\nnewmtl blue\nKd 0 0 1\n")
+        archive.writestr("0/textures/wood.png", png([(0, 200, 100), (0, 100, 50)]))   # mean (0, 150, 75)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        furniture = import_home(path, embedding=False).meshes["sh3d_furniture"][0]
+    z = furniture.triangles_center[:, 2]
+    face_colours = np.asarray(furniture.visual.face_colors)[:, :3]
+    top, bottom = z > z.max() - 1e-6, z < z.min() + 1e-6
+    assert {tuple(c) for c in face_colours[top]} == {(0, 150, 75)}
+    assert {tuple(c) for c in face_colours[~top & ~bottom]} == {(230, 26, 26)}
+    assert {tuple(c) for c in face_colours[bottom]} == {(0, 0, 255)}
 
 
 def test_a_texture_too_large_to_open_is_noted_not_raised(tmp_path, monkeypatch):

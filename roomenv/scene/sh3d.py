@@ -292,14 +292,15 @@ def _surface_colour(element, surface: str, resources: Resources, where: str, not
 
 
 def _texture_maps(library: bytes) -> dict[str, str]:
-    """Material name -> its ``map_Kd`` image (the last word of the line: options come first)."""
+    """Material name -> its ``map_Kd`` image (the last word of the line: options come first; a
+    Windows path's backslashes become slashes, as the model's resources are named)."""
     maps, material = {}, None
     for line in library.decode("latin-1").splitlines():
         words = line.split()
         if len(words) >= 2 and words[0] == "newmtl":
             material = line.split(None, 1)[1].strip()
         elif len(words) >= 2 and words[0] == "map_Kd" and material is not None:
-            maps[material] = words[-1]
+            maps[material] = words[-1].replace("\\", "/")   # a path written on Windows
     return maps
 
 
@@ -412,7 +413,7 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -
     libraries = [resources.default_materials()]   # first, so that the model's own definitions win
     for line in lines:
         if line.startswith("mtllib"):
-            for name in line.split()[1:]:
+            for name in line.replace("\\", "/").split()[1:]:   # a path written on Windows: backslashes
                 mtl = resources.read(f"{folder}/{name}" if folder else name)
                 if mtl is not None:
                     libraries.append(mtl)
