@@ -382,6 +382,41 @@ def test_each_side_of_a_wall_has_its_own_colour(tmp_path):
     assert seen(~north, -1) == {(235, 232, 225)}     # its left side has no colour: the default
 
 
+def test_baseboards_stand_against_their_side_of_the_wall_and_stop_at_doors(tmp_path):
+    """A 7 cm x 1 cm strip against each side with a <baseboard>, in its colour or else the wall
+    side's; a door at the floor cuts it, a window above it does not."""
+    wall = ("<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10' "
+            "leftSideColor='FFFF0000' rightSideColor='FF0000FF'>"
+            "<baseboard attribute='leftSideBaseboard' thickness='1.0' height='7.0' color='FF102030'/>"
+            "<baseboard attribute='rightSideBaseboard' thickness='2.0' height='10.0'/></wall>"
+            "<doorOrWindow level='level0' name='Door' x='100' y='0' width='80' depth='10' height='200'/>"
+            "<doorOrWindow level='level0' name='Window' x='300' y='0' width='60' depth='10' height='100' "
+            "elevation='90'/>")
+    home = HOME.format(extra="").replace(
+        "<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'/>", wall)
+    path = tmp_path / "Home.xml"
+    path.write_text(home)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # models not found: drawn as boxes
+        mesh, _ = import_home(path, tmp_path, embedding=False).meshes["sh3d_walls"]
+    colours = np.asarray(mesh.visual.face_colors)[:, :3]
+    board = {"left": (colours == (16, 32, 48)).all(axis=1), "right": np.zeros(len(colours), bool)}
+    low = mesh.triangles_center[:, 2] < 0.10 + 1e-6
+    # the right board has the right side's colour: it is the blue geometry standing out past the wall's face
+    board["right"] = (colours == (0, 0, 255)).all(axis=1) & (mesh.triangles_center[:, 1] < -0.05 - 1e-6)
+    left_vertices = mesh.triangles[board["left"]].reshape(-1, 3)
+    right_vertices = mesh.triangles[board["right"]].reshape(-1, 3)
+    # plan y = 0 is world y = 0; the wall's left side (walking +x in the plan, y down) is world +y
+    assert left_vertices[:, 1].min() == pytest.approx(0.05) and left_vertices[:, 1].max() == pytest.approx(0.06)
+    assert right_vertices[:, 1].max() == pytest.approx(-0.05) and right_vertices[:, 1].min() == pytest.approx(-0.07)
+    assert left_vertices[:, 2].max() == pytest.approx(0.07) and right_vertices[:, 2].max() == pytest.approx(0.10)
+    assert low[board["left"]].all() and low[board["right"]].all()
+    for faces in board.values():
+        pieces = mesh.submesh([np.flatnonzero(faces)], append=True).split(only_watertight=False)
+        spans = sorted((round(p.bounds[0, 0], 3), round(p.bounds[1, 0], 3)) for p in pieces)
+        assert spans == [(0.0, 0.6), (1.4, 4.0)]    # the door (x 0.6 .. 1.4 m) cuts it; under the window it runs on
+
+
 def test_the_examples_furniture_has_its_materials_colours(studio):
     _, home, _ = studio
     mesh, _ = home.meshes["sh3d_furniture"]

@@ -3,8 +3,8 @@
 Geometry: Sweet Home 3D's units are centimetres with the plan's y pointing down; here x stays,
 y flips (world y = -plan y) and z is up, in metres. Levels give elevations and heights; walls are
 extruded with their thickness and height (round walls in 8 straight pieces), each side in its own
-colour, with openings cut
-where doors and windows stand; room polygons give floors, ceilings and region boxes; each piece of
+colour, with openings cut where doors and windows stand, and their baseboards along the sides that
+have one (cut at doors); room polygons give floors, ceilings and region boxes; each piece of
 furniture is its OBJ model (from the home's zip, a folder or a jar) turned by ``modelRotation``,
 mirrored by ``modelMirrored``, scaled to ``width`` x ``depth`` x ``height``, turned by ``angle``
 and set at ``x``, ``y``, ``elevation``, coloured by its ``color``, its ``<material>`` colours or the
@@ -610,11 +610,50 @@ def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], res
                 _float(element, "yEnd", where), _float(element, "thickness", where, 10.0), height, level[2])
         left, right = (_surface_colour(element, side, resources, where, notes, 0xEBE8E1)
                        for side in ("leftSide", "rightSide"))
+        boards = _baseboards(element, {"leftSide": left, "rightSide": right}, resources, where, notes)
         level_doors = doors_by_level.get(level[0], [])
         for segment in _arc_segments(wall, element, where):
-            for box in _wall_pieces(segment, _openings(segment, level_doors)):
+            openings = _openings(segment, level_doors)
+            for box in _wall_pieces(segment, openings):
                 walls.append(_two_sided(box, segment, left, right))
+            for side, thickness, height, rgba in boards:
+                walls += [_colored(box, rgba) for box in _baseboard_pieces(segment, side, thickness, height, openings)]
     return walls
+
+
+def _baseboards(element, side_colours: dict, resources: Resources, where: str, notes: Counter) -> list[tuple]:
+    """A wall's ``<baseboard attribute='leftSideBaseboard'|'rightSideBaseboard'>`` children as
+    (side, thickness, height, colour): its ``color``, else its texture's mean colour, else the
+    colour of the wall side it stands against (as Sweet Home 3D draws a baseboard without one)."""
+    boards = []
+    for board in element.findall("baseboard"):
+        side = {"leftSideBaseboard": "leftSide", "rightSideBaseboard": "rightSide"}.get(board.get("attribute"))
+        if side is None:
+            continue
+        what = f"<baseboard> {board.get('attribute')}"
+        thickness, height = _float(board, "thickness", where, 1.0), _float(board, "height", where, 7.0)
+        if thickness <= 0 or height <= 0:
+            continue
+        rgba = None if _color(board, "color", where) is None else _argb(_color(board, "color", where))
+        texture = board.find("texture")
+        if rgba is None and texture is not None and texture.get("image"):
+            rgba = _image_colour(texture.get("image"), resources, notes, what)
+        boards.append((side, thickness, height, rgba or side_colours[side]))
+    return boards
+
+
+def _baseboard_pieces(segment, side: str, thickness: float, height: float, openings) -> list[trimesh.Trimesh]:
+    """A baseboard along one side of a straight wall piece: a strip ``thickness`` deep against the
+    wall's face and ``height`` high from its foot, cut where a door reaches down into it."""
+    x0, y0, x1, y1, wall_thickness, _, z_base = segment
+    length = math.hypot(x1 - x0, y1 - y0)
+    if length < 1e-6:
+        return []
+    # the left side's normal in the plan (y down): the world's left normal (see _two_sided) with y flipped
+    normal = np.array([y1 - y0, -(x1 - x0)]) / length * (1.0 if side == "leftSide" else -1.0)
+    dx, dy = normal * (wall_thickness + thickness) / 2
+    doors = [(a, b, 0.0, height) for a, b, lo, _ in openings if lo < height]
+    return _wall_pieces((x0 + dx, y0 + dy, x1 + dx, y1 + dy, thickness, height, z_base), doors)
 
 
 def _two_sided(box: trimesh.Trimesh, segment, left, right) -> trimesh.Trimesh:
