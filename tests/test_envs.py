@@ -26,6 +26,8 @@ def jsonl(tmp_path):
 @pytest.mark.parametrize("env_id,kwargs", [
     ("RoomClassify-v0", dict(views_per_room=2, **SMALL)),
     ("RoomClassify-v0", dict(views_per_room=2, obs_keys=("rgb", "depth", "semantic", "objects"), **SMALL)),
+    ("RoomClassify-v0", dict(views_per_room=2, obs_keys=("visible_objects", "visible_distance"), **SMALL)),
+    ("RoomClassifyActive-v0", dict(obs_keys=("seen_objects", "seen_distance", "steps"), **SMALL)),
     ("RoomClassifyActive-v0", dict(**SMALL)),
     ("RoomClassifyActive-v0", dict(look_actions=True, **SMALL)),
 ])
