@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import warnings
 
+import gymnasium as gym
 import numpy as np
 
 from roomenv.errors import ConfigError
@@ -140,6 +141,17 @@ class GreedyPolicy(Policy):
         return self.answer(obs)
 
 
+def belief_name(env) -> str | None:
+    """The name of the agent behind the env's :class:`~roomenv.wrappers.RoomBelief` (None without one)."""
+    from roomenv.wrappers import RoomBelief
+
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, RoomBelief):
+            return getattr(env.agent, "name", None)
+        env = env.env
+    return None
+
+
 class PPOPolicy(Policy):
     """A trained stable-baselines3 PPO or RecurrentPPO model (the zip ``roomenv policy train``
     writes); it acts deterministically on :func:`roomenv.wrappers.policy_features` of the
@@ -155,8 +167,9 @@ class PPOPolicy(Policy):
         self.model, self.space = loaded if loaded is not None else load_model(path)
         trained, base = trained_env_settings(path), env.unwrapped
         here = {"resolution": (base.width, base.height), "max_steps": base.max_steps,
-                "visible_range": base.visible_range}
-        differ = [key for key in here if trained is not None and trained[key] != here[key]]
+                "visible_range": base.visible_range, "belief": belief_name(env)}
+        differ = [key for key in here if trained is not None and trained[key] != here[key]
+                  and not (key == "belief" and None in (trained[key], here[key]))]
         if differ:
             warnings.warn(f"{path} was trained with " + ", ".join(f"{k}={trained[k]}" for k in differ) + " (its "
                           "training.json) but acts in an env with " + ", ".join(f"{k}={here[k]}" for k in differ),

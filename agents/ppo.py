@@ -258,14 +258,17 @@ def load_model(path: str | Path):
 
 def trained_env_settings(path: str | Path) -> dict | None:
     """The env settings a model was trained with (resolution as (width, height), max_steps,
-    visible_range), from the ``training.json`` beside it; None where there is none to read."""
+    visible_range) and its belief's agent (None where training.json does not say), from the
+    ``training.json`` beside it; None where there is none to read."""
     from agents.policies import POLICY_ENV
     from roomenv.options import resolution
 
     summary = Path(path).parent / "training.json"
     try:
-        env = json.loads(summary.read_text()).get("env", {})
+        written = json.loads(summary.read_text())
+        env = written.get("env", {})
         return {"resolution": resolution(env.get("resolution", POLICY_ENV["resolution"])),
-                "max_steps": env.get("max_steps", POLICY_ENV["max_steps"]), "visible_range": env.get("visible_range")}
+                "max_steps": env.get("max_steps", POLICY_ENV["max_steps"]), "visible_range": env.get("visible_range"),
+                "belief": (written.get("belief") or {}).get("agent")}
     except (OSError, ValueError, AttributeError, ConfigError):   # none, or not one train_ppo wrote
         return None

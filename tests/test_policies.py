@@ -1,6 +1,7 @@
 """The belief wrapper and the scripted policies of the active env."""
 
 import json
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -399,6 +400,16 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
                                          r"but acts in an env with resolution=\(48, 48\), max_steps=9"):
         make_policy(str(tmp_path / "ppo" / "model.zip"), other)
     other.close()
+    # a model acting on another belief than the one it learned on (the CLI writes it into training.json)
+    training = json.loads((tmp_path / "ppo" / "training.json").read_text())
+    (tmp_path / "ppo" / "training.json").write_text(json.dumps({**training, "belief": {"agent": "logreg-nearby"}}))
+    with pytest.warns(UserWarning, match=r"trained with belief=logreg-nearby \(its training.json\) but acts in an "
+                                         r"env with belief=logreg$"):
+        make_policy(str(tmp_path / "ppo" / "model.zip"), env)
+    (tmp_path / "ppo" / "training.json").write_text(json.dumps({**training, "belief": {"agent": "logreg"}}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        make_policy(str(tmp_path / "ppo" / "model.zip"), env)
     with pytest.raises(Exception, match="not a stable-baselines3 PPO model"):
         (tmp_path / "bad.zip").write_bytes(b"not a zip")
         make_policy(str(tmp_path / "bad.zip"), env)
