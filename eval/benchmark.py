@@ -18,7 +18,7 @@ from eval.rooms_without_objects import split_rooms_without_objects
 from eval.execution import ENV_ID, SerialExecutor
 from eval.views import ViewExamples
 from roomenv.cache import cache_dir
-from roomenv.envs.base import DEFAULT_KEYS, IMAGE_KEYS, VIEW_KEYS
+from roomenv.envs.base import ALL_KEYS, DEFAULT_KEYS, IMAGE_KEYS, VIEW_KEYS
 from roomenv.errors import RoomenvError
 
 DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
@@ -198,9 +198,18 @@ def few_objects(episodes, max_objects: int, seed: int):
     return out
 
 
+def refuse_active_only(classes: dict):
+    """Agents that read what only the active env observes (``seen_distance``) cannot be benchmarked."""
+    active_only = {n: sorted(set(c.needs) - set(ALL_KEYS)) for n, c in classes.items() if set(c.needs) - set(ALL_KEYS)}
+    if active_only:
+        raise BenchmarkError(f"agents {sorted(active_only)} read {sorted(set().union(*active_only.values()))}, which "
+                             "only RoomClassifyActive-v0 observes: they are beliefs for roomenv policy (--belief NAME)")
+
+
 def run_benchmark(config: BenchConfig) -> dict:
     """sources -> training rooms (and views) / evaluation episodes -> transforms -> agents -> scores."""
     classes = {name: agent_class(name) for name in config.agents}
+    refuse_active_only(classes)
     view_keys = sorted({k for c in classes.values() for k in c.needs if k in VIEW_KEYS})
     flat = [s for s in dict.fromkeys([config.source, env_source(config, "train")]) if s in LANGUAGE_SOURCES]
     if view_keys and flat:

@@ -401,3 +401,6 @@ def test_image_agents_on_object_lists_fail_before_any_work(rooms_file, tmp_path,
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(rooms_file), "--eval", str(rooms_file),
                  "--agents", "logreg,cnn", "--out", str(tmp_path / "o"), "--quiet"]) == 1
     _no_traceback(capsys, "agents ['cnn'] read views", "has only object lists")
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(rooms_file), "--eval", str(rooms_file),
+                 "--agents", "logreg,logreg-nearby", "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    _no_traceback(capsys, "agents ['logreg-nearby'] read ['seen_distance'], which only RoomClassifyActive-v0 observes")
