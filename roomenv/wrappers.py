@@ -142,7 +142,8 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         view = {k: np.asarray(observation[k]) for k in self.view_keys}
         digest = hashlib.sha1(b"".join(np.ascontiguousarray(view[k]).tobytes() for k in self.view_keys)).digest()
         self._views.setdefault(digest, view)   # a blocked step shows the same view: it counts once
-        batch = [{**v, "objects": seen} for v in self._views.values()]
+        seen_so_far = {"objects": seen, **{k: observation[k] for k in self.seen_keys}}
+        batch = [{**v, **seen_so_far} for v in self._views.values()]
         scores = agent.batch_scores(batch) if hasattr(agent, "batch_scores") else [agent.scores(o) for o in batch]
         total = np.asarray(scores, dtype=np.float64).sum(axis=0)
         total -= total.max()

@@ -158,6 +158,31 @@ def test_a_belief_that_reads_depth_sums_the_views_seen():
     env.close()
 
 
+def test_a_belief_that_reads_views_and_distances_gets_both_for_every_view():
+    class NearestLabelPerView:
+        """Scores each view by how near the nearest thing seen so far is, and by its mean depth."""
+        needs = ("objects", "seen_distance", "depth")
+
+        def scores(self, obs):
+            nearest, depth = float(np.min(obs["seen_distance"])), float(np.mean(obs["depth"]))
+            return np.log(np.full(23, 1 / 23)) + np.eye(23)[0] * nearest + np.eye(23)[1] * depth
+
+    env = gym.make("RoomClassifyActive-v0", **SMALL, max_steps=6,
+                   obs_keys=("seen_objects", "seen_distance", "depth", "steps"))
+    env = RoomBelief(env, NearestLabelPerView())
+    obs, _ = env.reset(seed=1)
+    depths = [float(np.mean(obs["depth"]))]
+    for action in (0, 1, 0):
+        obs, *_ = env.step(action)
+        depths.append(float(np.mean(obs["depth"])))
+    total = np.zeros(23)
+    total[0] = len(depths) * float(np.min(obs["seen_distance"]))   # every view read with the distances so far
+    total[1] = sum(depths)
+    total = total - total.max()
+    np.testing.assert_allclose(obs["belief"], total - np.log(np.exp(total).sum()), rtol=1e-4, atol=1e-4)
+    env.close()
+
+
 def test_cross_fitted_beliefs_never_saw_their_house(belief_agent):
     from eval.policy_eval import cross_fit_beliefs
 
