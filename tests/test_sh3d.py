@@ -355,6 +355,14 @@ def test_a_texture_too_large_to_open_is_noted_not_raised(tmp_path, monkeypatch):
     assert {tuple(int(v) for v in c) for c in floor} == {(180, 160, 130)}   # the default floor colour
 
 
+def home_with_walls(tmp_path, walls: str):
+    """HOME's Home.xml with its one wall replaced by ``walls`` (XML elements)."""
+    path = tmp_path / "Home.xml"
+    path.write_text(HOME.format(extra="").replace(
+        "<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'/>", walls))
+    return path
+
+
 def test_each_side_of_a_wall_has_its_own_colour(tmp_path):
     """Sweet Home 3D's left side is on the left walking from (xStart, yStart) to (xEnd, yEnd) in the
     plan, whose y points down: the Kitchen (plan y 0..300) lies to the right of the wall along y = 0."""
@@ -362,10 +370,7 @@ def test_each_side_of_a_wall_has_its_own_colour(tmp_path):
              "leftSideColor='FFFF0000' rightSideColor='FF0000FF'/>"
              "<wall level='level0' xStart='400' yStart='300' xEnd='0' yEnd='300' height='250' thickness='10' "
              "rightSideColor='FF00FF00'/>")
-    home = HOME.format(extra="").replace(
-        "<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'/>", walls)
-    path = tmp_path / "Home.xml"
-    path.write_text(home)
+    path = home_with_walls(tmp_path, walls)
     with pytest.warns(UserWarning):   # the fridge's model is missing
         imported = import_home(path, tmp_path, embedding=False)
     mesh, _ = imported.meshes["sh3d_walls"]
@@ -392,10 +397,7 @@ def test_baseboards_stand_against_their_side_of_the_wall_and_stop_at_doors(tmp_p
             "<doorOrWindow level='level0' name='Door' x='100' y='0' width='80' depth='10' height='200'/>"
             "<doorOrWindow level='level0' name='Window' x='300' y='0' width='60' depth='10' height='100' "
             "elevation='90'/>")
-    home = HOME.format(extra="").replace(
-        "<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'/>", wall)
-    path = tmp_path / "Home.xml"
-    path.write_text(home)
+    path = home_with_walls(tmp_path, wall)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")   # models not found: drawn as boxes
         mesh, _ = import_home(path, tmp_path, embedding=False).meshes["sh3d_walls"]
