@@ -46,9 +46,13 @@ class LogRegAgent(Agent):
         self.fit_arrays(*self.arrays(examples))
         return self
 
+    def features(self, obs: dict) -> np.ndarray:
+        """What the regression reads of an observation: the multi-hot objects."""
+        return self.multi_hot(obs)
+
     def arrays(self, examples) -> tuple[np.ndarray, np.ndarray]:
-        """Multi-hot rows and label indices of training examples."""
-        return np.stack([self.multi_hot(obs) for obs, _ in examples]), np.array([label for _, label in examples])
+        """Feature rows and label indices of training examples."""
+        return np.stack([self.features(obs) for obs, _ in examples]), np.array([label for _, label in examples])
 
     def fit_arrays(self, x: np.ndarray, y: np.ndarray):
         from sklearn.linear_model import LogisticRegression
@@ -56,7 +60,7 @@ class LogRegAgent(Agent):
         self.model = LogisticRegression(C=self.C, max_iter=2000, random_state=self.seed).fit(x, y)
 
     def scores(self, obs):
-        return class_log_probs(self.model, self.multi_hot(obs), len(self.room_labels))
+        return class_log_probs(self.model, self.features(obs), len(self.room_labels))
 
 
 def class_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:

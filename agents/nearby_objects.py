@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.baselines import LogRegAgent, class_log_probs
+from agents.baselines import LogRegAgent
 from roomenv import options
 from roomenv.errors import ConfigError
 
@@ -41,9 +41,3 @@ class NearbyObjectsAgent(LogRegAgent):
         hot = self.multi_hot(obs)
         nearness = np.clip(1.0 - distance / self.range_m, 0.0, 1.0) * (hot > 0)
         return np.concatenate([hot, nearness]).astype(np.float32)
-
-    def arrays(self, examples) -> tuple[np.ndarray, np.ndarray]:
-        return np.stack([self.features(obs) for obs, _ in examples]), np.array([label for _, label in examples])
-
-    def scores(self, obs):
-        return class_log_probs(self.model, self.features(obs), len(self.room_labels))

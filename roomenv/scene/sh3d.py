@@ -634,7 +634,8 @@ def _baseboards(element, side_colours: dict, resources: Resources, where: str, n
         thickness, height = _float(board, "thickness", where, 1.0), _float(board, "height", where, 7.0)
         if thickness <= 0 or height <= 0:
             continue
-        rgba = None if _color(board, "color", where) is None else _argb(_color(board, "color", where))
+        color = _color(board, "color", where)
+        rgba = None if color is None else _argb(color)
         texture = board.find("texture")
         if rgba is None and texture is not None and texture.get("image"):
             rgba = _image_colour(texture.get("image"), resources, notes, what)
