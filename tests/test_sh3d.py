@@ -261,15 +261,16 @@ def png(rgb, size=4) -> bytes:
     return buffer.getvalue()
 
 
-def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
-    """Floors, ceilings, walls and model materials with a texture image are drawn in its mean colour
-    (a colour attribute still wins); a missing image is noted and the colour falls back."""
+def test_textured_surfaces_are_mapped_and_model_textures_get_their_mean_colour(tmp_path):
+    """Floors, ceilings and wall sides with a texture image become textured parts, tiled in cm as
+    Sweet Home 3D tiles them; model materials are drawn in their image's mean colour (a colour
+    attribute still wins); a missing image is noted and the colour falls back."""
     room = ("<room level='level0' name='Kitchen'>"
             "<texture attribute='ceilingTexture' name='Plaster' image='9' width='50' height='50'/>"
             "<texture attribute='floorTexture' name='Oak' image='3' width='100' height='75'/>"
             "<point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/><point x='0' y='300'/></room>")
     wall = ("<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10'>"
-            "<texture attribute='rightSideTexture' name='Brick' image='5' width='20' height='20'/></wall>"
+            "<texture attribute='rightSideTexture' name='Brick' image='5' width='20' height='40' scale='2'/></wall>"
             "<wall level='level0' xStart='400' yStart='0' xEnd='400' yEnd='300' height='250' thickness='10'>"
             "<texture attribute='leftSideTexture' name='Broken' image='7' width='20' height='20'/></wall>")
     home = HOME.format(extra="").replace("missing/fridge.obj", "0/cube.obj")
@@ -295,9 +296,23 @@ def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
     def colours(kind):
         return {tuple(int(v) for v in c) for c in np.asarray(imported.meshes[kind][0].visual.face_colors)[:, :3]}
 
-    assert colours("sh3d_floors") == {(150, 75, 0)}
+    assert "sh3d_floors" not in imported.meshes                 # the one floor is textured
     assert colours("sh3d_ceilings") == {(250, 250, 250)}     # its image is missing: the default ceiling colour
-    assert colours("sh3d_walls") == {(20, 30, 40), (235, 232, 225)}     # the broken one: the default wall colour
+    assert colours("sh3d_walls") == {(235, 232, 225)}        # the broken side and the uncoloured one: the default
+    floor, brick = (imported.meshes[f"sh3d_texture_{n:02d}"][0] for n in range(2))
+    assert floor.visual.material.image.getpixel((0, 0)) == (200, 100, 0)
+    assert np.allclose(floor.vertices[:, 2], 0) and len(floor.faces) == 2
+    # plan cm over the tile: u = x / 100, v = -(plan y) / 75, and world y = -plan y
+    assert np.allclose(floor.visual.uv, np.column_stack([floor.vertices[:, 0] / 1.0, -floor.vertices[:, 1] / 0.75]),
+                       atol=1e-5)
+    # the wall's right side, into the kitchen (world y < 0): along the wall from x = 0, up from its foot,
+    # in tiles of 40 x 80 cm (scale 2); image rows run down
+    assert brick.visual.material.image.getpixel((3, 0)) == (30, 40, 50)
+    into_kitchen = brick.face_normals[:, 1] < -0.9
+    assert into_kitchen.sum() == 2 and np.allclose(brick.triangles[into_kitchen][..., 1], -0.05)
+    assert (brick.triangles_center[:, 1] < 0).all()            # and only faces of that side
+    assert np.allclose(brick.visual.uv, np.column_stack([brick.vertices[:, 0] / 0.4, -brick.vertices[:, 2] / 0.8]),
+                       atol=1e-5)
     furniture = imported.meshes["sh3d_furniture"][0]
     z = furniture.triangles_center[:, 2]
     face_colours = np.asarray(furniture.visual.face_colors)[:, :3]
@@ -313,6 +328,59 @@ def test_textured_surfaces_and_models_get_their_images_mean_colour(tmp_path):
     with pytest.warns(UserWarning):
         imported = import_home(tmp_path / "Coloured.sh3d", embedding=False)
     assert colours("sh3d_floors") == {(16, 32, 48)}                           # the colour attribute wins
+    assert not any(name.startswith("sh3d_texture") for name in imported.meshes)
+
+
+def test_a_textured_wall_and_floor_render_their_images(tmp_path):
+    """Through the habitat files and the renderer: a wall side whose image is red above blue shows red
+    above blue, the other side keeps its colour, and a floor of light and dark stripes 50 cm wide
+    shows its stripes."""
+    import io
+    import math
+
+    from PIL import Image
+
+    from roomenv.sim.camera import Camera
+    from roomenv.sim.simulator import Simulator
+
+    def halves(top, bottom):
+        pixels = np.zeros((8, 8, 3), np.uint8)
+        pixels[:4], pixels[4:] = top, bottom
+        buffer = io.BytesIO()
+        Image.fromarray(pixels).save(buffer, format="PNG")
+        return buffer.getvalue()
+
+    room = ("<room level='level0' name='Kitchen'>"
+            "<texture attribute='floorTexture' name='Stripes' image='3' width='100' height='100'/>"
+            "<point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/><point x='0' y='300'/></room>")
+    wall = ("<wall level='level0' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10' "
+            "leftSideColor='FFFF00FF'><texture attribute='rightSideTexture' name='Paint' image='5' width='400' "
+            "height='250'/></wall>")
+    home = HOME.format(extra="")
+    home = home.replace(home[home.index("  <room"):home.index("  <pieceOfFurniture")], room + wall + "\n")
+    with zipfile.ZipFile(tmp_path / "Painted.sh3d", "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("3", halves((250, 250, 250), (20, 20, 20)))
+        archive.writestr("5", halves((255, 0, 0), (0, 0, 255)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # the fridge's model is missing
+        directory = write_generated(import_home(tmp_path / "Painted.sh3d", embedding=False), tmp_path / "out")
+    simulator = Simulator(load_scene(directory), 96, 96)
+    try:
+        def view(position, yaw, pitch):
+            return simulator.renderer.render(Camera(np.array(position), yaw, pitch, 90.0, 96, 96))["rgb"].astype(int)
+
+        facing_wall = view([2.0, -1.5, 1.5], math.pi / 2, 0.0)   # the wall at y = 0 is 1.5 m away
+        high, low = facing_wall[32, 48], facing_wall[80, 48]     # 2.0 m and 0.5 m up the wall
+        assert high[0] > 3 * max(high[1], high[2]) and low[2] > 3 * max(low[0], low[1])
+        outside = view([2.0, 1.5, 1.5], -math.pi / 2, 0.0)      # its other side, from outside the home
+        assert outside[48, 48][0] > 150 and outside[48, 48][2] > 150 and outside[48, 48][1] < 60
+        floor = view([2.0, -1.5, 1.5], math.pi / 2, -1.3)[:, 48].mean(axis=1)   # down the middle column
+        light = floor > 128
+        assert (floor > 180).any() and (floor < 60).any()
+        assert 4 <= np.count_nonzero(light[1:] != light[:-1]) <= 8    # stripes every 50 cm of floor in view
+    finally:
+        simulator.close()
 
 
 def test_windows_paths_in_a_model_s_mtllib_and_map_kd_are_found(tmp_path):
@@ -353,6 +421,46 @@ def test_a_texture_too_large_to_open_is_noted_not_raised(tmp_path, monkeypatch):
         " ".join(str(w.message) for w in caught)
     floor = np.asarray(imported.meshes["sh3d_floors"][0].visual.face_colors)[:, :3]
     assert {tuple(int(v) for v in c) for c in floor} == {(180, 160, 130)}   # the default floor colour
+
+
+def test_the_catalogue_s_black_and_white_tiles_render_as_tiles(jar, tmp_path):
+    """A floor in Sweet Home 3D's own "Black and white tiles" (its catalogue image in Debian's jar,
+    70 x 70 cm, embedded in the .sh3d as a user's home carries it) renders as dark tiles on light
+    ones; the same floor in one colour, the image's mean, is all but flat."""
+    from roomenv.scene.mesh import mean_colour
+    from roomenv.sim.camera import Camera
+    from roomenv.sim.simulator import Simulator
+
+    with zipfile.ZipFile(jar) as archive:
+        tiles = archive.read("com/eteks/sweethome3d/io/resources/textures/blackAndWhiteTiles.jpg")
+
+    def floor_seen(name, floor):
+        room = (f"<room level='level0' name='Kitchen' {floor}<point x='0' y='0'/><point x='400' y='0'/>"
+                "<point x='400' y='300'/><point x='0' y='300'/></room>")
+        home = HOME.format(extra="")
+        with zipfile.ZipFile(tmp_path / f"{name}.sh3d", "w") as archive:
+            archive.writestr("Home.xml", home.replace(home[home.index("  <room"):home.index("  <wall")], room + "\n"))
+            archive.writestr("1", tiles)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")   # the fridge's model is missing
+            imported = import_home(tmp_path / f"{name}.sh3d", embedding=False)
+        simulator = Simulator(load_scene(write_generated(imported, tmp_path / name)), 96, 96)
+        try:   # from the room's middle, looking down at the floor ahead
+            view = simulator.renderer.render(Camera(np.array([2.5, -1.5, 1.5]), 0.0, -1.2, 90.0, 96, 96))
+        finally:
+            simulator.close()
+        assert (view["depth"][56:] > 0).all()
+        return imported, view["rgb"][56:].reshape(-1, 3).mean(axis=1)
+
+    imported, textured = floor_seen("Tiled", ">"
+                                    "<texture attribute='floorTexture' name='Black and white tiles' image='1' "
+                                    "width='70' height='70'/>")
+    image = imported.meshes["sh3d_texture_00"][0].visual.material.image
+    assert image.size == (256, 256)
+    assert (textured < 80).mean() > 0.05 and (textured > 150).mean() > 0.3 and textured.std() > 25
+    red, green, blue, _ = mean_colour(image)
+    _, flat = floor_seen("Flat", f"floorColor='FF{red:02X}{green:02X}{blue:02X}'>")
+    assert flat.std() < 10 and abs(flat.mean() - textured.mean()) < 25
 
 
 def home_with_walls(tmp_path, walls: str):

@@ -51,6 +51,12 @@ class MeshFormatError(RoomenvError, ValueError):
     pass
 
 
+def mean_colour(image: Image.Image) -> tuple[int, int, int, int]:
+    """An image's mean colour, RGBA: what a surface drawn in one colour for its texture shows."""
+    pixels = np.asarray(image.convert("RGB").resize((16, 16))).reshape(-1, 3)
+    return (*(int(round(c)) for c in pixels.mean(axis=0)), 255)
+
+
 # ------------------------------------------------------------------ semantic PLY
 def write_semantic_ply(path: Path, vertices: np.ndarray, faces: np.ndarray, face_ids: np.ndarray,
                        colors: np.ndarray):

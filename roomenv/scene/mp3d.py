@@ -7,10 +7,11 @@ import json
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
 from roomenv.scene import materials
 from roomenv.scene.house_file import read_house, write_house
-from roomenv.scene.mesh import MeshPart, SceneMesh, load_scene_mesh, write_glb, write_semantic_ply
+from roomenv.scene.mesh import MeshPart, SceneMesh, load_scene_mesh, mean_colour, write_glb, write_semantic_ply
 from roomenv.scene.model import Scene
 from roomenv.errors import MissingFileError, RoomenvError
 
@@ -102,11 +103,17 @@ def write_generated(house, out_dir: str | Path) -> Path:
     for name, (mesh, ids) in house.meshes.items():
         part = MeshPart(np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.int32),
                         ids, name=name)
+        image = getattr(getattr(mesh.visual, "material", None), "image", None)
         if name in materials.MATERIALS:
             part.uv = np.asarray(mesh.visual.uv, dtype=np.float32)
             part.texture = materials.texture(name)
             part.colors = np.tile(np.array([*materials.MATERIALS[name][1], 255], dtype=np.uint8),
                                   (len(part.vertices), 1))
+        elif isinstance(mesh.visual, trimesh.visual.TextureVisuals) and image is not None:
+            # an imported home's textured surface: the semantic mesh gets the image's mean colour
+            part.uv = np.asarray(mesh.visual.uv, dtype=np.float32)
+            part.texture = image.convert("RGB")
+            part.colors = np.tile(np.array(mean_colour(part.texture), dtype=np.uint8), (len(part.vertices), 1))
         else:
             part.colors = np.asarray(mesh.visual.vertex_colors, dtype=np.uint8)
         parts.append(part)

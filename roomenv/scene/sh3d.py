@@ -11,10 +11,14 @@ and set at ``x``, ``y``, ``elevation``, coloured by its ``color``, its ``<materi
 model's own materials (its MTL files, and for names they do not define Java3D's default OBJ
 materials - "white", "flblonde", "silver", ... - which most of the furniture catalog's models name
 without any MTL; Sweet Home 3D's OBJ loader carries them, and they are read from Debian's jar).
-Textures (a material's ``map_Kd``, a room's ``floorTexture``/``ceilingTexture``, a wall's
-``leftSideTexture``/``rightSideTexture``) are drawn in their image's mean colour, as the built-in
-houses' textured furniture parts are; a colour attribute wins over a texture. Each piece is one
-object, in the room whose polygon holds it on its level.
+Textures: a room's ``floorTexture``/``ceilingTexture`` and a wall's ``leftSideTexture``/
+``rightSideTexture`` are mapped images, tiled every ``width`` x ``height`` cm (times ``scale``),
+turned by ``angle`` and shifted by ``xOffset``/``yOffset`` as Sweet Home 3D does: floors and
+ceilings in plan coordinates, walls along the wall from its start and up from its foot. Each image
+becomes one textured part of the scene mesh, which the renderer draws like a generated house's
+architecture. A material's ``map_Kd`` and a baseboard's texture are drawn in their image's mean
+colour, as the built-in houses' textured furniture parts are. A colour attribute wins over a
+texture. Each piece is one object, in the room whose polygon holds it on its level.
 
 Names: rooms through :func:`roomenv.labels.map_room_name`, objects through
 :func:`roomenv.labels.map_object_names`; unnamed rooms, outdoor spaces and names that map to no
@@ -44,6 +48,7 @@ from PIL import Image, UnidentifiedImageError
 from roomenv import labels
 from roomenv.errors import MissingFileError, RoomenvError
 from roomenv.name_mapping import NameMapper, place_room_name
+from roomenv.scene.mesh import mean_colour
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Room, Scene
 
 #: where setup.sh unpacks Debian's sweethome3d.jar (the examples and their models)
@@ -51,6 +56,7 @@ JAR_NAME = "sweethome3d.jar"
 EXAMPLES = "com/eteks/sweethome3d/io/resources/examples/"
 WALL_COLOR = (235, 232, 225, 255)
 FLOOR_COLOR = (180, 160, 130, 255)
+MAX_TEXTURE_SIZE = 512   # pixels a side, as the renderer's texture array holds them
 CEILING_COLOR = (250, 250, 250, 255)
 
 
@@ -259,36 +265,114 @@ def _argb(value: int) -> tuple[int, int, int, int]:
     return ((value >> 16) & 255, (value >> 8) & 255, value & 255, 255)
 
 
-def _image_colour(name: str, resources: Resources, notes: Counter, what: str) -> tuple | None:
-    """The mean colour of a texture image in the resources (as the built-in furniture's textured
-    parts get theirs; the renderer draws Sweet Home 3D surfaces in one colour each); None, with a
-    note, where it is missing or unreadable."""
+def _texture_image(name: str, resources: Resources, notes: Counter, what: str) -> Image.Image | None:
+    """A texture image from the resources, in RGB and at most MAX_TEXTURE_SIZE pixels a side; None,
+    with a note, where it is missing or unreadable."""
     data = resources.read(name)
     if data is None:
         notes[f"{what}: texture image {name!r} not found in the resources: drawn in its colour"] += 1
         return None
     try:
         with Image.open(io.BytesIO(data)) as image:
-            pixels = np.asarray(image.convert("RGB").resize((16, 16))).reshape(-1, 3)
+            image = image.convert("RGB")
+            if max(image.size) > MAX_TEXTURE_SIZE:
+                image.thumbnail((MAX_TEXTURE_SIZE, MAX_TEXTURE_SIZE))
     except (OSError, ValueError, UnidentifiedImageError, Image.DecompressionBombError) as error:
         notes[f"{what}: texture image {name!r} cannot be read ({type(error).__name__}): drawn in its colour"] += 1
         return None
-    return (*(int(round(c)) for c in pixels.mean(axis=0)), 255)
+    return image
 
 
-def _surface_colour(element, surface: str, resources: Resources, where: str, notes: Counter, default: int) -> tuple:
-    """A room's or wall side's colour (``surface``: floor, ceiling, leftSide, rightSide): its
-    ``<surface>Color``, else the mean colour of its ``<texture attribute='<surface>Texture'>``
+def _image_colour(name: str, resources: Resources, notes: Counter, what: str) -> tuple | None:
+    """The mean colour of a texture image in the resources (as the built-in furniture's textured
+    parts get theirs); None, with a note, where it is missing or unreadable."""
+    image = _texture_image(name, resources, notes, what)
+    return None if image is None else mean_colour(image)
+
+
+@dataclass
+class SurfaceTexture:
+    """A surface's texture image, tiled every ``width`` x ``height`` cm, turned by ``angle``
+    (radians) and shifted by ``offset`` (fractions of a tile), as Sweet Home 3D's HomeTexture."""
+    name: str
+    image: Image.Image
+    width: float
+    height: float
+    angle: float = 0.0
+    offset: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def key(self) -> tuple:
+        return (self.name, self.width, self.height, self.angle, self.offset)
+
+    @property
+    def mean_colour(self) -> tuple[int, int, int, int]:
+        return mean_colour(self.image)
+
+    def uv(self, across: np.ndarray, up: np.ndarray) -> np.ndarray:
+        """Texture coordinates of surface points given in cm along the surface's two axes (the
+        image's rows run down, so ``up`` counts against them)."""
+        cos, sin = math.cos(self.angle), math.sin(self.angle)
+        u = (cos * across + sin * up) / self.width + self.offset[0]
+        v = (-sin * across + cos * up) / self.height + self.offset[1]
+        return np.column_stack([u, -v]).astype(np.float32)
+
+
+def _surface_paint(element, surface: str, resources: Resources, where: str, notes: Counter,
+                   default: int) -> tuple | SurfaceTexture:
+    """How a room's or wall side's surface (``surface``: floor, ceiling, leftSide, rightSide) is
+    drawn: its ``<surface>Color`` (RGBA), else its ``<texture attribute='<surface>Texture'>``
     image, else ``default`` (ARGB)."""
     color = _color(element, f"{surface}Color", where)
     if color is not None:
         return _argb(color)
     for texture in element.findall("texture"):
         if texture.get("attribute") == f"{surface}Texture" and texture.get("image"):
-            rgba = _image_colour(texture.get("image"), resources, notes, f"<{element.tag}> {surface}Texture")
-            if rgba is not None:
-                return rgba
+            what = f"<{element.tag}> {surface}Texture"
+            image = _texture_image(texture.get("image"), resources, notes, what)
+            if image is None:
+                continue
+            scale = _float(texture, "scale", where, 1.0)
+            width, height = (_float(texture, name, where, 100.0) * scale for name in ("width", "height"))
+            if width <= 0 or height <= 0:
+                notes[f"{what} {texture.get('image')!r} has a tile of {width:g} x {height:g} cm: "
+                      "drawn in its mean colour"] += 1
+                return mean_colour(image)
+            return SurfaceTexture(texture.get("image"), image, width, height, _float(texture, "angle", where, 0.0),
+                                  (_float(texture, "xOffset", where, 0.0), _float(texture, "yOffset", where, 0.0)))
     return _argb(default)
+
+
+class TexturedSurfaces:
+    """The faces drawn with texture images: one mesh per image and tiling."""
+
+    def __init__(self):
+        self.groups: dict[tuple, tuple[SurfaceTexture, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]] = {}
+
+    def add(self, texture: SurfaceTexture, mesh: trimesh.Trimesh, uv: np.ndarray):
+        self.groups.setdefault(texture.key, (texture, []))[1].append((np.asarray(mesh.vertices),
+                                                                      np.asarray(mesh.faces), uv))
+
+    def meshes(self) -> list[trimesh.Trimesh]:
+        out = []
+        for texture, pieces in self.groups.values():
+            offsets = np.cumsum([0] + [len(vertices) for vertices, _, _ in pieces[:-1]])
+            mesh = trimesh.Trimesh(np.concatenate([vertices for vertices, _, _ in pieces]),
+                                   np.concatenate([faces + offset for (_, faces, _), offset in zip(pieces, offsets)]),
+                                   process=False)
+            mesh.visual = trimesh.visual.TextureVisuals(uv=np.concatenate([uv for _, _, uv in pieces]),
+                                                        image=texture.image)
+            out.append(mesh)
+        return out
+
+
+def _paint_polygon(mesh: trimesh.Trimesh | None, paint, textured: TexturedSurfaces) -> trimesh.Trimesh | None:
+    """A floor or ceiling in its colour (returned), or into ``textured`` tiled in plan coordinates."""
+    if mesh is None or not isinstance(paint, SurfaceTexture):
+        return None if mesh is None else _colored(mesh, paint)
+    vertices = np.asarray(mesh.vertices)
+    textured.add(paint, mesh, paint.uv(vertices[:, 0] * 100, vertices[:, 1] * 100))
+    return None
 
 
 def _texture_maps(library: bytes) -> dict[str, str]:
@@ -477,9 +561,10 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
     levels = HomeLevels(root, where)
     pieces = _pieces(root, where)
     mappers = {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
+    textured = TexturedSurfaces()
     try:
-        rooms, surfaces, kept_rooms, dropped_rooms = _import_rooms(root, where, levels, store, notes)
-        walls = _import_walls(root, where, levels, pieces, store, notes)
+        rooms, surfaces, kept_rooms, dropped_rooms = _import_rooms(root, where, levels, store, notes, textured)
+        walls = _import_walls(root, where, levels, pieces, store, notes, textured)
         objects, furniture = _import_furniture(pieces, levels, rooms, store, mappers, notes)
     finally:
         store.close()
@@ -500,7 +585,7 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
                "rooms_dropped": dropped_rooms,
                "objects": {space: m.report.to_dict() for space, m in mappers.items()},
                "notes": {k: v for k, v in notes.items()}}
-    return ImportedHome(scene, _merged_meshes({"walls": walls, **surfaces}, furniture), summary)
+    return ImportedHome(scene, _merged_meshes({"walls": walls, **surfaces}, furniture, textured), summary)
 
 
 class HomeLevels:
@@ -543,9 +628,11 @@ class HomeLevels:
         return boxes
 
 
-def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, notes: Counter):
-    """(rooms, their floor and ceiling meshes, the rooms kept with their label rule, the rooms dropped
-    with the reason): every <room> with a valid polygon becomes a Room, labelled or not."""
+def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, notes: Counter,
+                  textured: TexturedSurfaces):
+    """(rooms, their coloured floor and ceiling meshes, the rooms kept with their label rule, the
+    rooms dropped with the reason): every <room> with a valid polygon becomes a Room, labelled or
+    not; textured floors and ceilings go into ``textured``."""
     rooms, kept, dropped = [], [], []
     surfaces = {"floors": [], "ceilings": []}
     for number, element in enumerate(root.findall("room")):
@@ -577,23 +664,20 @@ def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, no
         lo, hi = np.append(xy.min(0), z0), np.append(xy.max(0), z1)
         rooms.append(Room(room_id, level_id, labels.ROOM_LABEL_CODES.get(label, "-") if label else "-", label,
                           Box(lo, hi), np.append(xy.mean(0), z0), height / 100, floor_polygon=xy))
-        if element.get("floorVisible") != "false":
-            floor = _polygon_mesh(xy, z0, up=True)
-            if floor is not None:
-                surfaces["floors"].append(_colored(floor, _surface_colour(element, "floor", resources, where, notes,
-                                                                          0xB4A082)))
-        if element.get("ceilingVisible") != "false":
-            ceiling = _polygon_mesh(xy, z1 - 0.001, up=False)
-            if ceiling is not None:
-                surfaces["ceilings"].append(_colored(ceiling, _surface_colour(element, "ceiling", resources, where,
-                                                                              notes, 0xFAFAFA)))
+        for surface, z, default in (("floor", z0, 0xB4A082), ("ceiling", z1 - 0.001, 0xFAFAFA)):
+            if element.get(f"{surface}Visible") != "false":
+                paint = _surface_paint(element, surface, resources, where, notes, default)
+                mesh = _paint_polygon(_polygon_mesh(xy, z, up=surface == "floor"), paint, textured)
+                if mesh is not None:
+                    surfaces[f"{surface}s"].append(mesh)
     return rooms, surfaces, kept, dropped
 
 
 def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], resources: Resources,
-                  notes: Counter) -> list[trimesh.Trimesh]:
+                  notes: Counter, textured: TexturedSurfaces) -> list[trimesh.Trimesh]:
     """Every visible <wall> as boxes, round walls in straight pieces, with openings cut where the
-    doors and windows of its level stand."""
+    doors and windows of its level stand: the coloured faces (returned) and the textured ones (into
+    ``textured``)."""
     doors_by_level: dict[int, list[Piece]] = {}   # level index -> its doors and windows
     for piece in pieces:
         door_level = levels.of(piece.level, f"<doorOrWindow> {piece.name!r}") if piece.door_or_window else None
@@ -608,14 +692,16 @@ def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], res
         height = _float(element, "height", where, wall_height)
         wall = (_float(element, "xStart", where), _float(element, "yStart", where), _float(element, "xEnd", where),
                 _float(element, "yEnd", where), _float(element, "thickness", where, 10.0), height, level[2])
-        left, right = (_surface_colour(element, side, resources, where, notes, 0xEBE8E1)
+        left, right = (_surface_paint(element, side, resources, where, notes, 0xEBE8E1)
                        for side in ("leftSide", "rightSide"))
         boards = _baseboards(element, {"leftSide": left, "rightSide": right}, resources, where, notes)
         level_doors = doors_by_level.get(level[0], [])
         for segment in _arc_segments(wall, element, where):
             openings = _openings(segment, level_doors)
             for box in _wall_pieces(segment, openings):
-                walls.append(_two_sided(box, segment, left, right))
+                coloured = _two_sided(box, segment, left, right, textured)
+                if coloured is not None:
+                    walls.append(coloured)
             for side, thickness, height, rgba in boards:
                 walls += [_colored(box, rgba) for box in _baseboard_pieces(segment, side, thickness, height, openings)]
     return walls
@@ -624,7 +710,8 @@ def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], res
 def _baseboards(element, side_colours: dict, resources: Resources, where: str, notes: Counter) -> list[tuple]:
     """A wall's ``<baseboard attribute='leftSideBaseboard'|'rightSideBaseboard'>`` children as
     (side, thickness, height, colour): its ``color``, else its texture's mean colour, else the
-    colour of the wall side it stands against (as Sweet Home 3D draws a baseboard without one)."""
+    colour (or texture's mean colour) of the wall side it stands against (as Sweet Home 3D draws a
+    baseboard without one)."""
     boards = []
     for board in element.findall("baseboard"):
         side = {"leftSideBaseboard": "leftSide", "rightSideBaseboard": "rightSide"}.get(board.get("attribute"))
@@ -639,7 +726,9 @@ def _baseboards(element, side_colours: dict, resources: Resources, where: str, n
         texture = board.find("texture")
         if rgba is None and texture is not None and texture.get("image"):
             rgba = _image_colour(texture.get("image"), resources, notes, what)
-        boards.append((side, thickness, height, rgba or side_colours[side]))
+        side_paint = side_colours[side]
+        boards.append((side, thickness, height, rgba or (side_paint.mean_colour if isinstance(side_paint, SurfaceTexture)
+                                                         else side_paint)))
     return boards
 
 
@@ -657,17 +746,34 @@ def _baseboard_pieces(segment, side: str, thickness: float, height: float, openi
     return _wall_pieces((x0 + dx, y0 + dy, x1 + dx, y1 + dy, thickness, height, z_base), doors)
 
 
-def _two_sided(box: trimesh.Trimesh, segment, left, right) -> trimesh.Trimesh:
-    """A wall box coloured as Sweet Home 3D splits a wall at its centre line: each face in the colour
+def _two_sided(box: trimesh.Trimesh, segment, left, right, textured: TexturedSurfaces) -> trimesh.Trimesh | None:
+    """A wall box painted as Sweet Home 3D splits a wall at its centre line: each face in the paint
     of the side its centre lies on. The left side is on the left walking from the wall's start to
     its end in the plan (whose y points down): in the world, the start-to-end direction turned 90
-    degrees counter-clockwise."""
+    degrees counter-clockwise. The coloured faces are returned (None: none are); a textured side's
+    go into ``textured``, tiled along the wall from its start and up from the wall's foot."""
     x0, y0, x1, y1 = segment[:4]
+    z_base = segment[6]
     box = box.copy()
     box.unmerge_vertices()   # every face its own vertices, so that vertex colours are face colours
-    left_normal = np.array([y1 - y0, x1 - x0]) / max(math.hypot(x1 - x0, y1 - y0), 1e-9)
-    on_left = (box.triangles_center[:, :2] - _world([[x0, y0]])[0]) @ left_normal > 0
-    colors = np.where(on_left[:, None], np.array(left, np.uint8), np.array(right, np.uint8))
+    length = max(math.hypot(x1 - x0, y1 - y0), 1e-9)
+    left_normal = np.array([y1 - y0, x1 - x0]) / length
+    start = _world([[x0, y0]])[0]
+    on_left = (box.triangles_center[:, :2] - start) @ left_normal > 0
+    coloured = np.ones(len(box.faces), bool)
+    for paint, faces in ((left, on_left), (right, ~on_left)):
+        if isinstance(paint, SurfaceTexture) and faces.any():
+            side = box.submesh([np.flatnonzero(faces)], append=True)
+            vertices = np.asarray(side.vertices)
+            along = (vertices[:, :2] - start) @ (np.array([x1 - x0, -(y1 - y0)]) / length)
+            textured.add(paint, side, paint.uv(along * 100, vertices[:, 2] * 100 - z_base))
+            coloured &= ~faces
+    if not coloured.any():
+        return None
+    box = box.submesh([np.flatnonzero(coloured)], append=True)
+    left, right = (np.zeros(4, np.uint8) if isinstance(paint, SurfaceTexture) else np.array(paint, np.uint8)
+                   for paint in (left, right))   # (a textured side has no faces left here)
+    colors = np.where(on_left[coloured][:, None], left, right)
     box.visual = trimesh.visual.ColorVisuals(box, vertex_colors=np.repeat(colors, 3, axis=0))
     return box
 
@@ -704,14 +810,16 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
     return objects, furniture
 
 
-def _merged_meshes(surfaces: dict, furniture) -> dict:
-    """One mesh per kind (walls, floors, ceilings: object id -1 on every face) and one for the
-    furniture, each face carrying its object's id."""
+def _merged_meshes(surfaces: dict, furniture, textured: TexturedSurfaces) -> dict:
+    """One mesh per kind (walls, floors, ceilings: object id -1 on every face) and per texture image
+    of those surfaces, and one for the furniture, each face carrying its object's id."""
     meshes = {}
     for name in ("walls", "floors", "ceilings"):
         if surfaces[name]:
             merged = trimesh.util.concatenate(surfaces[name])
             meshes[f"sh3d_{name}"] = (merged, np.full(len(merged.faces), -1, dtype=np.int32))
+    for number, mesh in enumerate(textured.meshes()):
+        meshes[f"sh3d_texture_{number:02d}"] = (mesh, np.full(len(mesh.faces), -1, dtype=np.int32))
     if furniture:
         merged = trimesh.util.concatenate([mesh for mesh, _ in furniture])
         meshes["sh3d_furniture"] = (merged, np.concatenate([np.full(len(mesh.faces), object_id, dtype=np.int32)
