@@ -463,6 +463,29 @@ def test_the_catalogue_s_black_and_white_tiles_render_as_tiles(jar, tmp_path):
     assert flat.std() < 10 and abs(flat.mean() - textured.mean()) < 25
 
 
+def test_a_bad_texture_tile_is_named(tmp_path):
+    """A tile of no size is noted and drawn in the image's mean colour; a tile size that is not a
+    number is refused, naming the element and attribute."""
+    def home(width):
+        room = (f"<room level='level0' name='Kitchen'><texture attribute='floorTexture' name='Oak' image='3' "
+                f"width='{width}' height='70'/><point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/>"
+                "<point x='0' y='300'/></room>")
+        text = HOME.format(extra="")
+        with zipfile.ZipFile(tmp_path / "Tile.sh3d", "w") as archive:
+            archive.writestr("Home.xml", text.replace(text[text.index("  <room"):text.index("  <wall")], room + "\n"))
+            archive.writestr("3", png([(200, 100, 0), (100, 50, 0)]))
+        return tmp_path / "Tile.sh3d"
+
+    with pytest.warns(UserWarning) as caught:
+        imported = import_home(home("0"), embedding=False)
+    assert "<room> floorTexture '3' has a tile of 0 x 70 cm: drawn in its mean colour" in \
+        " ".join(str(w.message) for w in caught)
+    floor = np.asarray(imported.meshes["sh3d_floors"][0].visual.face_colors)[:, :3]
+    assert {tuple(int(v) for v in c) for c in floor} == {(150, 75, 0)}
+    with pytest.raises(HomeFormatError, match=r"<texture> attribute 'width' = 'wide' is not a number"):
+        import_home(home("wide"), embedding=False)
+
+
 def home_with_walls(tmp_path, walls: str):
     """HOME's Home.xml with its one wall replaced by ``walls`` (XML elements)."""
     path = tmp_path / "Home.xml"
