@@ -11,7 +11,7 @@ import pytest
 from eval.cli import main
 from roomenv.errors import MissingFileError
 from roomenv.scene.mp3d import load_scene, write_generated
-from roomenv.scene.sh3d import EXAMPLES, HomeFormatError, debian_jar, import_home
+from roomenv.scene.sh3d import EXAMPLES, HomeFormatError, debian_jar, import_home, summary_lines
 
 pytestmark = pytest.mark.slow
 
@@ -299,6 +299,10 @@ def test_textured_surfaces_are_mapped_and_model_textures_get_their_mean_colour(t
     assert "sh3d_floors" not in imported.meshes                 # the one floor is textured
     assert colours("sh3d_ceilings") == {(250, 250, 250)}     # its image is missing: the default ceiling colour
     assert colours("sh3d_walls") == {(235, 232, 225)}        # the broken side and the uncoloured one: the default
+    assert imported.summary["textures"] == [{"image": "3", "tile_cm": [100.0, 75.0], "faces": 2},
+                                            {"image": "5", "tile_cm": [40.0, 80.0], "faces": 6}]
+    assert summary_lines(imported.summary)[-1] == ("    textures mapped: 2 ('3' 100 x 75 cm on 2 faces, "
+                                                   "'5' 40 x 80 cm on 6 faces)")
     floor, brick = (imported.meshes[f"sh3d_texture_{n:02d}"][0] for n in range(2))
     assert floor.visual.material.image.getpixel((0, 0)) == (200, 100, 0)
     assert np.allclose(floor.vertices[:, 2], 0) and len(floor.faces) == 2

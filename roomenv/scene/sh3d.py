@@ -353,6 +353,11 @@ class TexturedSurfaces:
         self.groups.setdefault(texture.key, (texture, []))[1].append((np.asarray(mesh.vertices),
                                                                       np.asarray(mesh.faces), uv))
 
+    def summary(self) -> list[dict]:
+        """What the import summary says of each mapped texture: its image, tile and faces."""
+        return [{"image": texture.name, "tile_cm": [round(texture.width, 2), round(texture.height, 2)],
+                 "faces": sum(len(faces) for _, faces, _ in pieces)} for texture, pieces in self.groups.values()]
+
     def meshes(self) -> list[trimesh.Trimesh]:
         out = []
         for texture, pieces in self.groups.values():
@@ -584,6 +589,7 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
                "rooms_kept": kept_rooms,
                "rooms_dropped": dropped_rooms,
                "objects": {space: m.report.to_dict() for space, m in mappers.items()},
+               "textures": textured.summary(),
                "notes": {k: v for k, v in notes.items()}}
     return ImportedHome(scene, _merged_meshes({"walls": walls, **surfaces}, furniture, textured), summary)
 
@@ -883,6 +889,10 @@ def summary_lines(summary: dict) -> list[str]:
              f"    object names (nyuClass): {names['n_mapped']} mapped, {names['n_dropped']} dropped"
              + (": " + ", ".join(f"{d['name']} x{d['count']}" for d in names["dropped"]) if names["dropped"] else ""),
              "    mapped: " + ", ".join(f"{n}->{label}" for (n, label) in sorted(mapped) if n.lower() != label)]
+    if summary.get("textures"):
+        lines.append(f"    textures mapped: {len(summary['textures'])} ("
+                     + ", ".join(f"{t['image']!r} {t['tile_cm'][0]:g} x {t['tile_cm'][1]:g} cm on {t['faces']} faces"
+                                 for t in summary["textures"]) + ")")
     return lines
 
 
