@@ -490,6 +490,77 @@ def test_a_bad_texture_tile_is_named(tmp_path):
         import_home(home("wide"), embedding=False)
 
 
+def test_a_model_s_texture_is_mapped_where_it_has_texture_coordinates(tmp_path):
+    """A model material with a map_Kd image and a part with texture coordinates is drawn textured, its
+    faces keeping their object's id: a cube whose image is red on the left and blue on the right
+    shows both colours, where its mean colour would be one purple."""
+    import math
+
+    from roomenv.sim.camera import Camera
+    from roomenv.sim.simulator import Simulator
+
+    corners = [line for line in CUBE_OBJ.splitlines() if line.startswith("v ")]
+    faces = [[int(i) for i in line.split()[1:]] for line in CUBE_OBJ.splitlines() if line.startswith("f ")]
+    # each side is a quad split as (a, b, c), (a, c, d): the image spans it, corner to corner
+    obj = ["mtllib cube.mtl", *corners, "vt 0 0", "vt 1 0", "vt 1 1", "vt 0 1", "usemtl painted"]
+    obj += [f"f {a}/1 {b}/{2 + k % 2} {c}/{3 + k % 2}" for k, (a, b, c) in enumerate(faces)]
+    home = HOME.format(extra="").replace("model='missing/fridge.obj' x='100' y='100' width='60' depth='60' height='180'",
+                                         "model='0/cube.obj' x='200' y='150' width='100' depth='100' height='100'")
+    path = tmp_path / "Painted.sh3d"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("0/cube.obj", "\n".join(obj) + "\n")
+        archive.writestr("0/cube.mtl", "newmtl painted\nKd 1 1 1\nmap_Kd paint.png\n")
+        archive.writestr("0/paint.png", png([(255, 0, 0), (0, 0, 255)], size=8))
+    imported = import_home(path, embedding=False)
+    assert "sh3d_furniture" not in imported.meshes         # its one part is textured
+    mesh, ids = imported.meshes["sh3d_texture_00"]
+    assert len(mesh.faces) == 12 and set(ids) == {0}
+    assert imported.summary["textures"] == [{"image": "0/paint.png", "faces": 12}]
+    assert np.allclose(mesh.bounds, [[1.5, -2.0, 0.0], [2.5, -1.0, 1.0]])
+    simulator = Simulator(load_scene(write_generated(imported, tmp_path / "out")), 96, 96)
+    try:   # from 1.2 m in front of the cube, looking at it
+        view = simulator.renderer.render(Camera(np.array([2.0, -0.2, 1.0]), -math.pi / 2, -0.4, 90.0, 96, 96))
+    finally:
+        simulator.close()
+    cube = view["rgb"][view["semantic"] == 0].astype(int)
+    assert len(cube) > 500
+    red, blue = cube[:, 0] > 2 * cube[:, 2], cube[:, 2] > 2 * cube[:, 0]
+    assert red.mean() > 0.2 and blue.mean() > 0.2
+
+
+def test_a_catalogue_chair_keeps_its_oak_texture(tmp_path):
+    """The CC0 "oakChair" of Debian's sweethome3d-furniture (its OBJ, MTL and oak.jpg, embedded in a
+    .sh3d as a home carries its models) is imported textured, every face on its object."""
+    import io
+
+    from PIL import Image
+
+    from roomenv.scene.furniture import FURNITURE_DIR
+
+    catalogue = FURNITURE_DIR / "BlendSwap-CC-0.sh3f"
+    if not catalogue.is_file():
+        pytest.skip(f"{catalogue} is absent (scripts/setup.sh installs Debian's sweethome3d-furniture)")
+    home = HOME.format(extra="").replace("model='missing/fridge.obj' x='100' y='100' width='60' depth='60' height='180'",
+                                         "model='0/oakChair.obj' x='200' y='150' width='45' depth='50' height='90'")
+    home = home.replace("name='Fridge'", "name='Chair'")
+    with zipfile.ZipFile(catalogue) as source, zipfile.ZipFile(tmp_path / "Chair.sh3d", "w") as archive:
+        archive.writestr("Home.xml", home)
+        for name in ("oakChair.obj", "oakChair.mtl", "oak.jpg"):
+            archive.writestr(f"0/{name}", source.read(f"blendswap-cc-0/oakChair/{name}"))
+        oak = source.read("blendswap-cc-0/oakChair/oak.jpg")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")   # nothing is missing
+        imported = import_home(tmp_path / "Chair.sh3d", embedding=False)
+    textured = [(mesh, ids) for name, (mesh, ids) in imported.meshes.items() if name.startswith("sh3d_texture")]
+    assert [entry["image"] for entry in imported.summary["textures"]] == ["0/oak.jpg"]
+    (mesh, ids), = textured
+    assert set(ids) == {0} and len(mesh.faces) > 20_000 and "sh3d_furniture" not in imported.meshes
+    assert mesh.visual.material.image.tobytes() == Image.open(io.BytesIO(oak)).convert("RGB").tobytes()
+    assert np.allclose(mesh.bounds[1] - mesh.bounds[0], [0.45, 0.50, 0.90], atol=1e-6)
+    assert imported.scene.objects[0].nyu_class == "chair"
+
+
 def home_with_walls(tmp_path, walls: str):
     """HOME's Home.xml with its one wall replaced by ``walls`` (XML elements)."""
     path = tmp_path / "Home.xml"

@@ -14,11 +14,13 @@ without any MTL; Sweet Home 3D's OBJ loader carries them, and they are read from
 Textures: a room's ``floorTexture``/``ceilingTexture`` and a wall's ``leftSideTexture``/
 ``rightSideTexture`` are mapped images, tiled every ``width`` x ``height`` cm (times ``scale``),
 turned by ``angle`` and shifted by ``xOffset``/``yOffset`` as Sweet Home 3D does: floors and
-ceilings in plan coordinates, walls along the wall from its start and up from its foot. Each image
-becomes one textured part of the scene mesh, which the renderer draws like a generated house's
-architecture. A material's ``map_Kd`` and a baseboard's texture are drawn in their image's mean
-colour, as the built-in houses' textured furniture parts are. A colour attribute wins over a
-texture. Each piece is one object, in the room whose polygon holds it on its level.
+ceilings in plan coordinates, walls along the wall from its start and up from its foot. A model
+material's ``map_Kd`` image is mapped with the model's own texture coordinates (a part without
+them, and a baseboard's texture, is drawn in the image's mean colour, as the built-in houses'
+decimated furniture is). Each image becomes one textured part of the scene mesh (furniture faces
+keep their object's id), which the renderer draws like a generated house's architecture. A colour
+attribute wins over a texture. Each piece is one object, in the room whose polygon holds it on its
+level.
 
 Names: rooms through :func:`roomenv.labels.map_room_name`, objects through
 :func:`roomenv.labels.map_object_names`; unnamed rooms, outdoor spaces and names that map to no
@@ -343,40 +345,49 @@ def _surface_paint(element, surface: str, resources: Resources, where: str, note
     return _argb(default)
 
 
-class TexturedSurfaces:
-    """The faces drawn with texture images: one mesh per image and tiling."""
+class TexturedParts:
+    """The faces drawn with texture images, one mesh per image (and tiling): textured floors,
+    ceilings and wall sides (object id -1) and textured furniture parts (their object's id)."""
 
     def __init__(self):
-        self.groups: dict[tuple, tuple[SurfaceTexture, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]] = {}
+        self.groups: dict[tuple, tuple[Image.Image, dict, list]] = {}
 
-    def add(self, texture: SurfaceTexture, mesh: trimesh.Trimesh, uv: np.ndarray):
-        self.groups.setdefault(texture.key, (texture, []))[1].append((np.asarray(mesh.vertices),
-                                                                      np.asarray(mesh.faces), uv))
+    def add(self, key: tuple, image: Image.Image, info: dict, mesh: trimesh.Trimesh, uv: np.ndarray,
+            object_id: int = -1):
+        """``mesh``'s faces, with ``uv`` per vertex, drawn in ``image``; ``info`` describes it in the summary."""
+        self.groups.setdefault(key, (image, info, []))[2].append(
+            (np.asarray(mesh.vertices), np.asarray(mesh.faces), np.asarray(uv, np.float32),
+             np.full(len(mesh.faces), object_id, dtype=np.int32)))
+
+    def add_surface(self, texture: SurfaceTexture, mesh: trimesh.Trimesh, uv: np.ndarray):
+        self.add(texture.key, texture.image, {"image": texture.name,
+                                              "tile_cm": [round(texture.width, 2), round(texture.height, 2)]},
+                 mesh, uv)
 
     def summary(self) -> list[dict]:
         """What the import summary says of each mapped texture: its image, tile and faces."""
-        return [{"image": texture.name, "tile_cm": [round(texture.width, 2), round(texture.height, 2)],
-                 "faces": sum(len(faces) for _, faces, _ in pieces)} for texture, pieces in self.groups.values()]
+        return [{**info, "faces": sum(len(faces) for _, faces, _, _ in pieces)}
+                for _, info, pieces in self.groups.values()]
 
-    def meshes(self) -> list[trimesh.Trimesh]:
+    def meshes(self) -> list[tuple[trimesh.Trimesh, np.ndarray]]:
+        """(mesh with its texture, object id per face) per image."""
         out = []
-        for texture, pieces in self.groups.values():
-            offsets = np.cumsum([0] + [len(vertices) for vertices, _, _ in pieces[:-1]])
-            mesh = trimesh.Trimesh(np.concatenate([vertices for vertices, _, _ in pieces]),
-                                   np.concatenate([faces + offset for (_, faces, _), offset in zip(pieces, offsets)]),
+        for image, _, pieces in self.groups.values():
+            offsets = np.cumsum([0] + [len(vertices) for vertices, _, _, _ in pieces[:-1]])
+            mesh = trimesh.Trimesh(np.concatenate([vertices for vertices, _, _, _ in pieces]),
+                                   np.concatenate([faces + offset for (_, faces, _, _), offset in zip(pieces, offsets)]),
                                    process=False)
-            mesh.visual = trimesh.visual.TextureVisuals(uv=np.concatenate([uv for _, _, uv in pieces]),
-                                                        image=texture.image)
-            out.append(mesh)
+            mesh.visual = trimesh.visual.TextureVisuals(uv=np.concatenate([uv for _, _, uv, _ in pieces]), image=image)
+            out.append((mesh, np.concatenate([ids for _, _, _, ids in pieces])))
         return out
 
 
-def _paint_polygon(mesh: trimesh.Trimesh | None, paint, textured: TexturedSurfaces) -> trimesh.Trimesh | None:
+def _paint_polygon(mesh: trimesh.Trimesh | None, paint, textured: TexturedParts) -> trimesh.Trimesh | None:
     """A floor or ceiling in its colour (returned), or into ``textured`` tiled in plan coordinates."""
     if mesh is None or not isinstance(paint, SurfaceTexture):
         return None if mesh is None else _colored(mesh, paint)
     vertices = np.asarray(mesh.vertices)
-    textured.add(paint, mesh, paint.uv(vertices[:, 0] * 100, vertices[:, 1] * 100))
+    textured.add_surface(paint, mesh, paint.uv(vertices[:, 0] * 100, vertices[:, 1] * 100))
     return None
 
 
@@ -457,8 +468,10 @@ def _polygon_mesh(xy: np.ndarray, z: float, up: bool) -> trimesh.Trimesh | None:
     return trimesh.Trimesh(np.array(vertices), np.array(faces), process=False)
 
 
-def _model_mesh(piece: Piece, resources: Resources, notes: Counter) -> trimesh.Trimesh:
-    """The piece's model in the world frame, coloured; None (with a counted note) if it has none."""
+def _model_mesh(piece: Piece, resources: Resources, notes: Counter) -> tuple[trimesh.Trimesh | None, list]:
+    """The piece's model in the world frame: (its coloured parts as one mesh, None if there are none;
+    its textured parts, each a mesh with its texture visuals and ``metadata['texture']``). A missing
+    or unreadable model is a grey box, with a counted note."""
     data = resources.read(piece.model) if piece.model else None
     if data is None:
         notes[f"model {piece.model!r} not found in the resources (piece {piece.name!r}): drawn as a box"] += 1
@@ -481,22 +494,29 @@ def _model_mesh(piece: Piece, resources: Resources, notes: Counter) -> trimesh.T
     plan_x = piece.x / 100 + local[:, 0] * cos - local[:, 2] * sin
     plan_y = piece.y / 100 + local[:, 0] * sin + local[:, 2] * cos
     world = np.column_stack([plan_x, -plan_y, local[:, 1]])
-    faces, colors, offset = [], [], 0
+    coloured, textured, start = [], [], 0
     for part in parts:
-        faces.append(part.faces + offset)
-        colors.append(np.asarray(part.visual.vertex_colors, dtype=np.uint8))
-        offset += len(part.vertices)
-    faces = np.concatenate(faces)
-    if not piece.mirrored:   # the plan -> world y flip mirrors the model (a mirrored one twice): keep faces outward
-        faces = faces[:, ::-1]
-    mesh = trimesh.Trimesh(world, faces, process=False)
-    mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.concatenate(colors))
-    return mesh
+        part_world = world[start:start + len(part.vertices)]
+        start += len(part.vertices)
+        # the plan -> world y flip mirrors the model (a mirrored one twice): keep faces outward
+        faces = np.asarray(part.faces) if piece.mirrored else np.asarray(part.faces)[:, ::-1]
+        mesh = trimesh.Trimesh(part_world, faces, process=False)
+        if "texture" in part.metadata:
+            mesh.visual = trimesh.visual.TextureVisuals(uv=part.visual.uv, image=part.visual.material.image)
+            mesh.metadata["texture"] = part.metadata["texture"]
+            textured.append(mesh)
+        else:
+            mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.asarray(part.visual.vertex_colors,
+                                                                                     dtype=np.uint8))
+            coloured.append(mesh)
+    return (trimesh.util.concatenate(coloured) if coloured else None), textured
 
 
 def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -> list[trimesh.Trimesh]:
-    """An OBJ model's parts with vertex colours: its materials' colours (its MTL files first, then
-    Java3D's defaults for the names they leave out, as Sweet Home 3D does), or the piece's overrides."""
+    """An OBJ model's parts: with vertex colours (the piece's overrides, else its materials' colours:
+    its MTL files first, then Java3D's defaults for the names they leave out, as Sweet Home 3D does),
+    or, for a material with a ``map_Kd`` image and a part with texture coordinates, textured (the
+    image's resource path in ``metadata['texture']``)."""
     folder = piece.model.rsplit("/", 1)[0] if "/" in piece.model else ""
     lines = data.decode("latin-1").splitlines()
     libraries = [resources.default_materials()]   # first, so that the model's own definitions win
@@ -531,16 +551,24 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -
                 continue
             material = getattr(getattr(geometry.visual, "material", None), "name", None) or name
             override = piece.color if piece.color is not None else piece.materials.get(material)
+            mesh = trimesh.Trimesh(geometry.vertices, geometry.faces, process=False)
             if override is not None:
                 rgba = _argb(override)
-            else:   # the texture's mean colour, or the MTL's diffuse colour (TextureVisuals.to_color fails without uv)
-                image = textures.get(material)
-                rgba = _image_colour(f"{folder}/{image}" if folder else image, resources, notes,
-                                     f"model {piece.model!r}") if image else None
+            else:   # the texture mapped, or its mean colour without texture coordinates, or the MTL's colour
+                path = textures.get(material)
+                path = (f"{folder}/{path}" if folder else path) if path else None
+                image = _texture_image(path, resources, notes, f"model {piece.model!r}") if path else None
+                uv = getattr(geometry.visual, "uv", None)
+                if image is not None and uv is not None and len(uv) == len(mesh.vertices):
+                    mesh.visual = trimesh.visual.TextureVisuals(uv=np.asarray(uv, np.float32), image=image)
+                    mesh.metadata["texture"] = path
+                    parts.append(mesh)
+                    continue
+                rgba = None if image is None else mean_colour(image)
                 if rgba is None:
                     color = getattr(getattr(geometry.visual, "material", None), "main_color", None)
                     rgba = tuple(int(c) for c in color) if color is not None else (160, 160, 160, 255)
-            parts.append(_colored(trimesh.Trimesh(geometry.vertices, geometry.faces, process=False), rgba))
+            parts.append(_colored(mesh, rgba))
     if not parts:
         mesh = trimesh.creation.box([1.0, 1.0, 1.0])
         mesh.apply_translation([0, 0.5, 0])
@@ -566,11 +594,11 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
     levels = HomeLevels(root, where)
     pieces = _pieces(root, where)
     mappers = {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
-    textured = TexturedSurfaces()
+    textured = TexturedParts()
     try:
         rooms, surfaces, kept_rooms, dropped_rooms = _import_rooms(root, where, levels, store, notes, textured)
         walls = _import_walls(root, where, levels, pieces, store, notes, textured)
-        objects, furniture = _import_furniture(pieces, levels, rooms, store, mappers, notes)
+        objects, furniture = _import_furniture(pieces, levels, rooms, store, mappers, notes, textured)
     finally:
         store.close()
     if not rooms:
@@ -635,7 +663,7 @@ class HomeLevels:
 
 
 def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, notes: Counter,
-                  textured: TexturedSurfaces):
+                  textured: TexturedParts):
     """(rooms, their coloured floor and ceiling meshes, the rooms kept with their label rule, the
     rooms dropped with the reason): every <room> with a valid polygon becomes a Room, labelled or
     not; textured floors and ceilings go into ``textured``."""
@@ -680,7 +708,7 @@ def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, no
 
 
 def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], resources: Resources,
-                  notes: Counter, textured: TexturedSurfaces) -> list[trimesh.Trimesh]:
+                  notes: Counter, textured: TexturedParts) -> list[trimesh.Trimesh]:
     """Every visible <wall> as boxes, round walls in straight pieces, with openings cut where the
     doors and windows of its level stand: the coloured faces (returned) and the textured ones (into
     ``textured``)."""
@@ -752,7 +780,7 @@ def _baseboard_pieces(segment, side: str, thickness: float, height: float, openi
     return _wall_pieces((x0 + dx, y0 + dy, x1 + dx, y1 + dy, thickness, height, z_base), doors)
 
 
-def _two_sided(box: trimesh.Trimesh, segment, left, right, textured: TexturedSurfaces) -> trimesh.Trimesh | None:
+def _two_sided(box: trimesh.Trimesh, segment, left, right, textured: TexturedParts) -> trimesh.Trimesh | None:
     """A wall box painted as Sweet Home 3D splits a wall at its centre line: each face in the paint
     of the side its centre lies on. The left side is on the left walking from the wall's start to
     its end in the plan (whose y points down): in the world, the start-to-end direction turned 90
@@ -772,7 +800,7 @@ def _two_sided(box: trimesh.Trimesh, segment, left, right, textured: TexturedSur
             side = box.submesh([np.flatnonzero(faces)], append=True)
             vertices = np.asarray(side.vertices)
             along = (vertices[:, :2] - start) @ (np.array([x1 - x0, -(y1 - y0)]) / length)
-            textured.add(paint, side, paint.uv(along * 100, vertices[:, 2] * 100 - z_base))
+            textured.add_surface(paint, side, paint.uv(along * 100, vertices[:, 2] * 100 - z_base))
             coloured &= ~faces
     if not coloured.any():
         return None
@@ -785,9 +813,11 @@ def _two_sided(box: trimesh.Trimesh, segment, left, right, textured: TexturedSur
 
 
 def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room], resources: Resources,
-                      mappers: dict, notes: Counter) -> tuple[list[Object], list[tuple[trimesh.Trimesh, int]]]:
-    """(objects, (mesh, object id) per object): one object per visible piece of furniture, in the
-    room whose floor polygon on its level holds its centre (-1: none)."""
+                      mappers: dict, notes: Counter,
+                      textured: TexturedParts) -> tuple[list[Object], list[tuple[trimesh.Trimesh, int]]]:
+    """(objects, (coloured mesh, object id) per object): one object per visible piece of furniture, in
+    the room whose floor polygon on its level holds its centre (-1: none); its textured parts go into
+    ``textured``."""
     polygons = [(room.id, room.level_id, shapely.Polygon(room.floor_polygon)) for room in rooms]
     objects, furniture = [], []
     for piece in pieces:
@@ -799,8 +829,7 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
                   f"height {piece.height:g}): dropped"] += 1
             continue
         piece.elevation += level[2]
-        mesh = _model_mesh(piece, resources, notes)
-        mesh.apply_translation([0, 0, piece.elevation / 100])
+        mesh, textured_parts = _model_mesh(piece, resources, notes)
         center_xy = _world([[piece.x, piece.y]])[0]
         point = shapely.Point(center_xy)
         room_id = next((rid for rid, lid, poly in polygons if lid == level[0] and poly.covers(point)), -1)
@@ -812,20 +841,28 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
         center = [center_xy[0], center_xy[1], piece.elevation / 100 + piece.height / 200]
         objects.append(Object(object_id, room_id, _category_index(nyu, mpcat), piece.name, nyu, mpcat,
                               OrientedBox(center, axis0, axis1, radii)))
-        furniture.append((mesh, object_id))
+        for part in [mesh, *textured_parts]:
+            if part is not None:
+                part.apply_translation([0, 0, piece.elevation / 100])
+        if mesh is not None:
+            furniture.append((mesh, object_id))
+        for part in textured_parts:
+            path = part.metadata["texture"]
+            textured.add(("model", path), part.visual.material.image, {"image": path}, part, part.visual.uv, object_id)
     return objects, furniture
 
 
-def _merged_meshes(surfaces: dict, furniture, textured: TexturedSurfaces) -> dict:
-    """One mesh per kind (walls, floors, ceilings: object id -1 on every face) and per texture image
-    of those surfaces, and one for the furniture, each face carrying its object's id."""
+def _merged_meshes(surfaces: dict, furniture, textured: TexturedParts) -> dict:
+    """One mesh per kind (walls, floors, ceilings: object id -1 on every face), one per texture image
+    (surfaces and furniture parts) and one for the coloured furniture, each furniture face carrying
+    its object's id."""
     meshes = {}
     for name in ("walls", "floors", "ceilings"):
         if surfaces[name]:
             merged = trimesh.util.concatenate(surfaces[name])
             meshes[f"sh3d_{name}"] = (merged, np.full(len(merged.faces), -1, dtype=np.int32))
-    for number, mesh in enumerate(textured.meshes()):
-        meshes[f"sh3d_texture_{number:02d}"] = (mesh, np.full(len(mesh.faces), -1, dtype=np.int32))
+    for number, (mesh, ids) in enumerate(textured.meshes()):
+        meshes[f"sh3d_texture_{number:02d}"] = (mesh, ids)
     if furniture:
         merged = trimesh.util.concatenate([mesh for mesh, _ in furniture])
         meshes["sh3d_furniture"] = (merged, np.concatenate([np.full(len(mesh.faces), object_id, dtype=np.int32)
