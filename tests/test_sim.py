@@ -304,3 +304,35 @@ def test_depth_off_centre_is_axial_not_euclidean(scene, simulator):
     axial = distance[0] * float(unit @ forward)
     assert distance[0] - axial > 0.05
     assert depth[row, col] == pytest.approx(axial, abs=0.01)
+
+
+def test_texture_layers_shrink_so_that_hundreds_of_textures_fit():
+    """One square layer per textured part: the largest image's side up to 512 pixels, halved while
+    the array with its mipmaps would pass 256 MiB (so a home with many textures still renders)."""
+    from roomenv.sim.renderer import MAX_TEXTURE_BYTES, texture_size
+
+    assert texture_size([(256, 128)]) == 256
+    assert texture_size([(64, 64), (2048, 1024)]) == 512
+    assert texture_size([(512, 512)] * 74) == 512        # the textured Studio of benchmarks/bench_sh3d_textures.py
+    assert texture_size([(512, 512)] * 500) == 256
+    assert texture_size([(512, 512)] * 10_000) == 64
+    assert texture_size([(512, 512)] * 10**6) == 16       # never below 16 pixels
+    for count in (1, 74, 500, 10_000):
+        size = texture_size([(512, 512)] * count)
+        assert count * size * size * 4 <= MAX_TEXTURE_BYTES or size == 16
+
+
+def test_more_textured_parts_than_texture_layers_is_a_clear_error(monkeypatch):
+    from PIL import Image
+
+    from roomenv.scene.mesh import MeshPart, SceneMesh
+    from roomenv.sim.renderer import Renderer, RendererError, create_egl_context
+
+    context = create_egl_context()
+    monkeypatch.setitem(context.info, "GL_MAX_ARRAY_TEXTURE_LAYERS", 2)
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0]], np.float32)
+    parts = [MeshPart(square + [k, 0, 0], np.array([[0, 1, 2]], np.int32), np.full(1, -1, np.int32),
+                      uv=np.zeros((3, 2), np.float32), texture=Image.new("RGB", (4, 4))) for k in range(3)]
+    with pytest.raises(RendererError, match="the mesh has 3 textured parts, but this OpenGL holds at most 2 texture"):
+        Renderer(SceneMesh(parts), 32, 32, ctx=context)
+    context.release()

@@ -24,6 +24,8 @@ CHUNK_SIZE = 1.0
 OCCLUDER_RADIUS = 3.0     # metres: colour chunks this near the camera are drawn in the occluder pass
 OCCLUSION_TILE = 4        # pixels per side of the occluder depth tiles
 OCCLUSION_MARGIN = 1e-3   # a box is hidden when farther than the occluders' depth by this fraction
+MAX_TEXTURE_SIZE = 512    # pixels a side of the texture array's layers
+MAX_TEXTURE_BYTES = 256 * 2**20   # the texture array with its mipmaps; more layers get smaller ones
 _CORNER_SIGNS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 
 VERTEX_SHADER = """
@@ -97,6 +99,16 @@ def create_egl_context():
         raise RendererError(
             f"cannot start a headless EGL OpenGL context ({error}). On Debian/Ubuntu install the Mesa "
             f"EGL libraries: apt-get install {EGL_PACKAGES}") from error
+
+
+def texture_size(sizes: list[tuple[int, int]]) -> int:
+    """The side of the texture array's square layers, one per textured part: the largest image's,
+    at most MAX_TEXTURE_SIZE, halved (down to 16) while the array with its mipmaps (RGB, 4/3 of
+    the base) would pass MAX_TEXTURE_BYTES - a home with hundreds of textures still fits."""
+    size = min(max(max(s) for s in sizes), MAX_TEXTURE_SIZE)
+    while size > 16 and len(sizes) * size * size * 3 * 4 / 3 > MAX_TEXTURE_BYTES:
+        size //= 2
+    return size
 
 
 class Renderer:
@@ -184,8 +196,11 @@ class Renderer:
         self._resources += [vbo, ibo, self.vao]
         self.textures = None
         if textured:
-            size = max(max(p.texture.size) for p in textured)
-            size = min(size, 512)
+            limit = int(self.ctx.info.get("GL_MAX_ARRAY_TEXTURE_LAYERS", 2048))
+            if len(textured) > limit:
+                raise RendererError(f"the mesh has {len(textured)} textured parts, but this OpenGL holds at most "
+                                    f"{limit} texture layers: merge parts that share an image")
+            size = texture_size([p.texture.size for p in textured])
             pixels = b"".join(p.texture.convert("RGB").resize((size, size)).tobytes() for p in textured)
             self.textures = self.ctx.texture_array((size, size, len(textured)), 3, pixels)
             self.textures.build_mipmaps()
