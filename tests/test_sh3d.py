@@ -561,6 +561,20 @@ def test_a_catalogue_chair_keeps_its_oak_texture(tmp_path):
     assert imported.scene.objects[0].nyu_class == "chair"
 
 
+def test_a_piece_s_own_texture_is_noted_not_dropped_silently(tmp_path):
+    """A texture set on a piece (or on one of its materials) in Sweet Home 3D is not drawn: the import
+    says so, naming the piece, and draws its model's materials."""
+    home = HOME.format(extra="").replace(
+        "height='180'/>", "height='180'><texture attribute='texture' name='Fabric' image='3' width='20' "
+        "height='20'/></pieceOfFurniture>")
+    path = tmp_path / "Home.xml"
+    path.write_text(home)
+    with pytest.warns(UserWarning) as caught:
+        import_home(path, tmp_path, embedding=False)
+    assert "piece 'Fridge' has a texture of its own, which this import does not draw: drawn in its model's " \
+        "materials" in " ".join(str(w.message) for w in caught)
+
+
 def home_with_walls(tmp_path, walls: str):
     """HOME's Home.xml with its one wall replaced by ``walls`` (XML elements)."""
     path = tmp_path / "Home.xml"

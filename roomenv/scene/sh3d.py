@@ -170,6 +170,7 @@ class Piece:
     mirrored: bool = False
     model_rotation: np.ndarray | None = None
     creator: str = ""
+    own_texture: bool = False   # a <texture> on the piece or one of its <material>s (not drawn)
 
 
 def _float(element, name: str, where: str, default=None) -> float:
@@ -247,7 +248,9 @@ def _pieces(element, where: str, level=None) -> list[Piece]:
                 {m.get("name"): _color(m, "color", where) for m in child.findall("material") if m.get("color")},
                 child.get("modelMirrored") == "true",
                 _rotation(child, where),
-                child.get("creator", "")))
+                child.get("creator", ""),
+                child.find("texture") is not None or any(m.find("texture") is not None
+                                                         for m in child.findall("material"))))
     return out
 
 
@@ -829,6 +832,9 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
                   f"height {piece.height:g}): dropped"] += 1
             continue
         piece.elevation += level[2]
+        if piece.own_texture:
+            notes[f"piece {piece.name!r} has a texture of its own, which this import does not draw: drawn in its "
+                  "model's materials"] += 1
         mesh, textured_parts = _model_mesh(piece, resources, notes)
         center_xy = _world([[piece.x, piece.y]])[0]
         point = shapely.Point(center_xy)
