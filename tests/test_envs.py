@@ -28,6 +28,7 @@ def jsonl(tmp_path):
     ("RoomClassify-v0", dict(views_per_room=2, obs_keys=("rgb", "depth", "semantic", "objects"), **SMALL)),
     ("RoomClassify-v0", dict(views_per_room=2, obs_keys=("visible_objects", "visible_distance"), **SMALL)),
     ("RoomClassifyActive-v0", dict(obs_keys=("seen_objects", "seen_distance", "steps"), **SMALL)),
+    ("RoomClassifyActive-v0", dict(obs_keys=("gps", "compass", "steps"), **SMALL)),
     ("RoomClassifyActive-v0", dict(**SMALL)),
     ("RoomClassifyActive-v0", dict(look_actions=True, **SMALL)),
 ])
@@ -326,6 +327,39 @@ def test_active_env_forward_turn_and_look_exactly():
     assert pitches == pytest.approx(np.radians([15, 30, 45, 45]))
     pitches = [env.step(4)[4]["pitch"] for _ in range(7)]
     assert pitches[-1] == pytest.approx(-np.radians(45)) and pitches[-2] == pytest.approx(-np.radians(45))
+    env.close()
+
+
+def test_active_env_odometry_is_habitat_s_gps_and_compass():
+    """gps: where the agent is relative to its start, in the start's frame (forward, left), metres;
+    compass: its heading relative to the start's, counter-clockwise, in [-pi, pi)."""
+    env = gym.make("RoomClassifyActive-v0", max_steps=40, obs_keys=("gps", "compass"), **SMALL)
+    for seed in range(30):   # a start from which, turned left by 90 degrees, a step forward is free
+        obs, info = env.reset(seed=seed)
+        assert obs["gps"].tolist() == [0.0, 0.0] and obs["compass"].tolist() == [0.0]
+        for _ in range(3):
+            obs, *_ = env.step(1)
+        assert obs["compass"][0] == pytest.approx(np.pi / 2, abs=1e-6) and obs["gps"].tolist() == [0.0, 0.0]
+        obs, _, _, _, step = env.step(0)
+        if not step["collided"]:
+            break
+    else:
+        pytest.skip("no start with a free step to its left")
+    assert obs["gps"] == pytest.approx([0.0, 0.25], abs=1e-6)        # a quarter metre to the start's left
+    x0, y0, _, yaw0 = info["pose"]
+    for action in [1] * 4 + [0] * 2 + [2] * 9:                        # on round past +-180 degrees
+        obs, _, _, _, step = env.step(action)
+        x, y, _, yaw = step["pose"]
+        dx, dy = x - x0, y - y0
+        assert obs["gps"] == pytest.approx([np.cos(yaw0) * dx + np.sin(yaw0) * dy,
+                                            -np.sin(yaw0) * dx + np.cos(yaw0) * dy], abs=1e-5)
+        heading = obs["compass"][0]
+        assert -np.pi <= heading < np.pi
+        assert np.cos(heading) == pytest.approx(np.cos(yaw - yaw0), abs=1e-5)
+        assert np.sin(heading) == pytest.approx(np.sin(yaw - yaw0), abs=1e-5)
+    assert obs["compass"][0] == pytest.approx(np.radians(90 + 120 - 270), abs=1e-5)   # -60 degrees
+    env.reset(seed=0)
+    assert env.unwrapped.odometry()[0].tolist() == [0.0, 0.0]         # a new episode starts over
     env.close()
 
 

@@ -11,7 +11,10 @@ request), ``visible_objects`` (multi-hot of the labels covering enough pixels of
 view), ``seen_objects`` (their union over the episode), on request ``visible_distance`` and
 ``seen_distance`` (per label, how far away its nearest visible object is in this view / the
 nearest it has been seen this episode, in metres; :data:`~roomenv.envs.base.NOT_VISIBLE` for a
-label not seen: what a detector with a depth camera reports) and ``steps`` (steps taken). The whole
+label not seen: what a detector with a depth camera reports), ``steps`` (steps taken) and, on
+request, habitat's odometry: ``gps`` (where the agent is relative to its start pose, in metres, in
+the start's frame: forward, left) and ``compass`` (its heading relative to the start, radians in
+[-pi, pi), counter-clockwise, i.e. turning left is positive). The whole
 room's object lists (``objects``, ``object_labels``, ...) are not observations here: with them an
 agent could answer at the first step without looking (RoomClassify-v0 keeps them).
 """
@@ -33,7 +36,7 @@ FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(5)
 
 class RoomClassifyActiveEnv(RoomEnvBase):
     default_obs_keys = ("rgb", "visible_objects", "seen_objects", "steps")
-    extra_obs_keys = ("seen_objects", "seen_distance", "steps")
+    extra_obs_keys = ("seen_objects", "seen_distance", "steps", "gps", "compass")
     excluded_obs_keys = ("objects", *STRUCTURE_KEYS)
     needs_meshes = True
     excluded_reason = ("the agent knows only what its camera has shown (visible_objects, seen_objects); with the "
@@ -41,13 +44,14 @@ class RoomClassifyActiveEnv(RoomEnvBase):
 
     def __init__(self, max_steps: int = 20, step_cost: float = 0.01, forward_step: float = 0.25,
                  turn_deg: float = 30.0, look_actions: bool = False, look_deg: float = 15.0, **kwargs):
-        self.max_steps = options.integer("max_steps", max_steps, 1, 100_000)   # the 'steps' space needs it
+        # the 'steps' and 'gps' spaces need these
+        self.max_steps = options.integer("max_steps", max_steps, 1, 100_000)
+        self.forward_step = options.number("forward_step", forward_step, 0.01, 5.0)
         super().__init__(**kwargs)
         self.done = False
         self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         self.seen_distance = np.full(len(self.object_vocabulary), NOT_VISIBLE, dtype=np.float32)
         self.step_cost = options.number("step_cost", step_cost, 0.0, 1.0)
-        self.forward_step = options.number("forward_step", forward_step, 0.01, 5.0)
         self.turn = math.radians(options.number("turn_deg", turn_deg, 1.0, 180.0))
         self.look_actions = options.boolean("look_actions", look_actions)
         self.look = math.radians(options.number("look_deg", look_deg, 1.0, 45.0))
@@ -71,6 +75,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         self.seen_distance = np.full(len(self.object_vocabulary), NOT_VISIBLE, dtype=np.float32)
         self.trajectory = [self.pose]
+        self.start_pose = self.pose
         self._free = sim.free_space(record.room_id)
         self._obs = self._observation(self.pose, self.pitch)
         return self._copy_obs(), self._info()
@@ -111,7 +116,22 @@ class RoomClassifyActiveEnv(RoomEnvBase):
             return super()._space("visible_distance")
         if key == "steps":
             return spaces.Box(0, self.max_steps, (1,), np.int64)
+        if key == "gps":   # no farther from the start than every step forward
+            reach = self.max_steps * self.forward_step
+            return spaces.Box(-reach, reach, (2,), np.float32)
+        if key == "compass":
+            return spaces.Box(-math.pi, math.pi, (1,), np.float32)
         return super()._space(key)
+
+    def odometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """(gps, compass): the agent's position relative to its episode's start pose, in metres in the
+        start's frame (forward, left), and its heading relative to the start's, in [-pi, pi)."""
+        start, pose = self.start_pose, self.pose
+        dx, dy = pose.x - start.x, pose.y - start.y
+        cos, sin = math.cos(start.yaw), math.sin(start.yaw)
+        gps = np.array([cos * dx + sin * dy, -sin * dx + cos * dy], dtype=np.float32)
+        heading = (pose.yaw - start.yaw + math.pi) % (2 * math.pi) - math.pi
+        return gps, np.array([heading], dtype=np.float32)
 
     @property
     def needs_visible(self) -> bool:
@@ -123,8 +143,8 @@ class RoomClassifyActiveEnv(RoomEnvBase):
 
     def _observation(self, pose, pitch: float = 0.0) -> dict:
         """The view's keys, ``seen_objects`` (the union of every view's visible objects so far),
-        ``seen_distance`` (per label, the nearest it has been seen so far, in metres) and ``steps``
-        (steps taken)."""
+        ``seen_distance`` (per label, the nearest it has been seen so far, in metres), ``steps``
+        (steps taken) and ``gps`` / ``compass`` (:meth:`odometry`)."""
         obs = self._view_obs(pose, pitch)
         if "visible_objects" in obs:
             self.seen = np.maximum(self.seen, obs["visible_objects"])
@@ -133,6 +153,8 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         obs["seen_objects"] = self.seen.copy()
         obs["seen_distance"] = self.seen_distance.copy()
         obs["steps"] = np.array([self.steps], dtype=np.int64)
+        if "gps" in self.obs_keys or "compass" in self.obs_keys:
+            obs["gps"], obs["compass"] = self.odometry()
         return {k: obs[k] for k in self.obs_keys}
 
     def _move(self, action: int) -> bool:
