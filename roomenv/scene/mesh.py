@@ -51,6 +51,11 @@ class MeshFormatError(RoomenvError, ValueError):
     pass
 
 
+#: pixels a side of a texture image at most: larger ones are scaled down on import, and the renderer's
+#: texture array holds no larger layers
+MAX_TEXTURE_SIZE = 512
+
+
 def mean_colour(image: Image.Image) -> tuple[int, int, int, int]:
     """An image's mean colour, RGBA: what a surface drawn in one colour for its texture shows."""
     pixels = np.asarray(image.convert("RGB").resize((16, 16))).reshape(-1, 3)

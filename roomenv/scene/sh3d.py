@@ -50,7 +50,7 @@ from PIL import Image, UnidentifiedImageError
 from roomenv import labels
 from roomenv.errors import MissingFileError, RoomenvError
 from roomenv.name_mapping import NameMapper, place_room_name
-from roomenv.scene.mesh import mean_colour
+from roomenv.scene.mesh import MAX_TEXTURE_SIZE, mean_colour
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Room, Scene
 
 #: where setup.sh unpacks Debian's sweethome3d.jar (the examples and their models)
@@ -58,7 +58,6 @@ JAR_NAME = "sweethome3d.jar"
 EXAMPLES = "com/eteks/sweethome3d/io/resources/examples/"
 WALL_COLOR = (235, 232, 225, 255)
 FLOOR_COLOR = (180, 160, 130, 255)
-MAX_TEXTURE_SIZE = 512   # pixels a side, as the renderer's texture array holds them
 CEILING_COLOR = (250, 250, 250, 255)
 
 
@@ -346,6 +345,11 @@ def _surface_paint(element, surface: str, resources: Resources, where: str, note
             return SurfaceTexture(texture.get("image"), image, width, height, _float(texture, "angle", where, 0.0),
                                   (_float(texture, "xOffset", where, 0.0), _float(texture, "yOffset", where, 0.0)))
     return _argb(default)
+
+
+def _paint_colour(paint: tuple | SurfaceTexture) -> tuple:
+    """A paint as one RGBA colour: a texture's is its image's mean colour."""
+    return paint.mean_colour if isinstance(paint, SurfaceTexture) else paint
 
 
 class TexturedParts:
@@ -763,9 +767,7 @@ def _baseboards(element, side_colours: dict, resources: Resources, where: str, n
         texture = board.find("texture")
         if rgba is None and texture is not None and texture.get("image"):
             rgba = _image_colour(texture.get("image"), resources, notes, what)
-        side_paint = side_colours[side]
-        boards.append((side, thickness, height, rgba or (side_paint.mean_colour if isinstance(side_paint, SurfaceTexture)
-                                                         else side_paint)))
+        boards.append((side, thickness, height, rgba or _paint_colour(side_colours[side])))
     return boards
 
 
@@ -807,10 +809,10 @@ def _two_sided(box: trimesh.Trimesh, segment, left, right, textured: TexturedPar
             coloured &= ~faces
     if not coloured.any():
         return None
-    box = box.submesh([np.flatnonzero(coloured)], append=True)
-    left, right = (np.zeros(4, np.uint8) if isinstance(paint, SurfaceTexture) else np.array(paint, np.uint8)
-                   for paint in (left, right))   # (a textured side has no faces left here)
-    colors = np.where(on_left[coloured][:, None], left, right)
+    if not coloured.all():
+        box = box.submesh([np.flatnonzero(coloured)], append=True)
+    colors = np.where(on_left[coloured][:, None], np.array(_paint_colour(left), np.uint8),
+                      np.array(_paint_colour(right), np.uint8))
     box.visual = trimesh.visual.ColorVisuals(box, vertex_colors=np.repeat(colors, 3, axis=0))
     return box
 

@@ -15,7 +15,7 @@ import os
 
 import numpy as np
 
-from roomenv.scene.mesh import SceneMesh
+from roomenv.scene.mesh import MAX_TEXTURE_SIZE, SceneMesh
 from roomenv.sim.camera import Camera
 from roomenv.errors import ConfigError, RoomenvError
 
@@ -24,7 +24,6 @@ CHUNK_SIZE = 1.0
 OCCLUDER_RADIUS = 3.0     # metres: colour chunks this near the camera are drawn in the occluder pass
 OCCLUSION_TILE = 4        # pixels per side of the occluder depth tiles
 OCCLUSION_MARGIN = 1e-3   # a box is hidden when farther than the occluders' depth by this fraction
-MAX_TEXTURE_SIZE = 512    # pixels a side of the texture array's layers
 MAX_TEXTURE_BYTES = 256 * 2**20   # the texture array with its mipmaps; more layers get smaller ones
 _CORNER_SIGNS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 
