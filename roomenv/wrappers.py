@@ -363,3 +363,70 @@ def policy_features(observation: dict, max_steps: float, space: spaces.Dict, nov
 
         out["rgb"] = np.asarray(Image.fromarray(observation["rgb"]).resize((size, size), Image.BILINEAR))
     return out
+
+
+class TopDownMap(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
+    """Adds ``map``: a top-down occupancy map of what the camera has shown this episode, in the
+    episode's start frame, built as a mapping policy builds one from a depth camera and odometry
+    (the active env's ``depth``, ``gps`` and ``compass``; the head's pitch is the agent's own). Each
+    depth pixel is a 3-D point; a point less than ``floor_band`` metres above the start's floor
+    marks its cell free, one from there up to ``max_height`` marks it occupied (occupied stays), and
+    higher ones (the ceiling) are left out.
+
+    ``map[row, col]`` (uint8: 0 unknown, 1 free, 2 occupied) covers ``size_m`` x ``size_m`` metres
+    in cells of ``cell_m``, the start at the centre, drawn as a plan: columns run along the start's
+    forward axis, rows from its left (row 0) to its right, so the start faces right in the image."""
+
+    UNKNOWN, FREE, OCCUPIED = 0, 1, 2
+
+    def __init__(self, env: gym.Env, size_m: float = 12.0, cell_m: float = 0.1, floor_band: float = 0.1,
+                 max_height: float = 2.0):
+        gym.utils.RecordConstructorArgs.__init__(self, size_m=size_m, cell_m=cell_m, floor_band=floor_band,
+                                                 max_height=max_height)
+        gym.ObservationWrapper.__init__(self, env)
+        missing = [k for k in ("depth", "gps", "compass") if k not in env.observation_space.spaces]
+        if missing:
+            raise ConfigError(f"TopDownMap reads depth and odometry: add {missing} to the active env's obs_keys")
+        if not (0 < cell_m < size_m and 0 < floor_band < max_height):
+            raise ConfigError(f"TopDownMap needs 0 < cell_m < size_m and 0 < floor_band < max_height, got cell_m "
+                              f"{cell_m}, size_m {size_m}, floor_band {floor_band}, max_height {max_height}")
+        self.cell_m, self.floor_band, self.max_height = float(cell_m), float(floor_band), float(max_height)
+        self.n_cells = int(round(size_m / cell_m))
+        self.observation_space = spaces.Dict({**env.observation_space.spaces, "map": spaces.Box(
+            0, self.OCCUPIED, (self.n_cells, self.n_cells), np.uint8)})
+        self.map = np.zeros((self.n_cells, self.n_cells), np.uint8)
+
+    def reset(self, **kwargs):
+        self.map = np.zeros((self.n_cells, self.n_cells), np.uint8)
+        return super().reset(**kwargs)
+
+    def points(self, observation) -> np.ndarray:
+        """The view's depth pixels as points in the start frame (forward, left, up from the floor)."""
+        from roomenv.sim.camera import Camera
+
+        base = self.env.unwrapped
+        depth = np.asarray(observation["depth"], dtype=np.float64)
+        forward, left = (float(v) for v in observation["gps"])
+        camera = Camera((forward, left, base.camera_height), float(observation["compass"][0]), base.pitch,
+                        base.hfov_deg, depth.shape[1], depth.shape[0])
+        hit = depth > 0
+        return np.asarray(camera.position) + depth[hit][:, None] * camera.pixel_rays()[hit]
+
+    def cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, cols, inside) of points' cells."""
+        cols = np.floor(points[:, 0] / self.cell_m).astype(np.int64) + self.n_cells // 2
+        rows = self.n_cells // 2 - 1 - np.floor(points[:, 1] / self.cell_m).astype(np.int64)
+        inside = (rows >= 0) & (rows < self.n_cells) & (cols >= 0) & (cols < self.n_cells)
+        return rows, cols, inside
+
+    def observation(self, observation):
+        points = self.points(observation)
+        rows, cols, inside = self.cells(points)
+        height = points[:, 2]
+        free = inside & (height < self.floor_band)
+        occupied = inside & (height >= self.floor_band) & (height <= self.max_height)
+        seen_free = np.zeros_like(self.map, bool)
+        seen_free[rows[free], cols[free]] = True
+        self.map[seen_free & (self.map == self.UNKNOWN)] = self.FREE
+        self.map[rows[occupied], cols[occupied]] = self.OCCUPIED
+        return {**observation, "map": self.map.copy()}

@@ -8,6 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import roomenv  # noqa: F401
+from roomenv.errors import ConfigError
 from roomenv.rooms import DataSourceError
 from roomenv.wrappers import SB3Observation, object_names
 
@@ -360,6 +361,47 @@ def test_active_env_odometry_is_habitat_s_gps_and_compass():
     assert obs["compass"][0] == pytest.approx(np.radians(90 + 120 - 270), abs=1e-5)   # -60 degrees
     env.reset(seed=0)
     assert env.unwrapped.odometry()[0].tolist() == [0.0, 0.0]         # a new episode starts over
+    env.close()
+
+
+def test_top_down_map_is_the_depth_seen_so_far_placed_by_odometry():
+    """TopDownMap built from depth, gps and compass equals the same depth placed by the true poses
+    (info's, world frame, moved into the start frame), step after step over a turn and a walk;
+    it starts over at reset, and it needs depth and odometry."""
+    from roomenv.sim.camera import Camera
+    from roomenv.wrappers import TopDownMap
+
+    env = TopDownMap(gym.make("RoomClassifyActive-v0", max_steps=40, obs_keys=("depth", "gps", "compass"), **SMALL),
+                     size_m=10.0, cell_m=0.1)
+    check_env(env)
+    obs, info = env.reset(seed=3)
+    x0, y0, z0, yaw0 = info["pose"]
+    base = env.unwrapped
+    expected = np.zeros((100, 100), np.uint8)
+    for action in [1] * 12 + [0] * 4 + [2] * 3 + [0] * 2:
+        obs, _, _, _, info = env.step(action)
+        x, y, z, yaw = info["pose"]
+        camera = Camera((x, y, z), yaw, info["pitch"], base.hfov_deg, 64, 64)
+        depth = obs["depth"].astype(np.float64)
+        hit = depth > 0
+        world = np.asarray(camera.position) + depth[hit][:, None] * camera.pixel_rays()[hit]
+        dx, dy = world[:, 0] - x0, world[:, 1] - y0
+        forward, left = np.cos(yaw0) * dx + np.sin(yaw0) * dy, -np.sin(yaw0) * dx + np.cos(yaw0) * dy
+        up = world[:, 2] - (z0 - base.camera_height)
+        cols, rows = np.floor(forward / 0.1).astype(int) + 50, 49 - np.floor(left / 0.1).astype(int)
+        inside = (rows >= 0) & (rows < 100) & (cols >= 0) & (cols < 100)
+        free, occupied = inside & (up < 0.1), inside & (up >= 0.1) & (up <= 2.0)
+        seen_free = np.zeros_like(expected, bool)
+        seen_free[rows[free], cols[free]] = True
+        expected[seen_free & (expected == 0)] = 1
+        expected[rows[occupied], cols[occupied]] = 2
+        assert np.mean(obs["map"] == expected) > 0.995    # cells differ only where a point sits on a cell edge
+    counts = np.bincount(obs["map"].ravel(), minlength=3)
+    assert counts[1] > 300 and counts[2] > 100               # floor and walls around the start
+    obs, _ = env.reset(seed=4)
+    assert np.bincount(obs["map"].ravel(), minlength=3)[0] > 0.9 * 100 * 100   # one view only
+    with pytest.raises(ConfigError, match=r"TopDownMap reads depth and odometry: add \['gps', 'compass'\]"):
+        TopDownMap(gym.make("RoomClassifyActive-v0", obs_keys=("depth",), **SMALL))
     env.close()
 
 
