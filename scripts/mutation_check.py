@@ -1,7 +1,7 @@
 """Mutation check: put small deliberate bugs ("mutants") into the code one at a time and see which
 test catches each. A mutant no test catches is a hole in the suite.
 
-    .venv/bin/python scripts/mutation_check.py            # every mutant, its own test files (~6 min)
+    .venv/bin/python scripts/mutation_check.py            # every mutant, its own test files (~11 min)
     .venv/bin/python scripts/mutation_check.py --full     # every mutant against the whole suite
     .venv/bin/python scripts/mutation_check.py 3 14       # some mutants
 
@@ -71,6 +71,19 @@ MUTANTS = [
      ["tests/test_hostile_input.py"]),
     (".house header counts unchecked", "roomenv/scene/house_file.py",
      "    _check_header_counts(name, header, by_kind)\n", "", ["tests/test_hostile_input.py"]),
+    ("Sweet Home 3D surface textures upside down", "roomenv/scene/sh3d.py",
+     "return np.column_stack([u, -v]).astype(np.float32)", "return np.column_stack([u, v]).astype(np.float32)",
+     ["tests/test_sh3d.py"]),
+    ("Sweet Home 3D furniture textures drawn in their mean colour again", "roomenv/scene/sh3d.py",
+     "if image is not None and uv is not None and len(uv) == len(mesh.vertices):", "if False:",
+     ["tests/test_sh3d.py"]),
+    ("gps: left and right swapped", "roomenv/envs/active.py",
+     "gps = np.array([cos * dx + sin * dy, -sin * dx + cos * dy]", "gps = np.array([cos * dx + sin * dy, sin * dx - cos * dy]",
+     ["tests/test_envs.py"]),
+    ("top-down map turns the wrong way", "roomenv/wrappers.py",
+     'camera = Camera((forward, left, base.camera_height), float(observation["compass"][0])',
+     'camera = Camera((forward, left, base.camera_height), -float(observation["compass"][0])',
+     ["tests/test_envs.py"]),
 ]
 
 
