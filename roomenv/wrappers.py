@@ -10,8 +10,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from roomenv import options
 from roomenv.envs.active import FORWARD, TURN_LEFT, TURN_RIGHT
 from roomenv.envs.base import IMAGE_KEYS
+from roomenv.sim.camera import Camera
 from roomenv.errors import ConfigError
 
 
@@ -365,6 +367,9 @@ def policy_features(observation: dict, max_steps: float, space: spaces.Dict, nov
     return out
 
 
+MAX_MAP_CELLS = 4096   # cells a side of a TopDownMap: 16 MB
+
+
 class TopDownMap(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     """Adds ``map``: a top-down occupancy map of what the camera has shown this episode, in the
     episode's start frame, built as a mapping policy builds one from a depth camera and odometry
@@ -387,11 +392,14 @@ class TopDownMap(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         missing = [k for k in ("depth", "gps", "compass") if k not in env.observation_space.spaces]
         if missing:
             raise ConfigError(f"TopDownMap reads depth and odometry: add {missing} to the active env's obs_keys")
-        if not (0 < cell_m < size_m and 0 < floor_band < max_height):
-            raise ConfigError(f"TopDownMap needs 0 < cell_m < size_m and 0 < floor_band < max_height, got cell_m "
-                              f"{cell_m}, size_m {size_m}, floor_band {floor_band}, max_height {max_height}")
-        self.cell_m, self.floor_band, self.max_height = float(cell_m), float(floor_band), float(max_height)
-        self.n_cells = int(round(size_m / cell_m))
+        size_m = options.number("size_m", size_m, 0.1, 1000.0)
+        self.cell_m = options.number("cell_m", cell_m, 0.01, 10.0)
+        self.floor_band = options.number("floor_band", floor_band, 0.001, 10.0)
+        self.max_height = options.number("max_height", max_height, self.floor_band, 100.0)
+        self.n_cells = int(round(size_m / self.cell_m))
+        if not 2 <= self.n_cells <= MAX_MAP_CELLS:
+            raise ConfigError(f"TopDownMap's size_m / cell_m must give 2 to {MAX_MAP_CELLS} cells a side, got "
+                              f"{size_m:g} / {self.cell_m:g} = {self.n_cells}")
         self.observation_space = spaces.Dict({**env.observation_space.spaces, "map": spaces.Box(
             0, self.OCCUPIED, (self.n_cells, self.n_cells), np.uint8)})
         self.map = np.zeros((self.n_cells, self.n_cells), np.uint8)
@@ -402,8 +410,6 @@ class TopDownMap(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
 
     def points(self, observation) -> np.ndarray:
         """The view's depth pixels as points in the start frame (forward, left, up from the floor)."""
-        from roomenv.sim.camera import Camera
-
         base = self.env.unwrapped
         depth = np.asarray(observation["depth"], dtype=np.float64)
         forward, left = (float(v) for v in observation["gps"])

@@ -402,6 +402,12 @@ def test_top_down_map_is_the_depth_seen_so_far_placed_by_odometry():
     assert np.bincount(obs["map"].ravel(), minlength=3)[0] > 0.9 * 100 * 100   # one view only
     with pytest.raises(ConfigError, match=r"TopDownMap reads depth and odometry: add \['gps', 'compass'\]"):
         TopDownMap(gym.make("RoomClassifyActive-v0", obs_keys=("depth",), **SMALL))
+    with pytest.raises(ConfigError, match="cell_m must be a number, got 'fine'"):
+        TopDownMap(env.env, cell_m="fine")
+    with pytest.raises(ConfigError, match="size_m / cell_m must give 2 to 4096 cells a side, got 1000 / 0.01 = 100000"):
+        TopDownMap(env.env, size_m=1000.0, cell_m=0.01)
+    with pytest.raises(ConfigError, match=r"max_height must be within \[0.5, 100.0\], got 0.2"):
+        TopDownMap(env.env, floor_band=0.5, max_height=0.2)
     env.close()
 
 

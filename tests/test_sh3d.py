@@ -467,6 +467,31 @@ def test_the_catalogue_s_black_and_white_tiles_render_as_tiles(jar, tmp_path):
     assert flat.std() < 10 and abs(flat.mean() - textured.mean()) < 25
 
 
+def test_a_texture_many_surfaces_share_is_read_once(tmp_path, monkeypatch):
+    """Walls and floors that use the same image share one decoded image and one textured part; a
+    missing image is noted for every surface that names it."""
+    from roomenv.scene import sh3d
+
+    brick = "<texture attribute='rightSideTexture' name='Brick' image='5' width='20' height='20'/>"
+    gone = "<texture attribute='leftSideTexture' name='Gone' image='9' width='20' height='20'/>"
+    walls = "".join(f"<wall level='level0' xStart='{x0}' yStart='0' xEnd='{x1}' yEnd='0' height='250' "
+                    f"thickness='10'>{brick}{gone}</wall>" for x0, x1 in ((0, 200), (200, 400)))
+    home = HOME.format(extra="")
+    home = home.replace(home[home.index("  <wall"):home.index("  <pieceOfFurniture")], walls + "\n")
+    with zipfile.ZipFile(tmp_path / "Bricks.sh3d", "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("5", png([(10, 20, 30), (30, 40, 50)]))
+    reads = []
+    original = sh3d.Resources.read
+    monkeypatch.setattr(sh3d.Resources, "read", lambda self, name: reads.append(name) or original(self, name))
+    with pytest.warns(UserWarning) as caught:
+        imported = import_home(tmp_path / "Bricks.sh3d", embedding=False)
+    assert reads.count("5") == 1 and reads.count("9") == 1
+    assert "<wall> leftSideTexture: texture image '9' not found in the resources: drawn in its colour (x2)" in \
+        " ".join(str(w.message) for w in caught)
+    assert imported.summary["textures"] == [{"image": "5", "tile_cm": [20.0, 20.0], "faces": 12}]
+
+
 def test_a_bad_texture_tile_is_named(tmp_path):
     """A tile of no size is noted and drawn in the image's mean colour; a tile size that is not a
     number is refused, naming the element and attribute."""

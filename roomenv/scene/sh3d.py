@@ -30,6 +30,7 @@ kept and dropped, with reasons.
 
 from __future__ import annotations
 
+import functools
 import io
 import math
 import re
@@ -114,6 +115,7 @@ class Resources:
 
     def __init__(self, sources):
         self.sources, self._defaults = [], None
+        self.images: dict[str, Image.Image | str] = {}   # texture images read so far (or why not)
         for source in sources:
             source = Path(source)
             if source.is_dir():
@@ -270,20 +272,30 @@ def _argb(value: int) -> tuple[int, int, int, int]:
 
 
 def _texture_image(name: str, resources: Resources, notes: Counter, what: str) -> Image.Image | None:
-    """A texture image from the resources, in RGB and at most MAX_TEXTURE_SIZE pixels a side; None,
-    with a note, where it is missing or unreadable."""
-    data = resources.read(name)
-    if data is None:
-        notes[f"{what}: texture image {name!r} not found in the resources: drawn in its colour"] += 1
+    """A texture image from the resources, in RGB and at most MAX_TEXTURE_SIZE pixels a side, read
+    once per import however many surfaces and pieces use it; None, with a note, where it is missing
+    or unreadable."""
+    if name not in resources.images:
+        resources.images[name] = _decode_texture(resources.read(name))
+    image = resources.images[name]
+    if isinstance(image, str):
+        notes[f"{what}: texture image {name!r} {image}: drawn in its colour"] += 1
         return None
+    return image
+
+
+def _decode_texture(data: bytes | None) -> Image.Image | str:
+    """The image of a texture file, or why there is none ("not found in the resources", "cannot be
+    read (its error)")."""
+    if data is None:
+        return "not found in the resources"
     try:
         with Image.open(io.BytesIO(data)) as image:
             image = image.convert("RGB")
             if max(image.size) > MAX_TEXTURE_SIZE:
                 image.thumbnail((MAX_TEXTURE_SIZE, MAX_TEXTURE_SIZE))
     except (OSError, ValueError, UnidentifiedImageError, Image.DecompressionBombError) as error:
-        notes[f"{what}: texture image {name!r} cannot be read ({type(error).__name__}): drawn in its colour"] += 1
-        return None
+        return f"cannot be read ({type(error).__name__})"
     return image
 
 
@@ -309,7 +321,7 @@ class SurfaceTexture:
     def key(self) -> tuple:
         return (self.name, self.width, self.height, self.angle, self.offset)
 
-    @property
+    @functools.cached_property
     def mean_colour(self) -> tuple[int, int, int, int]:
         return mean_colour(self.image)
 
