@@ -586,18 +586,114 @@ def test_a_catalogue_chair_keeps_its_oak_texture(tmp_path):
     assert imported.scene.objects[0].nyu_class == "chair"
 
 
-def test_a_piece_s_own_texture_is_noted_not_dropped_silently(tmp_path):
-    """A texture set on a piece (or on one of its materials) in Sweet Home 3D is not drawn: the import
-    says so, naming the piece, and draws its model's materials."""
+def cube_home(tmp_path, piece_xml: str, obj: str = CUBE_OBJ, files=None):
+    """A .sh3d holding HOME with its fridge replaced by a 1 m cube model (``piece_xml``: the
+    attributes and children after its size), the model and ``files`` (name -> bytes)."""
     home = HOME.format(extra="").replace(
-        "height='180'/>", "height='180'><texture attribute='texture' name='Fabric' image='3' width='20' "
-        "height='20'/></pieceOfFurniture>")
-    path = tmp_path / "Home.xml"
-    path.write_text(home)
-    with pytest.warns(UserWarning) as caught:
-        import_home(path, tmp_path, embedding=False)
-    assert "piece 'Fridge' has a texture of its own, which this import does not draw: drawn in its model's " \
-        "materials" in " ".join(str(w.message) for w in caught)
+        "model='missing/fridge.obj' x='100' y='100' width='60' depth='60' height='180'/>",
+        f"model='0/cube.obj' x='200' y='150' width='100' depth='100' height='100'{piece_xml}")
+    path = tmp_path / "Cube.sh3d"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("0/cube.obj", obj)
+        archive.writestr("0/cube.mtl", "newmtl red\nKd 1 0 0\nnewmtl glass\nKd 0 1 0\n")
+        for name, data in (files or {}).items():
+            archive.writestr(name, data)
+    return path
+
+
+def halves_png(top, bottom) -> bytes:
+    """An 8 x 8 PNG, its upper half ``top`` and its lower half ``bottom``."""
+    import io
+
+    from PIL import Image
+
+    pixels = np.zeros((8, 8, 3), np.uint8)
+    pixels[:4], pixels[4:] = top, bottom
+    buffer = io.BytesIO()
+    Image.fromarray(pixels).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def test_a_piece_s_own_texture_is_laid_on_its_front_and_over_its_top(tmp_path):
+    """A texture set on a piece ("Modify furniture > Texture") covers its model as Sweet Home 3D
+    lays it: across the piece's width and up its front, running on over its top, in tiles of the
+    texture's cm. A cube of 1 m in a 1 m tile whose image is red above blue shows red above blue on
+    its front and, seen from above, blue at the front and red at the back; its faces keep its id."""
+    import math
+
+    from roomenv.sim.camera import Camera
+    from roomenv.sim.simulator import Simulator
+
+    path = cube_home(tmp_path, "><texture name='Paint' image='5' width='100' height='100'/></pieceOfFurniture>",
+                     files={"5": halves_png((255, 0, 0), (0, 0, 255))})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")   # nothing is noted
+        imported = import_home(path, embedding=False)
+    assert "sh3d_furniture" not in imported.meshes
+    assert imported.summary["textures"] == [{"image": "5", "tile_cm": [100.0, 100.0], "faces": 12}]
+    mesh, ids = imported.meshes["sh3d_texture_00"]
+    assert set(ids) == {0}
+    # the front (plan y 200 cm, world y -2) runs up the tile; the top goes on from there to the back
+    uv, vertices = np.asarray(mesh.visual.uv), np.asarray(mesh.vertices)
+    np.testing.assert_allclose(uv[:, 0], vertices[:, 0] - 1.5, atol=1e-6)
+    np.testing.assert_allclose(-uv[:, 1], vertices[:, 2] + (vertices[:, 1] + 2.0), atol=1e-6)
+    simulator = Simulator(load_scene(write_generated(imported, tmp_path / "out")), 96, 96)
+    try:
+        front = simulator.renderer.render(Camera(np.array([2.0, -2.9, 0.5]), math.pi / 2, 0.0, 90.0, 96, 96))
+        above = simulator.renderer.render(Camera(np.array([2.0, -1.5, 2.2]), math.pi / 2, 0.01 - math.pi / 2,
+                                                 90.0, 96, 96))
+    finally:
+        simulator.close()
+    column = front["rgb"][:, 48].astype(int)
+    cube = np.flatnonzero(front["semantic"][:, 48] == 0)
+    sixth = len(cube) // 6   # the quarter and three quarters of the face, away from its edges' filtering
+    upper, lower = column[cube[sixth:2 * sixth]], column[cube[4 * sixth:5 * sixth]]
+    assert (upper[:, 0] > 3 * upper[:, 2]).all() and (lower[:, 2] > 3 * lower[:, 0]).all()
+    column = above["rgb"][:, 48].astype(int)   # image rows run from the back (top) to the front
+    cube = np.flatnonzero(above["semantic"][:, 48] == 0)
+    sixth = len(cube) // 6
+    back, near_front = column[cube[sixth:2 * sixth]], column[cube[4 * sixth:5 * sixth]]
+    assert (back[:, 0] > 3 * back[:, 2]).all() and (near_front[:, 2] > 3 * near_front[:, 0]).all()
+
+
+def test_a_material_s_texture_and_what_a_piece_s_texture_leaves_alone(tmp_path):
+    """A <material>'s texture maps its model's texture coordinates turned by its angle (a part without
+    them gets generated ones); window panes keep their own material under a piece's texture; the
+    piece's colour wins over its texture; a missing image is noted and the model's colours drawn."""
+    import math
+
+    corners = [line for line in CUBE_OBJ.splitlines() if line.startswith("v ")]
+    faces = [line for line in CUBE_OBJ.splitlines() if line.startswith("f ")]
+    with_uv = "\n".join(["mtllib cube.mtl", *corners, "vt 0.25 0", "usemtl red",
+                          *[" ".join(f"{i}/1" for i in face.split()[1:]).join(["f ", ""]) for face in faces]]) + "\n"
+    tile = {"5": halves_png((255, 0, 0), (0, 0, 255))}
+    material = ("><material name='red'><texture name='Paint' image='5' width='50' height='50' angle='{angle}'/>"
+                "</material></pieceOfFurniture>")
+    turned = import_home(cube_home(tmp_path, material.format(angle=math.pi / 2), with_uv, tile), embedding=False)
+    mesh, ids = turned.meshes["sh3d_texture_00"]
+    np.testing.assert_allclose(mesh.visual.uv, [[0.0, -0.25]] * len(mesh.vertices), atol=1e-6)   # (0.25, 0) turned
+    plain = import_home(cube_home(tmp_path, material.format(angle=0), files=tile), embedding=False)
+    mesh, _ = plain.meshes["sh3d_texture_00"]
+    assert np.asarray(mesh.visual.uv).max() == pytest.approx(2.0)   # 1 m in 50 cm tiles, no model coordinates
+
+    pane = CUBE_OBJ.replace("usemtl red\nf 1 2 3\nf 1 3 4\n", "g sweethome3d_window_pane_1\nusemtl glass\n"
+                            "f 1 2 3\nf 1 3 4\ng body\nusemtl red\n")
+    texture = "><texture name='Paint' image='5' width='100' height='100'/></pieceOfFurniture>"
+    window = import_home(cube_home(tmp_path, texture, pane, tile), embedding=False)
+    mesh, ids = window.meshes["sh3d_texture_00"]
+    assert len(mesh.faces) == 10
+    glass, glass_ids = window.meshes["sh3d_furniture"]
+    assert len(glass.faces) == 2 and set(glass_ids) == {0}
+    assert {tuple(c) for c in glass.visual.vertex_colors[:, :3]} == {(0, 255, 0)}
+
+    coloured = import_home(cube_home(tmp_path, " color='FF00FF00'" + texture, files=tile), embedding=False)
+    assert "sh3d_texture_00" not in coloured.meshes and coloured.summary["textures"] == []
+    with pytest.warns(UserWarning, match=r"piece 'Fridge''s texture: texture image '5' not found in the "
+                                         r"resources: drawn in its colour"):
+        missing = import_home(cube_home(tmp_path, texture), embedding=False)
+    mesh, _ = missing.meshes["sh3d_furniture"]
+    assert {tuple(c) for c in mesh.visual.vertex_colors[:, :3]} == {(255, 0, 0)}
 
 
 def home_with_walls(tmp_path, walls: str):

@@ -17,9 +17,12 @@ turned by ``angle`` and shifted by ``xOffset``/``yOffset`` as Sweet Home 3D does
 ceilings in plan coordinates, walls along the wall from its start and up from its foot. A model
 material's ``map_Kd`` image is mapped with the model's own texture coordinates (a part without
 them, and a baseboard's texture, is drawn in the image's mean colour, as the built-in houses'
-decimated furniture is). Each image becomes one textured part of the scene mesh (furniture faces
-keep their object's id), which the renderer draws like a generated house's architecture. A colour
-attribute wins over a texture. Each piece is one object, in the room whose polygon holds it on its
+decimated furniture is). A texture set on a piece itself covers its model but its window panes,
+laid as Sweet Home 3D lays it: across the piece's width and up its front, running on over its top,
+in tiles of the texture's cm; a ``<material>``'s texture maps the model's own texture coordinates
+(turned by its angle) where the part has them, and is laid the same way where it has not. Each
+image becomes one textured part of the scene mesh (furniture faces keep their object's id), which
+the renderer draws like a generated house's architecture. A colour attribute wins over a texture. Each piece is one object, in the room whose polygon holds it on its
 level.
 
 Names: rooms through :func:`roomenv.labels.map_room_name`, objects through
@@ -76,6 +79,8 @@ def debian_jar() -> Path | None:
 
 #: the one MTL file a model is loaded with (trimesh reads a single ``mtllib``): defaults, then the model's own
 MATERIAL_LIBRARY = "roomenv_materials.mtl"
+#: a model's groups so named are glass, which a piece's texture does not cover (Sweet Home 3D's prefix)
+WINDOW_PANE_PREFIX = "sweethome3d_window_pane"
 #: Sweet Home 3D's OBJ loader, whose string constants hold Java3D's default OBJ material library
 OBJ_LOADER_CLASS = "com/eteks/sweethome3d/j3d/OBJLoader.class"
 #: bytes after the tag of each constant-pool entry of a Java class file, but UTF-8 strings (JVM spec 4.4)
@@ -171,7 +176,9 @@ class Piece:
     mirrored: bool = False
     model_rotation: np.ndarray | None = None
     creator: str = ""
-    own_texture: bool = False   # a <texture> on the piece or one of its <material>s (not drawn)
+    #: the piece's own <texture> (Sweet Home 3D's "Modify furniture > Texture"), and its <material>s'
+    texture: ET.Element | None = None
+    material_textures: dict = field(default_factory=dict)
 
 
 def _float(element, name: str, where: str, default=None) -> float:
@@ -250,8 +257,9 @@ def _pieces(element, where: str, level=None) -> list[Piece]:
                 child.get("modelMirrored") == "true",
                 _rotation(child, where),
                 child.get("creator", ""),
-                child.find("texture") is not None or any(m.find("texture") is not None
-                                                         for m in child.findall("material"))))
+                child.find("texture"),
+                {m.get("name"): m.find("texture") for m in child.findall("material")
+                 if m.find("texture") is not None and not m.get("color")}))
     return out
 
 
@@ -325,6 +333,11 @@ class SurfaceTexture:
     def mean_colour(self) -> tuple[int, int, int, int]:
         return mean_colour(self.image)
 
+    def turned(self, uv: np.ndarray) -> np.ndarray:
+        """A model's own texture coordinates under this texture: turned by its angle, not scaled."""
+        cos, sin = math.cos(self.angle), math.sin(self.angle)
+        return np.column_stack([cos * uv[:, 0] + sin * uv[:, 1], -sin * uv[:, 0] + cos * uv[:, 1]]).astype(np.float32)
+
     def uv(self, across: np.ndarray, up: np.ndarray) -> np.ndarray:
         """Texture coordinates of surface points given in cm along the surface's two axes (the
         image's rows run down, so ``up`` counts against them)."""
@@ -344,19 +357,26 @@ def _surface_paint(element, surface: str, resources: Resources, where: str, note
         return _argb(color)
     for texture in element.findall("texture"):
         if texture.get("attribute") == f"{surface}Texture" and texture.get("image"):
-            what = f"<{element.tag}> {surface}Texture"
-            image = _texture_image(texture.get("image"), resources, notes, what)
-            if image is None:
-                continue
-            scale = _float(texture, "scale", where, 1.0)
-            width, height = (_float(texture, name, where, 100.0) * scale for name in ("width", "height"))
-            if width <= 0 or height <= 0:
-                notes[f"{what} {texture.get('image')!r} has a tile of {width:g} x {height:g} cm: "
-                      "drawn in its mean colour"] += 1
-                return mean_colour(image)
-            return SurfaceTexture(texture.get("image"), image, width, height, _float(texture, "angle", where, 0.0),
-                                  (_float(texture, "xOffset", where, 0.0), _float(texture, "yOffset", where, 0.0)))
+            paint = _texture_paint(texture, resources, where, notes, f"<{element.tag}> {surface}Texture")
+            if paint is not None:
+                return paint
     return _argb(default)
+
+
+def _texture_paint(texture, resources: Resources, where: str, notes: Counter, what: str) -> tuple | SurfaceTexture | None:
+    """A ``<texture>`` element as its tiled image; its image's mean colour where its tile has no
+    size; None, with a note, where its image is missing or unreadable."""
+    image = _texture_image(texture.get("image", ""), resources, notes, what)
+    if image is None:
+        return None
+    scale = _float(texture, "scale", where, 1.0)
+    width, height = (_float(texture, name, where, 100.0) * scale for name in ("width", "height"))
+    if width <= 0 or height <= 0:
+        notes[f"{what} {texture.get('image')!r} has a tile of {width:g} x {height:g} cm: "
+              "drawn in its mean colour"] += 1
+        return mean_colour(image)
+    return SurfaceTexture(texture.get("image"), image, width, height, _float(texture, "angle", where, 0.0),
+                          (_float(texture, "xOffset", where, 0.0), _float(texture, "yOffset", where, 0.0)))
 
 
 def _paint_colour(paint: tuple | SurfaceTexture) -> tuple:
@@ -378,10 +398,10 @@ class TexturedParts:
             (np.asarray(mesh.vertices), np.asarray(mesh.faces), np.asarray(uv, np.float32),
              np.full(len(mesh.faces), object_id, dtype=np.int32)))
 
-    def add_surface(self, texture: SurfaceTexture, mesh: trimesh.Trimesh, uv: np.ndarray):
+    def add_surface(self, texture: SurfaceTexture, mesh: trimesh.Trimesh, uv: np.ndarray, object_id: int = -1):
         self.add(texture.key, texture.image, {"image": texture.name,
                                               "tile_cm": [round(texture.width, 2), round(texture.height, 2)]},
-                 mesh, uv)
+                 mesh, uv, object_id)
 
     def summary(self) -> list[dict]:
         """What the import summary says of each mapped texture: its image, tile and faces."""
@@ -487,7 +507,7 @@ def _polygon_mesh(xy: np.ndarray, z: float, up: bool) -> trimesh.Trimesh | None:
     return trimesh.Trimesh(np.array(vertices), np.array(faces), process=False)
 
 
-def _model_mesh(piece: Piece, resources: Resources, notes: Counter) -> tuple[trimesh.Trimesh | None, list]:
+def _model_mesh(piece: Piece, resources: Resources, notes: Counter, where: str) -> tuple[trimesh.Trimesh | None, list]:
     """The piece's model in the world frame: (its coloured parts as one mesh, None if there are none;
     its textured parts, each a mesh with its texture visuals and ``metadata['texture']``). A missing
     or unreadable model is a grey box, with a counted note."""
@@ -498,7 +518,7 @@ def _model_mesh(piece: Piece, resources: Resources, notes: Counter) -> tuple[tri
         mesh.apply_translation([0, 0.5, 0])   # model frame: y up, bottom at 0
         parts = [_colored(mesh, (150, 150, 150, 255))]
     else:
-        parts = _load_obj(piece, data, resources, notes)
+        parts = _load_obj(piece, data, resources, notes, where)
     vertices = np.concatenate([p.vertices for p in parts])
     if piece.model_rotation is not None:
         vertices = vertices @ piece.model_rotation.T
@@ -531,11 +551,13 @@ def _model_mesh(piece: Piece, resources: Resources, notes: Counter) -> tuple[tri
     return (trimesh.util.concatenate(coloured) if coloured else None), textured
 
 
-def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -> list[trimesh.Trimesh]:
-    """An OBJ model's parts: with vertex colours (the piece's overrides, else its materials' colours:
-    its MTL files first, then Java3D's defaults for the names they leave out, as Sweet Home 3D does),
-    or, for a material with a ``map_Kd`` image and a part with texture coordinates, textured (the
-    image's resource path in ``metadata['texture']``)."""
+def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter, where: str) -> list[trimesh.Trimesh]:
+    """An OBJ model's parts, as Sweet Home 3D draws them: in the piece's colour; else in the piece's
+    own texture (every part but window panes); else in its ``<material>``'s colour or texture; else
+    in the model's materials (its MTL files first, then Java3D's defaults for the names they leave
+    out). A textured part has ``metadata['texture']``: a model material's ``map_Kd`` image path,
+    mapped with the part's texture coordinates (a part without them gets the image's mean colour),
+    or a home's :class:`SurfaceTexture` (see :func:`_home_texture_uv`)."""
     folder = piece.model.rsplit("/", 1)[0] if "/" in piece.model else ""
     lines = data.decode("latin-1").splitlines()
     libraries = [resources.default_materials()]   # first, so that the model's own definitions win
@@ -559,10 +581,16 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                loaded = trimesh.load(Path(tmp) / "model.obj", force="scene", process=False, skip_texture=True)
+                # window panes keep their own look under a piece's texture: their group names say which they are
+                loaded = trimesh.load(Path(tmp) / "model.obj", force="scene", process=False, skip_texture=True,
+                                      split_groups=piece.texture is not None)
             except Exception as error:   # noqa: BLE001  (trimesh raises many kinds on bad models)
                 notes[f"model {piece.model!r} cannot be read ({type(error).__name__}): drawn as a box"] += 1
                 loaded = None
+    what = f"piece {piece.name!r}"
+    piece_paint = (None if piece.texture is None or piece.color is not None
+                   else _texture_paint(piece.texture, resources, where, notes, f"{what}'s texture"))
+    material_paints = {}   # <material> name -> its texture's paint, read when a part uses it
     parts = []
     if loaded is not None:
         for name, geometry in loaded.geometry.items():
@@ -571,15 +599,31 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -
             material = getattr(getattr(geometry.visual, "material", None), "name", None) or name
             override = piece.color if piece.color is not None else piece.materials.get(material)
             mesh = trimesh.Trimesh(geometry.vertices, geometry.faces, process=False)
-            if override is not None:
+            uv = getattr(geometry.visual, "uv", None)
+            uv = np.asarray(uv, np.float32) if uv is not None and len(uv) == len(mesh.vertices) else None
+            paint = None
+            if piece_paint is not None and not name.startswith(WINDOW_PANE_PREFIX):
+                paint, uv = piece_paint, None   # the piece's texture ignores the model's coordinates
+            elif override is None and material in piece.material_textures:
+                if material not in material_paints:
+                    material_paints[material] = _texture_paint(piece.material_textures[material], resources, where,
+                                                               notes, f"{what}'s material {material!r}")
+                paint = material_paints[material]
+            if isinstance(paint, SurfaceTexture):
+                mesh.visual = trimesh.visual.TextureVisuals(uv=None if uv is None else paint.turned(uv), image=paint.image)
+                mesh.metadata["texture"] = paint
+                parts.append(mesh)
+                continue
+            if paint is not None:   # a texture whose tile has no size: its mean colour
+                rgba = paint
+            elif override is not None:
                 rgba = _argb(override)
             else:   # the texture mapped, or its mean colour without texture coordinates, or the MTL's colour
                 path = textures.get(material)
                 path = (f"{folder}/{path}" if folder else path) if path else None
                 image = _texture_image(path, resources, notes, f"model {piece.model!r}") if path else None
-                uv = getattr(geometry.visual, "uv", None)
-                if image is not None and uv is not None and len(uv) == len(mesh.vertices):
-                    mesh.visual = trimesh.visual.TextureVisuals(uv=np.asarray(uv, np.float32), image=image)
+                if image is not None and uv is not None:
+                    mesh.visual = trimesh.visual.TextureVisuals(uv=uv, image=image)
                     mesh.metadata["texture"] = path
                     parts.append(mesh)
                     continue
@@ -592,7 +636,27 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter) -
         mesh = trimesh.creation.box([1.0, 1.0, 1.0])
         mesh.apply_translation([0, 0.5, 0])
         parts = [_colored(mesh, (150, 150, 150, 255))]
+    _home_texture_uv(piece, parts)
     return parts
+
+
+def _home_texture_uv(piece: Piece, parts: list[trimesh.Trimesh]):
+    """Texture coordinates for the parts a home's texture covers that have none of their own, as
+    Sweet Home 3D generates them: the image is laid on the piece's front and runs on over its top,
+    ``across`` the piece's width from its left and ``up`` its height from its bottom plus its depth
+    from its front, in the piece's cm (the model's frame: x right, y up, z toward the front)."""
+    pending = [part for part in parts if isinstance(part.metadata.get("texture"), SurfaceTexture)
+               and part.visual.uv is None]
+    if not pending:
+        return
+    vertices = np.concatenate([part.vertices for part in parts])
+    lo, hi = vertices.min(0), vertices.max(0)
+    scale = np.array([piece.width, piece.height, piece.depth]) / np.maximum(hi - lo, 1e-9)
+    for part in pending:
+        x, y, z = np.asarray(part.vertices).T
+        across = (x - lo[0]) * scale[0]
+        up = (y - lo[1]) * scale[1] + (hi[2] - z) * scale[2]
+        part.visual.uv = part.metadata["texture"].uv(across, up)
 
 
 # ---------------------------------------------------------------------- import
@@ -617,7 +681,7 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
     try:
         rooms, surfaces, kept_rooms, dropped_rooms = _import_rooms(root, where, levels, store, notes, textured)
         walls = _import_walls(root, where, levels, pieces, store, notes, textured)
-        objects, furniture = _import_furniture(pieces, levels, rooms, store, mappers, notes, textured)
+        objects, furniture = _import_furniture(pieces, levels, rooms, store, mappers, notes, textured, where)
     finally:
         store.close()
     if not rooms:
@@ -830,8 +894,7 @@ def _two_sided(box: trimesh.Trimesh, segment, left, right, textured: TexturedPar
 
 
 def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room], resources: Resources,
-                      mappers: dict, notes: Counter,
-                      textured: TexturedParts) -> tuple[list[Object], list[tuple[trimesh.Trimesh, int]]]:
+                      mappers: dict, notes: Counter, textured: TexturedParts, where: str) -> tuple[list[Object], list[tuple[trimesh.Trimesh, int]]]:
     """(objects, (coloured mesh, object id) per object): one object per visible piece of furniture, in
     the room whose floor polygon on its level holds its centre (-1: none); its textured parts go into
     ``textured``."""
@@ -846,10 +909,7 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
                   f"height {piece.height:g}): dropped"] += 1
             continue
         piece.elevation += level[2]
-        if piece.own_texture:
-            notes[f"piece {piece.name!r} has a texture of its own, which this import does not draw: drawn in its "
-                  "model's materials"] += 1
-        mesh, textured_parts = _model_mesh(piece, resources, notes)
+        mesh, textured_parts = _model_mesh(piece, resources, notes, where)
         center_xy = _world([[piece.x, piece.y]])[0]
         point = shapely.Point(center_xy)
         room_id = next((rid for rid, lid, poly in polygons if lid == level[0] and poly.covers(point)), -1)
@@ -867,8 +927,12 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
         if mesh is not None:
             furniture.append((mesh, object_id))
         for part in textured_parts:
-            path = part.metadata["texture"]
-            textured.add(("model", path), part.visual.material.image, {"image": path}, part, part.visual.uv, object_id)
+            texture = part.metadata["texture"]
+            if isinstance(texture, SurfaceTexture):
+                textured.add_surface(texture, part, part.visual.uv, object_id)
+            else:
+                textured.add(("model", texture), part.visual.material.image, {"image": texture}, part, part.visual.uv,
+                             object_id)
     return objects, furniture
 
 
