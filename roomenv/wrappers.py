@@ -411,12 +411,17 @@ class TopDownMap(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     def points(self, observation) -> np.ndarray:
         """The view's depth pixels as points in the start frame (forward, left, up from the floor)."""
         base = self.env.unwrapped
-        depth = np.asarray(observation["depth"], dtype=np.float64)
+        depth = np.asarray(observation["depth"])
         forward, left = (float(v) for v in observation["gps"])
         camera = Camera((forward, left, base.camera_height), float(observation["compass"][0]), base.pitch,
                         base.hfov_deg, depth.shape[1], depth.shape[0])
         hit = depth > 0
-        return np.asarray(camera.position) + depth[hit][:, None] * camera.pixel_rays()[hit]
+        distance = depth[hit].astype(np.float32)
+        grid_x, grid_y = (grid[hit] for grid in camera.image_plane())
+        points = np.empty((len(distance), 3), np.float32)
+        for axis, (r, u, f) in enumerate(zip(*camera.axes())):   # position + depth * (unit-forward ray)
+            points[:, axis] = camera.position[axis] + distance * (grid_x * r + grid_y * u + f)
+        return points
 
     def cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, inside) of points' cells."""

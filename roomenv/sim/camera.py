@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -54,12 +55,25 @@ class Camera:
             [0, 0, -1, 0],
         ])
 
+    def image_plane(self) -> tuple[np.ndarray, np.ndarray]:
+        """(right, up) offsets of the pixel centres on the image plane one unit ahead, (H, W) each
+        (read-only; computed once per field of view and resolution)."""
+        return _image_plane(self.hfov_deg, self.width, self.height)
+
     def pixel_rays(self) -> np.ndarray:
         """World-frame ray directions through pixel centres, (H, W, 3), with unit forward component."""
-        tx = math.tan(math.radians(self.hfov_deg) / 2)
-        ty = math.tan(self.vfov / 2)
-        xs = (2 * (np.arange(self.width) + 0.5) / self.width - 1) * tx
-        ys = (1 - 2 * (np.arange(self.height) + 0.5) / self.height) * ty
         right, up, forward = self.axes()
-        grid_x, grid_y = np.meshgrid(xs, ys)
+        grid_x, grid_y = self.image_plane()
         return grid_x[..., None] * right + grid_y[..., None] * up + forward
+
+
+@functools.lru_cache(maxsize=16)
+def _image_plane(hfov_deg: float, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    tx = math.tan(math.radians(hfov_deg) / 2)
+    ty = tx * height / width   # tan(vfov / 2)
+    xs = (2 * (np.arange(width) + 0.5) / width - 1) * tx
+    ys = (1 - 2 * (np.arange(height) + 0.5) / height) * ty
+    grids = np.meshgrid(xs, ys)
+    for grid in grids:
+        grid.setflags(write=False)
+    return tuple(grids)
