@@ -213,10 +213,15 @@ POLICIES = {"answer-now": AnswerNowPolicy, "rotate": RotatePolicy, "random-walk"
             "greedy": GreedyPolicy}
 
 
+def check_policy_name(name: str) -> str:
+    """``name`` if it names a scripted policy or a PPO model's zip; else a ConfigError listing them."""
+    if not name.endswith(".zip") and name not in POLICIES:
+        raise ConfigError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}, or a PPO model's .zip")
+    return name
+
+
 def make_policy(name: str, env, **options) -> Policy:
     """A scripted policy by name, or a PPO model by the path of its zip."""
-    if name.endswith(".zip"):
+    if check_policy_name(name).endswith(".zip"):
         return PPOPolicy(env, name, **options)
-    if name not in POLICIES:
-        raise ConfigError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}, or a PPO model's .zip")
     return POLICIES[name](env, **options)

@@ -164,7 +164,7 @@ def run_train(args):
 
 
 def run_eval(args):
-    from agents.policies import make_policy
+    from agents.policies import check_policy_name, make_policy
     from eval.environment import software_environment
     from eval.output import atomic_write, prepare_dir
     from eval.policy_eval import (episode_plan, evaluate_policy, fit_belief_agent, load_models, make_active_env,
@@ -177,17 +177,17 @@ def run_eval(args):
         raise ConfigError(f"--policy names a policy more than once: {names}")
     if not 1 <= args.starts <= 100:
         raise ConfigError(f"--starts must be within 1..100, got {args.starts}")
-    for name in names:
-        if name.endswith(".zip") and not Path(name).is_file():
+    for name in names:   # every name is checked, and every model read, before the belief is trained
+        if check_policy_name(name).endswith(".zip") and not Path(name).is_file():
             raise ConfigError(f"--policy {name}: no such PPO model file")
+    models, wants_rgb = load_models(name for name in names if name.endswith(".zip"))   # each zip read once
     settings = env_settings(args)
     out = prepare_dir(args.out)
     belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
                               **args.belief_options)
-    models, wants_rgb = load_models(name for name in names if name.endswith(".zip"))   # each zip read once
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
     policies = {name: make_policy(name, env, **({"loaded": models[name]} if name in models else {}))
-                for name in names}   # unknown names fail before any episode
+                for name in names}
     plan = episode_plan(env, args.starts, args.seed)
     results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
                           "belief_data": args.belief_data, "belief_options": args.belief_options, **settings,

@@ -491,7 +491,8 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     assert selection["chosen"] in [c["model"] for c in selection["candidates"]] and len(selection["candidates"]) == 2
 
 
-def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
+def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypatch):
+    import eval.policy_eval as policy_eval
     from eval.cli import main
 
     args = ["policy", "eval", "--policy", "answer-now,rotate,greedy", "--split", "test", "--starts", "1",
@@ -512,8 +513,10 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys):
         assert row["n_episodes"] == a["config"]["n_rooms"]
     assert [e["room_id"] for e in rows["rotate"]["episodes"]] == [e["room_id"] for e in rows["greedy"]["episodes"]]
     assert (tmp_path / "a" / "accuracy_vs_steps.png").is_file() and (tmp_path / "a" / "trajectories.png").is_file()
-    assert main(["policy", "eval", "--policy", "spin", "--out", str(tmp_path / "c"), "--quiet"]) == 1
-    assert "unknown policy 'spin'" in capsys.readouterr().err
+    with monkeypatch.context() as patch:   # a bad name fails at once, before the belief's views are rendered
+        patch.setattr(policy_eval, "fit_belief_agent", lambda *a, **k: pytest.fail("belief trained before the check"))
+        assert main(["policy", "eval", "--policy", "rotate,spin", "--out", str(tmp_path / "c"), "--quiet"]) == 1
+    assert "unknown policy 'spin'" in capsys.readouterr().err and not (tmp_path / "c").exists()
     assert main(["policy", "eval", "--policy", "rotate", "--belief-options", '{"Cee": 1}', "--belief-data", "rooms",
                  "--out", str(tmp_path / "d"), "--quiet"]) == 1
     assert "agent 'logreg' has no option(s) ['Cee']" in capsys.readouterr().err
