@@ -12,6 +12,7 @@ REGISTRY = {
     "random": "agents.baselines:RandomAgent",
     "logreg": "agents.baselines:LogRegAgent",
     "logreg-nearby": "agents.nearby_objects:NearbyObjectsAgent",
+    "logreg-in-room": "agents.in_room_objects:InRoomObjectsAgent",
     "subset-logreg": "agents.subset_logreg:SubsetLogRegAgent",
     "statistical": "agents.statistical:StatisticalAgent",
     "zero-shot-lm": "agents.zero_shot_lm:ZeroShotLMAgent",

@@ -62,7 +62,7 @@ def object_names(observation: dict, env: gym.Env) -> list[str]:
 
 
 #: what the active env accumulates over an episode that a belief's agent may read besides ``objects``
-SEEN_KEYS = ("seen_distance",)
+SEEN_KEYS = ("seen_distance", "seen_in_room")
 
 
 def belief_seen_keys(agent) -> tuple[str, ...]:

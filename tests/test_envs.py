@@ -27,8 +27,10 @@ def jsonl(tmp_path):
 @pytest.mark.parametrize("env_id,kwargs", [
     ("RoomClassify-v0", dict(views_per_room=2, **SMALL)),
     ("RoomClassify-v0", dict(views_per_room=2, obs_keys=("rgb", "depth", "semantic", "objects"), **SMALL)),
-    ("RoomClassify-v0", dict(views_per_room=2, obs_keys=("visible_objects", "visible_distance"), **SMALL)),
+    ("RoomClassify-v0", dict(views_per_room=2, obs_keys=("visible_objects", "visible_distance", "visible_in_room"),
+                             **SMALL)),
     ("RoomClassifyActive-v0", dict(obs_keys=("seen_objects", "seen_distance", "steps"), **SMALL)),
+    ("RoomClassifyActive-v0", dict(obs_keys=("visible_in_room", "seen_in_room", "steps"), **SMALL)),
     ("RoomClassifyActive-v0", dict(obs_keys=("gps", "compass", "steps"), **SMALL)),
     ("RoomClassifyActive-v0", dict(**SMALL)),
     ("RoomClassifyActive-v0", dict(look_actions=True, **SMALL)),
@@ -523,6 +525,39 @@ def test_visible_and_seen_distance_are_the_nearest_object_of_each_label():
     assert 0 < obs["seen_distance"].min() < 10 and nearer >= 1
     env.close()
     only.close()
+
+
+def test_visible_in_room_leaves_out_what_is_seen_through_doors():
+    """visible_in_room holds visible labels only, seen_in_room is its union; over full turns in the
+    test rooms, the labels it leaves out are nearly all of other rooms (no object of the label in the
+    agent's room is in view) and it leaves out most of those, which make a fifth of what is seen."""
+    keys = ("semantic", "visible_objects", "visible_in_room", "seen_objects", "seen_in_room")
+    env = gym.make("RoomClassifyActive-v0", max_steps=13, obs_keys=keys, split="test", resolution=96)
+    base = env.unwrapped
+    own_kept = own_left_out = other_kept = other_left_out = 0
+    for index in range(0, 75, 5):
+        obs, info = env.reset(seed=0, options={"episode_index": index})
+        union = np.zeros_like(obs["seen_in_room"])
+        for step in range(12):
+            if step:
+                obs = env.step(1)[0]
+            assert (obs["visible_in_room"] <= obs["visible_objects"]).all()
+            union = np.maximum(union, obs["visible_in_room"])
+            np.testing.assert_array_equal(obs["seen_in_room"], union)
+            objects = base.simulator().scene.objects
+            ids, labels, _ = base.visible_instances(obs["semantic"])
+            own = {label for object_id, label in zip(ids, labels) if objects[object_id].room_id == info["room_id"]}
+            for label in np.flatnonzero(obs["visible_objects"]):
+                kept = bool(obs["visible_in_room"][label])
+                if label in own:
+                    own_kept, own_left_out = own_kept + kept, own_left_out + (not kept)
+                else:
+                    other_kept, other_left_out = other_kept + kept, other_left_out + (not kept)
+    env.close()
+    assert own_left_out / (own_left_out + other_left_out) < 0.1      # what it leaves out is of other rooms
+    assert other_left_out / (other_kept + other_left_out) > 0.7      # and it leaves out most of that
+    assert 0.1 < (other_kept + other_left_out) / (own_kept + own_left_out + other_kept + other_left_out) < 0.4
+    assert other_left_out >= 20
 
 
 def test_active_env_observes_only_what_the_camera_has_shown():

@@ -11,7 +11,9 @@ request), ``visible_objects`` (multi-hot of the labels covering enough pixels of
 view), ``seen_objects`` (their union over the episode), on request ``visible_distance`` and
 ``seen_distance`` (per label, how far away its nearest visible object is in this view / the
 nearest it has been seen this episode, in metres; :data:`~roomenv.envs.base.NOT_VISIBLE` for a
-label not seen: what a detector with a depth camera reports), ``steps`` (steps taken) and, on
+label not seen: what a detector with a depth camera reports), on request ``visible_in_room`` and
+``seen_in_room`` (the labels of the objects seen in the agent's own room in this view / so far,
+not through a doorway or window: :mod:`roomenv.sim.openings`), ``steps`` (steps taken) and, on
 request, habitat's odometry: ``gps`` (where the agent is relative to its start pose, in metres, in
 the start's frame: forward, left) and ``compass`` (its heading relative to the start, radians in
 [-pi, pi), counter-clockwise, i.e. turning left is positive). The whole
@@ -36,7 +38,7 @@ FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(5)
 
 class RoomClassifyActiveEnv(RoomEnvBase):
     default_obs_keys = ("rgb", "visible_objects", "seen_objects", "steps")
-    extra_obs_keys = ("seen_objects", "seen_distance", "steps", "gps", "compass")
+    extra_obs_keys = ("seen_objects", "seen_distance", "seen_in_room", "steps", "gps", "compass")
     excluded_obs_keys = ("objects", *STRUCTURE_KEYS)
     needs_meshes = True
     excluded_reason = ("the agent knows only what its camera has shown (visible_objects, seen_objects); with the "
@@ -51,6 +53,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         self.done = False
         self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         self.seen_distance = np.full(len(self.object_vocabulary), NOT_VISIBLE, dtype=np.float32)
+        self.seen_in_room = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         self.step_cost = options.number("step_cost", step_cost, 0.0, 1.0)
         self.turn = math.radians(options.number("turn_deg", turn_deg, 1.0, 180.0))
         self.look_actions = options.boolean("look_actions", look_actions)
@@ -74,6 +77,7 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         self.done = False
         self.seen = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         self.seen_distance = np.full(len(self.object_vocabulary), NOT_VISIBLE, dtype=np.float32)
+        self.seen_in_room = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         self.trajectory = [self.pose]
         self.start_pose = self.pose
         self._free = sim.free_space(record.room_id)
@@ -114,6 +118,8 @@ class RoomClassifyActiveEnv(RoomEnvBase):
             return spaces.MultiBinary(len(self.object_vocabulary))
         if key == "seen_distance":
             return super()._space("visible_distance")
+        if key == "seen_in_room":
+            return super()._space("visible_in_room")
         if key == "steps":
             return spaces.Box(0, self.max_steps, (1,), np.int64)
         if key == "gps":   # no farther from the start than every step forward
@@ -141,17 +147,25 @@ class RoomClassifyActiveEnv(RoomEnvBase):
     def needs_distance(self) -> bool:
         return "seen_distance" in self.obs_keys or super().needs_distance
 
+    @property
+    def needs_in_room(self) -> bool:
+        return "seen_in_room" in self.obs_keys or super().needs_in_room
+
     def _observation(self, pose, pitch: float = 0.0) -> dict:
         """The view's keys, ``seen_objects`` (the union of every view's visible objects so far),
-        ``seen_distance`` (per label, the nearest it has been seen so far, in metres), ``steps``
+        ``seen_distance`` (per label, the nearest it has been seen so far, in metres),
+        ``seen_in_room`` (the union of every view's ``visible_in_room``), ``steps``
         (steps taken) and ``gps`` / ``compass`` (:meth:`odometry`)."""
         obs = self._view_obs(pose, pitch)
         if "visible_objects" in obs:
             self.seen = np.maximum(self.seen, obs["visible_objects"])
         if "visible_distance" in obs:
             self.seen_distance = np.minimum(self.seen_distance, obs["visible_distance"])
+        if "visible_in_room" in obs:
+            self.seen_in_room = np.maximum(self.seen_in_room, obs["visible_in_room"])
         obs["seen_objects"] = self.seen.copy()
         obs["seen_distance"] = self.seen_distance.copy()
+        obs["seen_in_room"] = self.seen_in_room.copy()
         obs["steps"] = np.array([self.steps], dtype=np.int64)
         if "gps" in self.obs_keys or "compass" in self.obs_keys:
             obs["gps"], obs["compass"] = self.odometry()

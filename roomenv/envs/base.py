@@ -21,14 +21,16 @@ from roomenv.errors import ConfigError
 
 IMAGE_KEYS = ("rgb", "depth", "semantic")
 #: per-view keys computed from the rendered images (not whole-room facts)
-VIEW_KEYS = (*IMAGE_KEYS, "visible_objects", "visible_distance")
+VIEW_KEYS = (*IMAGE_KEYS, "visible_objects", "visible_distance", "visible_in_room")
 STRUCTURE_KEYS = ("room_size", "object_labels", "object_positions", "object_mask")
-ALL_KEYS = (*IMAGE_KEYS, "visible_objects", "visible_distance", "objects", *STRUCTURE_KEYS)
+ALL_KEYS = (*IMAGE_KEYS, "visible_objects", "visible_distance", "visible_in_room", "objects", *STRUCTURE_KEYS)
 DEFAULT_KEYS = ("rgb", "objects", *STRUCTURE_KEYS)
 LANGUAGE_KEYS = ("objects", "object_labels", "object_mask")
 MAX_DISTANCE = 1000.0  # metres: bound of depth, sizes and positions (the far plane is at 100 m)
 #: ``visible_distance`` / ``seen_distance`` of a label no visible object has
 NOT_VISIBLE = MAX_DISTANCE
+#: the surfaces that bound a room (an opening is a hole in one): ``visible_in_room`` looks for them
+ROOM_SURFACES = frozenset({"wall", "floor", "ceiling", "door", "window"})
 
 
 CEILING_CLEARANCE = 0.05  # metres: the camera stays at least this far below a room's top
@@ -145,6 +147,7 @@ class RoomEnvBase(gym.Env):
             "objects": lambda: spaces.MultiBinary(v),
             "visible_objects": lambda: spaces.MultiBinary(v),
             "visible_distance": lambda: spaces.Box(0.0, NOT_VISIBLE, (v,), np.float32),
+            "visible_in_room": lambda: spaces.MultiBinary(v),
             "room_size": lambda: spaces.Box(0.0, MAX_DISTANCE, (3,), np.float32),
             "object_labels": lambda: spaces.Box(-1, v - 1, (n,), np.int64),
             "object_positions": lambda: spaces.Box(-MAX_DISTANCE, MAX_DISTANCE, (n, 3), np.float32),
@@ -197,8 +200,9 @@ class RoomEnvBase(gym.Env):
 
                 self._gl_context = create_egl_context()
             cache_keys = [k for k in IMAGE_KEYS if k in self.obs_keys]
-            if self.needs_visible or {"visible_objects", "visible_distance"} & set(self.obs_keys):
-                needed = ["semantic"] + (["depth"] if self.visible_range is not None or self.needs_distance else [])
+            if self.needs_visible or {"visible_objects", "visible_distance", "visible_in_room"} & set(self.obs_keys):
+                needed = ["semantic"] + (["depth"] if self.visible_range is not None or self.needs_distance
+                                         or self.needs_in_room else [])
                 cache_keys += [k for k in needed if k not in cache_keys]
             self._sim = Simulator(self.record.scene_path, self.width, self.height, self.hfov_deg,
                                   self.backend, gl_context=self._gl_context, view_cache=self.view_cache,
@@ -208,10 +212,15 @@ class RoomEnvBase(gym.Env):
             objects = self._sim.scene.objects
             size = max((o.id for o in objects), default=-1) + 2
             self._id_to_label = np.full(size, -1, dtype=np.int64)
+            #: object id -> whether it is a room surface (index -1: unlabelled geometry, e.g. a home's walls)
+            self._id_is_surface = np.zeros(size, dtype=bool)
+            self._id_is_surface[-1] = True
             for obj in objects:
                 name = obj.label(self.label_space)
                 if obj.id >= 0 and name in self._vocab_index:
                     self._id_to_label[obj.id] = self._vocab_index[name]
+                if obj.id >= 0:
+                    self._id_is_surface[obj.id] = bool(ROOM_SURFACES & {obj.nyu_class, obj.mpcat40, obj.raw_category})
         return self._sim
 
     # ------------------------------------------------------------------ observations
@@ -267,7 +276,8 @@ class RoomEnvBase(gym.Env):
 
     def _view_obs(self, pose: Pose, pitch: float = 0.0) -> dict:
         wanted = [k for k in VIEW_KEYS if k in self.obs_keys or (k == "visible_objects" and self.needs_visible)
-                  or (k == "visible_distance" and self.needs_distance)]
+                  or (k == "visible_distance" and self.needs_distance)
+                  or (k == "visible_in_room" and self.needs_in_room)]
         if not wanted and self.render_mode is None:
             return {}
         view = self.simulator().render(pose, pitch)
@@ -280,6 +290,9 @@ class RoomEnvBase(gym.Env):
             obs["visible_objects"] = self.visible_objects(view["semantic"], view.get("depth"))
         if "visible_distance" in wanted:
             obs["visible_distance"] = self.visible_distance(view["semantic"], view["depth"])
+        if "visible_in_room" in wanted:
+            obs["visible_in_room"] = self.visible_in_room(view["semantic"], view["depth"],
+                                                          self.simulator().camera(pose, pitch))
         return obs
 
     @property
@@ -292,6 +305,12 @@ class RoomEnvBase(gym.Env):
         """Whether views compute ``visible_distance`` (and so render depth) even when it is not an
         observation key."""
         return "visible_distance" in self.obs_keys
+
+    @property
+    def needs_in_room(self) -> bool:
+        """Whether views compute ``visible_in_room`` (and so render depth) even when it is not an
+        observation key."""
+        return "visible_in_room" in self.obs_keys
 
     def visible_instances(self, semantic: np.ndarray, depth: np.ndarray | None = None) -> tuple:
         """The objects a view shows: (object ids, their vocabulary indices, the mask of the pixels that
@@ -327,6 +346,23 @@ class RoomEnvBase(gym.Env):
             d = float(np.median(depth[counted & (semantic == object_id)]))
             distance[label] = min(distance[label], d)
         return distance
+
+    def visible_in_room(self, semantic: np.ndarray, depth: np.ndarray, camera) -> np.ndarray:
+        """Multi-hot of the labels with a visible object (:meth:`visible_instances`) seen in the
+        camera's room, not through a doorway or window: no wall, door or window surface lies above
+        it in the image nearer than itself (:mod:`roomenv.sim.openings`)."""
+        from roomenv.sim.openings import nearest_surface_above, seen_through_opening, surface_points
+
+        ids, labels_, counted = self.visible_instances(semantic, depth)
+        hot = np.zeros(len(self.object_vocabulary), dtype=np.int8)
+        if not len(ids):
+            return hot
+        horizontal, height = surface_points(depth, camera)
+        above = nearest_surface_above(horizontal, height, self._id_is_surface[semantic])
+        for object_id, label in zip(ids, labels_):
+            if not hot[label] and not seen_through_opening(counted & (semantic == object_id), horizontal, above):
+                hot[label] = 1
+        return hot
 
     def _observation(self, pose: Pose | None, pitch: float = 0.0) -> dict:
         obs = self._language_obs()
