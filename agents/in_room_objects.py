@@ -18,7 +18,6 @@ from __future__ import annotations
 import numpy as np
 
 from agents.nearby_objects import NearbyObjectsAgent
-from roomenv.errors import ConfigError
 
 
 class InRoomObjectsAgent(NearbyObjectsAgent):
@@ -27,13 +26,6 @@ class InRoomObjectsAgent(NearbyObjectsAgent):
 
     def features(self, obs: dict) -> np.ndarray:
         """The labels seen in the agent's room, then their nearness (0 for every other label)."""
-        if "seen_in_room" not in obs:
-            raise ConfigError(f"agent {self.name!r} reads 'seen_in_room' (the labels seen in the agent's own room), "
-                              f"but the observation has only {sorted(obs)}: use RoomClassifyActive-v0 with "
-                              f"'seen_in_room' in its obs_keys")
-        in_room = np.asarray(obs["seen_in_room"], dtype=np.float32)
-        if in_room.shape != (len(self.object_vocabulary),):
-            raise ConfigError(f"agent {self.name!r}: 'seen_in_room' has shape {in_room.shape}, expected "
-                              f"({len(self.object_vocabulary)},), one flag per object label")
+        in_room = self.seen_array(obs, "seen_in_room", "the labels seen in the agent's own room", "flag")
         hot_and_nearness = super().features(obs).reshape(2, -1)
         return (hot_and_nearness * (in_room > 0) * (hot_and_nearness[0] > 0)).ravel()

@@ -28,16 +28,21 @@ class NearbyObjectsAgent(LogRegAgent):
         super().__init__(*args, C=C, **kwargs)
         self.range_m = options.number("range_m", range_m, 0.1, 100.0)
 
+    def seen_array(self, obs: dict, key: str, what: str, one: str) -> np.ndarray:
+        """``obs[key]`` (``what`` it holds: ``one`` number per object label) as floats; a missing key or a
+        wrong shape is refused by name."""
+        if key not in obs:
+            raise ConfigError(f"agent {self.name!r} reads {key!r} ({what}), but the observation has only "
+                              f"{sorted(obs)}: use RoomClassifyActive-v0 with {key!r} in its obs_keys")
+        value = np.asarray(obs[key], dtype=np.float32)
+        if value.shape != (len(self.object_vocabulary),):
+            raise ConfigError(f"agent {self.name!r}: {key!r} has shape {value.shape}, expected "
+                              f"({len(self.object_vocabulary)},), one {one} per object label")
+        return value
+
     def features(self, obs: dict) -> np.ndarray:
         """The multi-hot objects, then each label's nearness in [0, 1]."""
-        if "seen_distance" not in obs:
-            raise ConfigError(f"agent {self.name!r} reads 'seen_distance' (how near each label has been seen), "
-                              f"but the observation has only {sorted(obs)}: use RoomClassifyActive-v0 with "
-                              f"'seen_distance' in its obs_keys")
-        distance = np.asarray(obs["seen_distance"], dtype=np.float32)
-        if distance.shape != (len(self.object_vocabulary),):
-            raise ConfigError(f"agent {self.name!r}: 'seen_distance' has shape {distance.shape}, expected "
-                              f"({len(self.object_vocabulary)},), one distance per object label")
+        distance = self.seen_array(obs, "seen_distance", "how near each label has been seen", "distance")
         hot = self.multi_hot(obs)
         nearness = np.clip(1.0 - distance / self.range_m, 0.0, 1.0) * (hot > 0)
         return np.concatenate([hot, nearness]).astype(np.float32)

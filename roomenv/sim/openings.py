@@ -10,9 +10,10 @@ above its top pixel is at least ``MARGIN_M`` nearer (in horizontal distance) tha
 median. The ceiling is the highest surface point the view shows; points within ``CEILING_BAND_M``
 of it do not count (a ceiling seen above a far object is nearer than it, yet no opening).
 
-On the built-in val houses (77 rooms x 2 start poses x 12 headings), 17% of the visible objects
-were flagged this way, 99% of them rightly (they lie in another room), and 56% of the objects of
-other rooms a view showed were flagged.
+On the built-in val houses (77 rooms x 2 start poses x 12 headings at 128 x 128), a fifth of the
+labels a view showed had no object in the agent's room (1,264 of 6,377); the env's
+``visible_in_room`` left out 92% of those and 0.4% of the others (22 of 5,113), so 98% of what it
+left out was of other rooms (test houses: 88%, 0.8%, 96%).
 """
 
 from __future__ import annotations
