@@ -75,7 +75,8 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     seen so far. ``agent`` is any object with ``scores(observation)`` (an agent of ``agents/``, fitted);
     it reads the observation with ``objects`` set to ``obs[objects_key]`` (default ``seen_objects``,
     so the belief changes only when the camera shows something new; an agent that also reads
-    ``seen_distance``, such as ``logreg-nearby``, changes when something is seen nearer too).
+    ``seen_distance``, such as ``logreg-nearby``, changes when something is seen nearer too, and one
+    that reads ``seen_in_room``, such as ``logreg-in-room``, when something is first seen in the room).
     Log-probabilities are clipped to [-clip, 0] so the space is bounded (SB3 accepts it).
 
     An agent that reads images too (``rgb``/``depth``/``semantic`` in its ``needs``, e.g. ``fused``:
