@@ -67,7 +67,7 @@ def tiled_mesh(mesh, copies: int, spacing: float, textured: bool = True):
 
 #: the beliefs measured: the issue's logreg on whole rooms' objects, and logreg-nearby (objects and
 #: how near they were seen, trained on partial views: it also reads each view's distances)
-BELIEFS = ("logreg", "logreg-nearby")
+BELIEFS = ("logreg", "logreg-nearby", "logreg-in-room")
 
 
 def active_steps_per_second(frames: int, belief_name: str = "logreg") -> float:

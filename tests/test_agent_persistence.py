@@ -22,7 +22,10 @@ def room(names, spacing=0.5):
     depth = np.full((32, 32), 1.0 + 0.7 * len(names), np.float32) + np.linspace(0, 0.5, 32, dtype=np.float32)
     distance = np.full(len(VOCAB), 1000.0, np.float32)   # how near each label was seen (the active env's)
     distance[ids[: len(names)]] = 0.5 + np.arange(len(names)) * spacing
+    in_room = hot.copy()   # what the active env saw in the agent's room: all but a door seen through another
+    in_room[VOCAB.index("door")] = 0
     return {"rgb": rgb, "depth": depth, "objects": hot, "visible_objects": hot, "seen_distance": distance,
+            "seen_in_room": in_room,
             "object_labels": ids, "object_mask": (ids >= 0).astype(np.int8),
             "object_positions": positions, "room_size": np.array([4.0, 3.0, 2.5], np.float32)}
 

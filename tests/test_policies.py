@@ -84,7 +84,7 @@ def test_belief_data_must_be_views_or_rooms():
     with pytest.raises(ValueError, match="belief data must be one of views, rooms, got 'pixels'"):
         fit_belief_agent(data="pixels")
     with pytest.raises(ValueError, match=r"the belief's agent reads what has been seen \('objects', optionally "
-                       r"seen_distance, and the views: rgb, depth, semantic\); 'graphsage' reads "
+                       r"seen_distance, seen_in_room, and the views: rgb, depth, semantic\); 'graphsage' reads "
                        r"\['object_labels', 'object_mask'\]"):
         fit_belief_agent("graphsage", split="test", data="rooms", progress=False)
     with pytest.raises(ValueError, match=r"'cnn' reads \['rgb'\]"):      # views without what has been seen
