@@ -70,7 +70,7 @@ class Camera:
 @functools.lru_cache(maxsize=16)
 def _image_plane(hfov_deg: float, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
     tx = math.tan(math.radians(hfov_deg) / 2)
-    ty = tx * height / width   # tan(vfov / 2)
+    ty = math.tan(2 * math.atan(tx * height / width) / 2)   # tan(vfov / 2), computed as Camera.vfov is
     xs = (2 * (np.arange(width) + 0.5) / width - 1) * tx
     ys = (1 - 2 * (np.arange(height) + 0.5) / height) * ty
     grids = np.meshgrid(xs, ys)
