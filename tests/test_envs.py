@@ -462,6 +462,22 @@ def test_mp3d_room_split_is_disjoint_and_covers_every_room(small_dataset):
     assert len(train) == round(0.4 * n) and len(val) == round(0.6 * n) - round(0.4 * n)
 
 
+def test_seen_distance_and_seen_in_room_alone_with_a_view_cache(tmp_path):
+    """Asked for alone, with a view cache, each caches what it is computed from: the second pass,
+    read from the cache, gives what rendering gives."""
+    for key in ("seen_distance", "seen_in_room"):
+        envs = [gym.make("RoomClassifyActive-v0", obs_keys=(key,), max_steps=6, **SMALL)]
+        envs += [gym.make("RoomClassifyActive-v0", obs_keys=(key,), view_cache=str(tmp_path / key), max_steps=6,
+                          **SMALL) for _ in range(2)]   # the first fills the cache, the second reads it
+        passes = []
+        for env in envs:
+            env.reset(seed=3)
+            passes.append([env.step(1)[0][key] for _ in range(4)])
+            env.close()
+        np.testing.assert_array_equal(passes[0], passes[1])
+        np.testing.assert_array_equal(passes[0], passes[2])
+
+
 def test_visible_range_counts_only_near_object_pixels(tmp_path):
     kwargs = dict(max_steps=12, obs_keys=("semantic", "depth", "visible_objects"), **SMALL)
     near = gym.make("RoomClassifyActive-v0", visible_range=2.0, **kwargs)

@@ -200,7 +200,7 @@ class RoomEnvBase(gym.Env):
 
                 self._gl_context = create_egl_context()
             cache_keys = [k for k in IMAGE_KEYS if k in self.obs_keys]
-            if self.needs_visible or {"visible_objects", "visible_distance", "visible_in_room"} & set(self.obs_keys):
+            if self.needs_visible or self.needs_distance or self.needs_in_room or "visible_objects" in self.obs_keys:
                 needed = ["semantic"] + (["depth"] if self.visible_range is not None or self.needs_distance
                                          or self.needs_in_room else [])
                 cache_keys += [k for k in needed if k not in cache_keys]
