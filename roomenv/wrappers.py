@@ -416,13 +416,9 @@ class TopDownMap(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         forward, left = (float(v) for v in observation["gps"])
         camera = Camera((forward, left, base.camera_height), float(observation["compass"][0]), base.pitch,
                         base.hfov_deg, depth.shape[1], depth.shape[0])
-        hit = depth > 0
-        distance = depth[hit].astype(np.float32)
-        grid_x, grid_y = (grid[hit] for grid in camera.image_plane())
-        points = np.empty((len(distance), 3), np.float32)
-        for axis, (r, u, f) in enumerate(zip(*camera.axes())):   # position + depth * (unit-forward ray)
-            points[:, axis] = camera.position[axis] + distance * (grid_x * r + grid_y * u + f)
-        return points
+        offsets = camera.depth_offsets(depth, depth > 0)
+        return np.column_stack([position + offset for position, offset in zip(camera.position, offsets)]
+                               ).astype(np.float32)
 
     def cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, inside) of points' cells."""

@@ -569,6 +569,10 @@ def test_visible_in_room_leaves_out_what_is_seen_through_doors():
                     own_kept, own_left_out = own_kept + kept, own_left_out + (not kept)
                 else:
                     other_kept, other_left_out = other_kept + kept, other_left_out + (not kept)
+    view, camera = base._view, base.simulator().camera(base.pose)
+    odd = view["semantic"].copy()
+    odd[:4] = 10 ** 6   # an id no object of the scene has (a mesh's stray faces) is no room surface
+    assert base.visible_in_room(odd, view["depth"], camera).shape == obs["visible_in_room"].shape
     env.close()
     assert own_left_out / (own_left_out + other_left_out) < 0.1      # what it leaves out is of other rooms
     assert other_left_out / (other_kept + other_left_out) > 0.7      # and it leaves out most of that

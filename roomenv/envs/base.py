@@ -358,7 +358,9 @@ class RoomEnvBase(gym.Env):
         if not len(ids):
             return hot
         horizontal, height = surface_points(depth, camera)
-        above = nearest_surface_above(horizontal, height, self._id_is_surface[semantic])
+        known = semantic < len(self._id_is_surface)   # (an id past the scene's objects: no surface)
+        surface = known & self._id_is_surface[np.where(known, semantic, -1)]
+        above = nearest_surface_above(horizontal, height, surface)
         for object_id, label in zip(ids, labels_):
             if not hot[label] and not seen_through_opening(counted & (semantic == object_id), horizontal, above):
                 hot[label] = 1

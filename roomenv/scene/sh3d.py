@@ -22,8 +22,8 @@ laid as Sweet Home 3D lays it: across the piece's width and up its front, runnin
 in tiles of the texture's cm; a ``<material>``'s texture maps the model's own texture coordinates
 (turned by its angle) where the part has them, and is laid the same way where it has not. Each
 image becomes one textured part of the scene mesh (furniture faces keep their object's id), which
-the renderer draws like a generated house's architecture. A colour attribute wins over a texture. Each piece is one object, in the room whose polygon holds it on its
-level.
+the renderer draws like a generated house's architecture. A colour attribute wins over a texture.
+Each piece is one object, in the room whose polygon holds it on its level.
 
 Names: rooms through :func:`roomenv.labels.map_room_name`, objects through
 :func:`roomenv.labels.map_object_names`; unnamed rooms, outdoor spaces and names that map to no

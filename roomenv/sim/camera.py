@@ -60,6 +60,15 @@ class Camera:
         (read-only; computed once per field of view and resolution)."""
         return _image_plane(self.hfov_deg, self.width, self.height)
 
+    def depth_offsets(self, depth: np.ndarray, where: np.ndarray | None = None) -> list[np.ndarray]:
+        """The world-frame offsets (x, y, z, metres) from the camera of the 3-D points that depth pixels
+        show: of every pixel, (H, W) each, or of the pixels where ``where`` is true, 1-D each."""
+        depth = np.asarray(depth, np.float32)
+        grid_x, grid_y = self.image_plane()
+        if where is not None:
+            depth, grid_x, grid_y = depth[where], grid_x[where], grid_y[where]
+        return [depth * (grid_x * r + grid_y * u + f) for r, u, f in zip(*self.axes())]
+
     def pixel_rays(self) -> np.ndarray:
         """World-frame ray directions through pixel centres, (H, W, 3), with unit forward component."""
         right, up, forward = self.axes()

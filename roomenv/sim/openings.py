@@ -29,12 +29,9 @@ CEILING_BAND_M = 0.08
 def surface_points(depth: np.ndarray, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
     """(horizontal distance from the camera, height) of each pixel's 3-D point, (H, W) each, float32;
     pixels without depth get an infinite distance."""
-    right, up, forward = camera.axes()
-    grid_x, grid_y = camera.image_plane()
-    depth = np.asarray(depth, np.float32)
-    offset = [depth * (grid_x * right[a] + grid_y * up[a] + forward[a]) for a in range(3)]
+    offset = camera.depth_offsets(depth)
     horizontal = np.hypot(offset[0], offset[1]).astype(np.float32)
-    horizontal[depth <= 0] = np.inf
+    horizontal[np.asarray(depth) <= 0] = np.inf
     return horizontal, (camera.position[2] + offset[2]).astype(np.float32)
 
 
