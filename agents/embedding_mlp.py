@@ -18,7 +18,7 @@ from tqdm.auto import tqdm
 
 from agents import language
 from agents.base import Agent, NotFittedError
-from roomenv.cache import cache_dir
+from roomenv.cache import cache_dir, write_file_atomically
 
 BOOTSTRAP = ((1, 2), (2, 3), (3, 4))
 TEMPLATE = "This room contains {objects}."
@@ -64,9 +64,8 @@ class EmbeddingCache:
     def save(self):
         if self._dirty:
             sentences = list(self.table)
-            tmp = self.path.with_suffix(".tmp.npz")
-            np.savez(tmp, sentences=np.array(sentences), vectors=np.stack([self.table[s] for s in sentences]))
-            tmp.replace(self.path)
+            write_file_atomically(self.path, lambda out: np.savez(
+                out, sentences=np.array(sentences), vectors=np.stack([self.table[s] for s in sentences])))
             self._dirty = False
 
 

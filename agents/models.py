@@ -10,7 +10,7 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
-from roomenv.cache import cache_dir
+from roomenv.cache import cache_dir, publish_directory, staging_dir
 from roomenv.errors import ConfigError
 from roomenv.weights import MINILM, ModelNotAvailableError, load_sentence_embedder, minilm_path  # noqa: F401
 from roomenv.weights import package_dir as _package_dir
@@ -21,8 +21,8 @@ SMOLLM2_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
 
 def smollm2_path() -> Path:
     """A directory with SmolLM2-135M-Instruct as fp32 safetensors (converted once from GGUF)."""
-    target = cache_dir("models", "SmolLM2-135M-Instruct")
-    if (target / "config.json").is_file() and any(target.glob("*.safetensors")):
+    target = cache_dir("models") / "SmolLM2-135M-Instruct"
+    if _converted(target):
         return target
     from transformers import AutoModelForCausalLM, AutoTokenizer
 
@@ -35,9 +35,15 @@ def smollm2_path() -> Path:
     model.hf_quantizer = None
     if hasattr(model.config, "quantization_config"):
         del model.config.quantization_config
-    model.save_pretrained(target)
-    tokenizer.save_pretrained(target)
+    with staging_dir(target) as staging:   # processes sharing the cache never read a half-written model
+        model.save_pretrained(staging)
+        tokenizer.save_pretrained(staging)
+        publish_directory(staging, target, _converted)
     return target
+
+
+def _converted(directory: Path) -> bool:
+    return (directory / "config.json").is_file() and any(directory.glob("*.safetensors"))
 
 
 def resolve_causal_lm(model: str | None) -> str:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from roomenv.cache import cache_dir
+from roomenv.cache import cache_dir, publish_directory, staging_dir, write_file_atomically
 from roomenv.scene.procedural import GENERATOR_VERSION
 from roomenv.errors import RoomenvError
 
@@ -53,12 +53,15 @@ def ensure_house(seed: int, root: Path | None = None) -> Path:
     from roomenv.scene.procedural import generate_house
 
     directory = house_dir(seed, root)
-    if not _complete(directory):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            house = generate_house(seed)
-        write_generated(house, directory.parent)
-        (directory / "COMPLETE").write_text(GENERATOR_VERSION + "\n")
+    if _complete(directory):
+        return directory
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        house = generate_house(seed)
+    with staging_dir(directory) as staging:
+        written = write_generated(house, staging)
+        (written / "COMPLETE").write_text(GENERATOR_VERSION + "\n")
+        publish_directory(written, directory, _complete)
     return directory
 
 
@@ -71,5 +74,6 @@ def ensure_split(split: str = "all", progress: bool = True) -> list[Path]:
             ensure_house(seed)
         manifest = {"version": VERSION, "generator": GENERATOR_VERSION,
                     "splits": {k: list(v) for k, v in SPLITS.items()}}
-        (builtin_dir() / "manifest.json").write_text(json.dumps(manifest, indent=1))
+        write_file_atomically(builtin_dir() / "manifest.json", lambda out: out.write(json.dumps(manifest, indent=1)),
+                              binary=False)
     return [house_dir(s) for s in seeds]

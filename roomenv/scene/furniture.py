@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from roomenv.cache import cache_dir
+from roomenv.cache import cache_dir, write_file_atomically
 
 FURNITURE_DIR = Path("/usr/share/sweethome3d/furniture")
 #: The only collections used (never the GPL default catalogue, never Reallusion's terms).
@@ -227,10 +227,8 @@ def _load_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.Tri
         mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=data["colors"])
         return mesh
     mesh = _convert_model(library, entry)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, vertices=mesh.vertices, faces=mesh.faces,
-                        colors=np.asarray(mesh.visual.face_colors, dtype=np.uint8))
-    tmp.replace(path)
+    write_file_atomically(path, lambda out: np.savez_compressed(
+        out, vertices=mesh.vertices, faces=mesh.faces, colors=np.asarray(mesh.visual.face_colors, dtype=np.uint8)))
     return mesh
 
 

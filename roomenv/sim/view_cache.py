@@ -10,11 +10,11 @@ and renamed, so readers never see a partial file and concurrent writers are safe
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from roomenv.cache import write_file_atomically
 
 #: bump when the renderer's images change, so old cached views are not reused
 RENDERER_VERSION = "1"
@@ -63,11 +63,4 @@ class ViewCache:
 
     def _store(self, path: Path, arrays: dict):
         path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".view-", suffix=".npz")
-        try:
-            with os.fdopen(handle, "wb") as out:
-                np.savez_compressed(out, **arrays)
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        write_file_atomically(path, lambda out: np.savez_compressed(out, **arrays))
