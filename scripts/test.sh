@@ -1,7 +1,15 @@
 #!/usr/bin/env bash
-# Set everything up, then run the whole test suite (slow integration tests included).
+# Set everything up, then run the whole test suite (slow integration tests included), spread over
+# the machine's cores (pytest-xdist: one worker per core, at most 4; ROOMENV_TEST_WORKERS=0 runs it
+# in this one process). Each worker's torch and BLAS get one thread, so the workers do not fight
+# over the cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export ROOMENV_CACHE="${ROOMENV_CACHE:-$PWD/.cache/roomenv}"
+workers="${ROOMENV_TEST_WORKERS:-$(.venv/bin/python -c 'import os; print(min(4, len(os.sched_getaffinity(0))))')}"
+if [ "$workers" -gt 1 ]; then
+  export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}" MKL_NUM_THREADS="${MKL_NUM_THREADS:-1}"
+  exec .venv/bin/python -m pytest -q -p no:cacheprovider -n "$workers" tests "$@"
+fi
 exec .venv/bin/python -m pytest -q -p no:cacheprovider tests "$@"
