@@ -60,6 +60,8 @@ def add_parser(sub):
     ev.add_argument("--split", default="test", choices=["train", "val", "test"])
     ev.add_argument("--starts", type=int, default=2, help="start poses per room (seeds SEED, SEED+1, ...)")
     ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--rooms", type=int, metavar="N",
+                    help="only the split's first N rooms (a quick check; default every room)")
     add_belief_options(ev)
     add_env_options(ev)
     ev.add_argument("--out", required=True)
@@ -177,6 +179,8 @@ def run_eval(args):
         raise ConfigError(f"--policy names a policy more than once: {names}")
     if not 1 <= args.starts <= 100:
         raise ConfigError(f"--starts must be within 1..100, got {args.starts}")
+    if args.rooms is not None and args.rooms < 1:
+        raise ConfigError(f"--rooms must be at least 1, got {args.rooms}")
     for name in names:   # every name is checked, and every model read, before the belief is trained
         if check_policy_name(name).endswith(".zip") and not Path(name).is_file():
             raise ConfigError(f"--policy {name}: no such PPO model file")
@@ -188,10 +192,10 @@ def run_eval(args):
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
     policies = {name: make_policy(name, env, **({"loaded": models[name]} if name in models else {}))
                 for name in names}
-    plan = episode_plan(env, args.starts, args.seed)
+    plan = episode_plan(env, args.starts, args.seed, args.rooms)
     results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
                           "belief_data": args.belief_data, "belief_options": args.belief_options, **settings,
-                          "n_rooms": len(env.unwrapped.records)},
+                          "n_rooms": len({index for index, _ in plan})},
                "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
                             for name, policy in policies.items()},
                "environment": software_environment()}

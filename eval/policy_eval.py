@@ -208,9 +208,11 @@ def _turns_in_place(split: str, starts: int, seed: int, progress: bool, view_key
         env.close()
 
 
-def episode_plan(env, starts: int, seed: int) -> list[tuple[int, int]]:
-    """(episode index, reset seed) of every evaluation episode: each room, ``starts`` start poses."""
-    return [(index, seed + k) for k in range(starts) for index in range(len(env.unwrapped.records))]
+def episode_plan(env, starts: int, seed: int, rooms: int | None = None) -> list[tuple[int, int]]:
+    """(episode index, reset seed) of every evaluation episode: each room (the first ``rooms`` of the
+    split's order, if given), ``starts`` start poses."""
+    n_rooms = len(env.unwrapped.records) if rooms is None else min(rooms, len(env.unwrapped.records))
+    return [(index, seed + k) for k in range(starts) for index in range(n_rooms)]
 
 
 def run_episode(env, policy, index: int, seed: int) -> dict:

@@ -495,8 +495,8 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
     import eval.policy_eval as policy_eval
     from eval.cli import main
 
-    args = ["policy", "eval", "--policy", "answer-now,rotate,greedy", "--split", "test", "--starts", "1",
-            "--belief-data", "rooms", "--resolution", "64", "--visible-range", "4", "--quiet"]
+    args = ["policy", "eval", "--policy", "answer-now,rotate,greedy", "--split", "test", "--starts", "2",
+            "--rooms", "12", "--belief-data", "rooms", "--resolution", "64", "--visible-range", "4", "--quiet"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     a = json.loads((tmp_path / "a" / "results.json").read_text())
@@ -508,9 +508,11 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
     rows = a["policies"]
     assert set(rows) == {"answer-now", "rotate", "greedy"}
     assert rows["answer-now"]["mean_steps"] == 1.0 and rows["rotate"]["mean_steps"] == 13.0
+    assert a["config"]["n_rooms"] == 12
     for row in rows.values():
         assert set(row) >= {"accuracy", "mean_steps", "mean_return", "n_episodes", "episodes"}
-        assert row["n_episodes"] == a["config"]["n_rooms"]
+        assert row["n_episodes"] == 24   # the first 12 rooms, from 2 start poses each
+        assert [e["seed"] for e in row["episodes"]] == [0] * 12 + [1] * 12
     assert [e["room_id"] for e in rows["rotate"]["episodes"]] == [e["room_id"] for e in rows["greedy"]["episodes"]]
     assert (tmp_path / "a" / "accuracy_vs_steps.png").is_file() and (tmp_path / "a" / "trajectories.png").is_file()
     with monkeypatch.context() as patch:   # a bad name fails at once, before the belief's views are rendered
@@ -523,6 +525,8 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
     with pytest.raises(SystemExit) as usage:
         main(["policy", "eval", "--policy", "rotate", "--belief-options", "[1]", "--out", str(tmp_path / "e")])
     assert usage.value.code == 2 and "--belief-options: must be a JSON object, got [1]" in capsys.readouterr().err
+    assert main(["policy", "eval", "--policy", "rotate", "--rooms", "0", "--out", str(tmp_path / "f"), "--quiet"]) == 1
+    assert "--rooms must be at least 1, got 0" in capsys.readouterr().err
 
 
 def test_policy_train_cli_with_two_processes(tmp_path, capsys):
