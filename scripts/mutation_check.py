@@ -99,6 +99,12 @@ MUTANTS = [
      'camera = Camera((forward, left, base.camera_height), float(observation["compass"][0])',
      'camera = Camera((forward, left, base.camera_height), -float(observation["compass"][0])',
      ["tests/test_envs.py"]),
+    ("a built-in house is written in place, where another process may read it half-written", "roomenv/scene/builtin.py",
+     "written = write_generated(house, staging)", "written = write_generated(house, directory.parent)",
+     ["tests/test_cache.py"]),
+    ("a cache file's temporary is left behind when writing fails", "roomenv/cache.py",
+     "    except BaseException:\n        Path(temporary).unlink(missing_ok=True)\n        raise",
+     "    except BaseException:\n        raise", ["tests/test_cache.py"]),
 ]
 
 
