@@ -43,11 +43,11 @@ def publish_directory(written: Path, target: Path, complete: Callable[[Path], bo
             raise
 
 
-def write_file_atomically(path: Path, write: Callable[[object], None], binary: bool = True) -> None:
-    """``write(handle)`` into a temporary file beside ``path``, then rename it to ``path``."""
+def write_file_atomically(path: Path, write: Callable[[object], None]) -> None:
+    """``write(handle)`` (a binary file) into a temporary file beside ``path``, then rename it to ``path``."""
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
     try:
-        with os.fdopen(handle, "wb" if binary else "w") as out:
+        with os.fdopen(handle, "wb") as out:
             write(out)
         os.replace(temporary, path)
     except BaseException:

@@ -8,6 +8,9 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export ROOMENV_CACHE="${ROOMENV_CACHE:-$PWD/.cache/roomenv}"
 workers="${ROOMENV_TEST_WORKERS:-$(.venv/bin/python -c 'import os; print(min(4, len(os.sched_getaffinity(0))))')}"
+case "$workers" in
+  ''|*[!0-9]*) echo "scripts/test.sh: ROOMENV_TEST_WORKERS must be a whole number, got '$workers'" >&2; exit 2 ;;
+esac
 if [ "$workers" -gt 1 ]; then
   export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}" MKL_NUM_THREADS="${MKL_NUM_THREADS:-1}"
   exec .venv/bin/python -m pytest -q -p no:cacheprovider -n "$workers" tests "$@"

@@ -74,6 +74,5 @@ def ensure_split(split: str = "all", progress: bool = True) -> list[Path]:
             ensure_house(seed)
         manifest = {"version": VERSION, "generator": GENERATOR_VERSION,
                     "splits": {k: list(v) for k, v in SPLITS.items()}}
-        write_file_atomically(builtin_dir() / "manifest.json", lambda out: out.write(json.dumps(manifest, indent=1)),
-                              binary=False)
+        write_file_atomically(builtin_dir() / "manifest.json", lambda out: out.write(json.dumps(manifest, indent=1).encode()))
     return [house_dir(s) for s in seeds]
