@@ -55,20 +55,58 @@ def agent_class(name: str):
     return getattr(importlib.import_module(module), cls)
 
 
+def _parameters(name: str) -> dict[str, inspect.Parameter]:
+    """The keyword parameters of an agent and the classes it builds on (the most derived first)."""
+    parameters: dict[str, inspect.Parameter] = {}
+    for c in agent_class(name).__mro__:
+        if "__init__" in c.__dict__:
+            for n, p in inspect.signature(c.__init__).parameters.items():
+                parameters.setdefault(n, p)
+    for n in ("self", "args", "kwargs"):
+        parameters.pop(n, None)
+    return parameters
+
+
 def agent_options(name: str) -> set[str]:
     """The option names an agent (or a class it builds on) takes."""
-    cls = agent_class(name)
-    return {n for c in cls.__mro__ if "__init__" in c.__dict__
-            for n in inspect.signature(c.__init__).parameters} - {"self", "args", "kwargs"}
+    return set(_parameters(name))
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _option_problem(option: str, default, value) -> str | None:
+    """What is wrong with ``value`` for an option whose default is ``default`` (None when nothing)."""
+    if value is None or default is None or default is inspect.Parameter.empty:
+        return None
+    if isinstance(default, bool):
+        return None if isinstance(value, bool) else "must be true or false"
+    if isinstance(default, int):
+        return None if isinstance(value, int) and not isinstance(value, bool) else "must be a whole number"
+    if isinstance(default, float):
+        if not _is_number(value):
+            return "must be a number"
+        if (option == "C" or option.endswith("_C")) and not value > 0:
+            return "must be positive (an inverse regularisation strength)"
+        return None
+    if isinstance(default, str) and not isinstance(value, str):
+        return "must be a string"
+    return None
 
 
 def check_options(name: str, options: dict):
-    """A clear error for an option the agent (or a class it builds on) does not take."""
-    accepted = agent_options(name)
-    unknown = sorted(set(options) - accepted)
+    """A clear error for an option the agent (or a class it builds on) does not take, or a value of
+    the wrong type (judged by the option's default) or, for a regularisation strength C, not positive."""
+    parameters = _parameters(name)
+    unknown = sorted(set(options) - set(parameters))
     if unknown:
         raise ConfigError(f"agent {name!r} has no option(s) {unknown}; its options: "
-                         f"{sorted(accepted - {'room_labels', 'object_vocabulary', 'label_space'})}")
+                         f"{sorted(set(parameters) - {'room_labels', 'object_vocabulary', 'label_space'})}")
+    for option, value in options.items():
+        problem = _option_problem(option, parameters[option].default, value)
+        if problem:
+            raise ConfigError(f"agent {name!r} option {option!r} {problem}, got {value!r}")
 
 
 def make_agent(name: str, room_labels, object_vocabulary, label_space: str, **options):

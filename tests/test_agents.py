@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from agents import UnknownAgentError, make_agent
+from roomenv.errors import ConfigError
 from agents import language
 from agents.baselines import LogRegAgent, MajorityAgent
 from agents.embedding_mlp import bootstrap_queries
@@ -393,6 +394,25 @@ def test_unknown_agent_option_names_the_option():
     with pytest.raises(ValueError, match=r"agent 'logreg' has no option\(s\) \['CC'\]; its options: \['C', 'seed'\]"):
         make_agent("logreg", ROOMS, VOCAB, "nyuClass", CC=1)
     assert make_agent("statistical-k3", ROOMS, VOCAB, "nyuClass", seed=3).seed == 3
+
+
+@pytest.mark.parametrize("name, options, message", [
+    ("logreg", {"C": -1}, "option 'C' must be positive (an inverse regularisation strength), got -1"),
+    ("logreg", {"C": "strong"}, "option 'C' must be a number, got 'strong'"),
+    ("logreg", {"seed": 1.5}, "option 'seed' must be a whole number, got 1.5"),
+    ("fused", {"object_C": 0}, "option 'object_C' must be positive"),
+    ("graphsage", {"progress": "yes"}, "option 'progress' must be true or false, got 'yes'"),
+    ("graphsage", {"epochs": 2.5}, "option 'epochs' must be a whole number, got 2.5"),
+])
+def test_agent_option_of_the_wrong_type_or_sign_is_refused_before_training(name, options, message):
+    with pytest.raises(ConfigError) as error:
+        make_agent(name, ROOMS, VOCAB, "nyuClass", **options)
+    assert f"agent {name!r} {message}" in str(error.value)
+
+
+def test_agent_options_of_the_right_type_pass():
+    assert make_agent("logreg", ROOMS, VOCAB, "nyuClass", C=2, seed=3).C == 2    # an int is a number
+    assert make_agent("statistical", ROOMS, VOCAB, "nyuClass", k=None).seed == 0
 
 
 def test_statistical_k_changes_the_answer():

@@ -154,6 +154,9 @@ def test_bench_errors(jsonl_pair, tmp_path, capsys):
                  "--agents", "logreg", "--agent-options", '{"logreg": {"CC": 1}}', "--out", str(tmp_path)]) == 1
     assert "agent 'logreg' has no option(s) ['CC']" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
+                 "--agents", "logreg", "--agent-options", '{"logreg": {"C": -1}}', "--out", str(tmp_path)]) == 1
+    assert "agent 'logreg' option 'C' must be positive" in capsys.readouterr().err
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
                  "--agents", "logreg", "--agent-options", '[1]', "--out", str(tmp_path)]) == 1
     assert "must be a JSON object of objects" in capsys.readouterr().err
     assert main(["bench", "--source", "rooms-jsonl", "--train", str(train), "--eval", str(evaluation),
