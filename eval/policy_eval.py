@@ -90,10 +90,11 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
 
 def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: dict | None, options: dict):
     """(a maker of fresh belief agents, the training examples as (scene id, example) pairs)."""
-    from agents import agent_options, make_agent
+    from agents import agent_options, check_options, make_agent
 
     if data not in BELIEF_DATA:
         raise ConfigError(f"belief data must be one of {', '.join(BELIEF_DATA)}, got {data!r}")
+    check_options(name, options)   # an unknown agent or option fails here, before the houses are generated
     if name == DEFAULT_BELIEF[0] and data == "views":
         options = {**DEFAULT_BELIEF[1], **options}
     rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=progress)

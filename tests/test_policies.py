@@ -522,6 +522,14 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
     assert main(["policy", "eval", "--policy", "rotate", "--belief-options", '{"Cee": 1}', "--belief-data", "rooms",
                  "--out", str(tmp_path / "d"), "--quiet"]) == 1
     assert "agent 'logreg' has no option(s) ['Cee']" in capsys.readouterr().err
+    with monkeypatch.context() as patch:   # an unknown belief fails before the houses are loaded
+        patch.setattr(policy_eval.gym, "make", lambda *a, **k: pytest.fail("houses loaded before the check"))
+        assert main(["policy", "eval", "--policy", "rotate", "--belief", "oracle", "--out", str(tmp_path / "g"),
+                     "--quiet"]) == 1
+        assert "unknown agent 'oracle'" in capsys.readouterr().err
+        assert main(["policy", "eval", "--policy", "rotate", "--belief-options", '{"C": 0}', "--out",
+                     str(tmp_path / "h"), "--quiet"]) == 1
+        assert "agent 'logreg' option 'C' must be positive" in capsys.readouterr().err
     with pytest.raises(SystemExit) as usage:
         main(["policy", "eval", "--policy", "rotate", "--belief-options", "[1]", "--out", str(tmp_path / "e")])
     assert usage.value.code == 2 and "--belief-options: must be a JSON object, got [1]" in capsys.readouterr().err
