@@ -204,9 +204,26 @@ def run_eval(args):
     env.close()
     table = policy_table(results)
     paths.insert(0, atomic_write(out / "results.md", table))
+    paths.insert(0, atomic_write(out / "results.csv", policy_csv(results)))
     paths.insert(0, atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n"))
     print(table)
     print("wrote " + ", ".join(str(p) for p in paths))
+
+
+POLICY_COLUMNS = ("accuracy", "mean_steps", "mean_return", "n_episodes")
+
+
+def policy_csv(results: dict) -> str:
+    """One row per policy: its name, then ``POLICY_COLUMNS`` (the per-episode rows stay in results.json)."""
+    import csv
+    import io
+
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(("policy", *POLICY_COLUMNS))
+    for name, row in results["policies"].items():
+        writer.writerow((name, *(row[column] for column in POLICY_COLUMNS)))
+    return text.getvalue()
 
 
 def policy_table(results: dict) -> str:

@@ -1,5 +1,6 @@
 """The belief wrapper and the scripted policies of the active env."""
 
+import csv
 import json
 import warnings
 
@@ -514,6 +515,11 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
         assert row["n_episodes"] == 24   # the first 12 rooms, from 2 start poses each
         assert [e["seed"] for e in row["episodes"]] == [0] * 12 + [1] * 12
     assert [e["room_id"] for e in rows["rotate"]["episodes"]] == [e["room_id"] for e in rows["greedy"]["episodes"]]
+    with open(tmp_path / "a" / "results.csv", newline="") as handle:
+        table = list(csv.DictReader(handle))
+    assert [r["policy"] for r in table] == ["answer-now", "rotate", "greedy"]
+    assert [float(r["accuracy"]) for r in table] == [rows[r["policy"]]["accuracy"] for r in table]
+    assert [int(r["n_episodes"]) for r in table] == [24] * 3 and float(table[1]["mean_steps"]) == 13.0
     assert (tmp_path / "a" / "accuracy_vs_steps.png").is_file() and (tmp_path / "a" / "trajectories.png").is_file()
     with monkeypatch.context() as patch:   # a bad name fails at once, before the belief's views are rendered
         patch.setattr(policy_eval, "fit_belief_agent", lambda *a, **k: pytest.fail("belief trained before the check"))
