@@ -63,6 +63,9 @@ def add_parser(sub):
     ev.add_argument("--rooms", type=int, metavar="N",
                     help="only the split's first N rooms (a quick check; default every room)")
     add_belief_options(ev)
+    ev.add_argument("--any-belief", action="store_true",
+                    help="evaluate a PPO model with this belief even where its run's training.json names another "
+                         "(by default that is refused: the model learned to read the belief it was trained with)")
     add_env_options(ev)
     ev.add_argument("--out", required=True)
     ev.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -184,6 +187,8 @@ def run_eval(args):
     for name in names:   # every name is checked, and every model read, before the belief is trained
         if check_policy_name(name).endswith(".zip") and not Path(name).is_file():
             raise ConfigError(f"--policy {name}: no such PPO model file")
+        if name.endswith(".zip") and not args.any_belief:
+            check_trained_belief(Path(name), args)
     models, wants_rgb = load_models(name for name in names if name.endswith(".zip"))   # each zip read once
     settings = env_settings(args)
     out = prepare_dir(args.out)
@@ -208,6 +213,25 @@ def run_eval(args):
     paths.insert(0, atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n"))
     print(table)
     print("wrote " + ", ".join(str(p) for p in paths))
+
+
+def check_trained_belief(model: Path, args):
+    """Refuse to evaluate a PPO model with another belief than the one its run trained it with (as
+    its folder's training.json, written by ``roomenv policy train``, says): its answers would be
+    silently worse. A model without a training.json beside it is not checked."""
+    summary_path = model.parent / "training.json"
+    try:
+        trained = json.loads(summary_path.read_text())["belief"]
+        trained = {"agent": trained["agent"], "data": trained["data"], "options": trained.get("options", {})}
+    except (OSError, ValueError, KeyError, TypeError):
+        return
+    given = {"agent": args.belief, "data": args.belief_data, "options": args.belief_options}
+    if trained != given:
+        raise ConfigError(
+            f"--policy {model} was trained with the belief {trained['agent']!r} on {trained['data']} with options "
+            f"{json.dumps(trained['options'])} ({summary_path}), not {given['agent']!r} on {given['data']} with "
+            f"{json.dumps(given['options'])}: evaluate it with --belief {trained['agent']} --belief-data "
+            f"{trained['data']} --belief-options '{json.dumps(trained['options'])}', or pass --any-belief")
 
 
 POLICY_COLUMNS = ("accuracy", "mean_steps", "mean_return", "n_episodes")

@@ -566,6 +566,18 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert selection["chosen"] == best["model"]
     assert (out / selection["chosen"]).read_bytes() == (out / "model.zip").read_bytes()
     assert f"model.zip = {selection['chosen']} (best mean return on the val rooms" in printed
+    # evaluated with another belief than it was trained with, the model is refused unless asked for
+    model, quick = str(out / "model.zip"), ["--rooms", "1", "--starts", "1", "--resolution", "32", "--max-steps", "8"]
+    assert main(["policy", "eval", "--policy", f"rotate,{model}", "--out", str(tmp_path / "e1"), "--quiet"]) == 1
+    error = capsys.readouterr().err
+    assert f"--policy {model} was trained with the belief 'logreg' on rooms with options {{}}" in error
+    assert "--belief logreg --belief-data rooms --belief-options '{}', or pass --any-belief" in error
+    assert not (tmp_path / "e1").exists()
+    assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", *quick,
+                 "--out", str(tmp_path / "e2"), "--quiet"]) == 0
+    assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", "--belief-options", '{"C": 0.5}',
+                 "--any-belief", *quick, "--out", str(tmp_path / "e3"), "--quiet"]) == 0
+    assert json.loads((tmp_path / "e3" / "results.json").read_text())["policies"][model]["n_episodes"] == 1
     assert main(["policy", "train", "--timesteps", "0", "--out", str(out), "--quiet"]) == 1
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
     assert main(["policy", "train", "--n-envs", "3", "--out", str(out), "--quiet"]) == 1
