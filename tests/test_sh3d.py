@@ -131,6 +131,18 @@ def test_bad_homes_name_the_file_element_and_attribute(tmp_path):
     (tmp_path / "broken.xml").write_text("<home><room>")
     with pytest.raises(HomeFormatError, match=r"broken.xml:1: not valid XML"):
         import_home(tmp_path / "broken.xml")
+    whole = tmp_path / "whole.sh3d"
+    with zipfile.ZipFile(whole, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("Home.xml", "<home>" + "<room name='Kitchen'/>" * 200 + "</home>")
+    data = whole.read_bytes()
+    (tmp_path / "cut.sh3d").write_bytes(data[: len(data) // 2])   # a download cut short: no zip directory
+    with pytest.raises(HomeFormatError, match=r"cut.sh3d: a damaged .sh3d archive \(a zip whose directory"):
+        import_home(tmp_path / "cut.sh3d")
+    start = data.index(b"Home.xml") + len("Home.xml")   # the first local header's name, then the deflated data
+    (tmp_path / "flipped.sh3d").write_bytes(data[:start + 4] + bytes(b ^ 0xFF for b in data[start + 4:start + 12])
+                                           + data[start + 12:])
+    with pytest.raises(HomeFormatError, match=r"flipped.sh3d: a damaged .sh3d archive, its Home.xml cannot be read"):
+        import_home(tmp_path / "flipped.sh3d")
 
 
 def test_cli_imports_a_home_and_the_scene_runs_in_the_env(tmp_path, capsys):

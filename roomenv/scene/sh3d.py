@@ -42,6 +42,7 @@ import tempfile
 import warnings
 import xml.etree.ElementTree as ET
 import zipfile
+import zlib
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -224,11 +225,16 @@ def read_home_xml(path: Path) -> tuple[ET.Element, Resources, str]:
     if not path.is_file():
         raise MissingFileError(f"Sweet Home 3D file not found: {path}")
     if zipfile.is_zipfile(path):
-        with zipfile.ZipFile(path) as archive:
-            if "Home.xml" not in archive.namelist():
-                raise HomeFormatError(f"{path}: no Home.xml in this .sh3d file (saved by Sweet Home 3D before 5.3?)")
-            text = archive.read("Home.xml")
+        try:
+            with zipfile.ZipFile(path) as archive:
+                if "Home.xml" not in archive.namelist():
+                    raise HomeFormatError(f"{path}: no Home.xml in this .sh3d file (saved by Sweet Home 3D before 5.3?)")
+                text = archive.read("Home.xml")
+        except (zipfile.BadZipFile, zlib.error, EOFError) as error:
+            raise HomeFormatError(f"{path}: a damaged .sh3d archive, its Home.xml cannot be read ({error})") from None
         where, sources = f"{path}!Home.xml", [path]
+    elif path.read_bytes()[:4] == b"PK\x03\x04":
+        raise HomeFormatError(f"{path}: a damaged .sh3d archive (a zip whose directory cannot be read)")
     else:
         text, where, sources = path.read_bytes(), str(path), []
     try:
