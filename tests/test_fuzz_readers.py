@@ -3,6 +3,7 @@ reader's invariants, or raises the reader's own error class - never another exce
 (each case runs under a 10 s alarm) or a large allocation (checked by peak memory)."""
 
 import json
+import re
 import resource
 import signal
 from contextlib import contextmanager
@@ -236,3 +237,64 @@ def test_fuzz_scene_metadata(tmp_path):
         assert isinstance(metadata.get("source", ""), str)
 
     run_corpus(lambda rng: mutate_text(text, rng), load, SceneFormatError, check)
+
+
+#: a two-room home, one element a line, with the attributes the importer reads
+HOME = """<?xml version='1.0'?>
+<home version='5500' wallHeight='250.0'>
+  <level id='level0' name='Ground' elevation='0.0' floorThickness='12.0' height='250.0'/>
+  <room level='level0' name='Kitchen'><point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/><point x='0' y='300'/></room>
+  <room level='level0' name='Bedroom'><point x='400' y='0'/><point x='800' y='0'/><point x='800' y='300'/><point x='400' y='300'/></room>
+  <wall level='level0' xStart='0' yStart='0' xEnd='800' yEnd='0' height='250' thickness='10'/>
+  <wall level='level0' xStart='400' yStart='0' xEnd='400' yEnd='300' height='250' thickness='10' leftSideColor='FF808080'/>
+  <doorOrWindow level='level0' name='Door' x='400' y='150' angle='1.5708' width='90' depth='10' height='200' doorOrWindow='true'/>
+  <pieceOfFurniture level='level0' name='Fridge' x='100' y='100' width='60' depth='60' height='180' color='FFFFFFFF'/>
+  <pieceOfFurniture level='level0' name='Bed' x='600' y='150' angle='0.3' width='140' depth='200' height='50' elevation='0'/>
+  <pieceOfFurniture level='level0' name='Sink' x='300' y='50' width='60' depth='50' height='90' modelRotation='1 0 0 0 1 0 0 0 1'/>
+</home>
+"""
+ATTRIBUTE = re.compile(r"(\w+)='([^']*)'")
+
+
+def mutate_home(rng: np.random.Generator) -> bytes:
+    """Mostly one to three attribute values replaced by odd numbers or words, else a text mutation."""
+    if rng.random() >= 0.6:
+        return mutate_text(HOME, rng)
+    text = HOME
+    for _ in range(int(rng.integers(1, 4))):
+        spots = list(ATTRIBUTE.finditer(text))
+        spot = spots[int(rng.integers(0, len(spots)))]
+        text = text[:spot.start(2)] + str(rng.choice([*TOKENS, "NaN", "-400", "0 0"])) + text[spot.end(2):]
+    return text.encode()
+
+
+def test_fuzz_sweet_home_3d(tmp_path):
+    from roomenv.scene.sh3d import HomeFormatError, import_home
+
+    path = tmp_path / "Home.xml"
+
+    def load(case):
+        path.write_bytes(case)
+        return import_home(path, tmp_path, embedding=False).scene
+
+    with _quiet():
+        outcomes = run_corpus(mutate_home, load, HomeFormatError, check_scene, cases=1000)
+    assert outcomes["loaded"] > 100
+
+
+def test_fuzz_scene_graph(tmp_path):
+    pytest.importorskip("spark_dsg")
+    from roomenv.scene.dsg import SceneGraphError, read_scene_graph
+    from tests.test_dsg import BEDROOM, KITCHEN, LABELS, OBJECTS, make_graph
+
+    good = make_graph(tmp_path / "good.json", [KITCHEN, BEDROOM], OBJECTS, labelspace=LABELS)
+    text = json.dumps(json.loads(good.read_text()), indent=1)   # a value a line, so line mutations reach them
+    path = tmp_path / "fuzz.json"
+
+    def load(case):
+        path.write_bytes(case)
+        return read_scene_graph(path, embedding=False)
+
+    with _quiet():
+        outcomes = run_corpus(lambda rng: mutate_text(text, rng), load, SceneGraphError, check_scene, cases=200)
+    assert outcomes["loaded"] > 0

@@ -126,11 +126,24 @@ def test_bad_homes_name_the_file_element_and_attribute(tmp_path):
     messages = " ".join(str(w.message) for w in caught)
     assert "<room> 'Two' has 2 point(s) (a polygon needs 3): dropped" in messages
     assert "<room> 'Bow': its polygon crosses itself: dropped" in messages
-    assert "piece 'Flat' has zero size (width 0" in messages
+    assert "piece 'Flat' has zero size or less (width 0" in messages
     assert [r.label for r in home.scene.rooms] == ["kitchen"]
     (tmp_path / "broken.xml").write_text("<home><room>")
     with pytest.raises(HomeFormatError, match=r"broken.xml:1: not valid XML"):
         import_home(tmp_path / "broken.xml")
+    low = (tmp_path / "low.xml")
+    low.write_text(HOME.format(extra="").replace("height='250.0'/>", "height='-400'/>"))
+    with pytest.raises(HomeFormatError, match=r"low.xml: <level> 'Ground' attribute 'height' = -400 must be above zero"):
+        import_home(low, tmp_path, embedding=False)
+    flat_wall = HOME.format(extra="<pieceOfFurniture level='level0' name='Bed' x='200' y='200' width='100' "
+                                  "depth='100' height='50'/>").replace("height='250' thickness='10'", "height='-5' thickness='10'")
+    (tmp_path / "flat_wall.xml").write_text(flat_wall)
+    with pytest.warns(UserWarning) as caught:
+        home = import_home(tmp_path / "flat_wall.xml", tmp_path, embedding=False)
+    messages = " ".join(str(w.message) for w in caught)
+    assert "<wall> 0 has height -5 and thickness 10 cm (both must be above zero): dropped" in messages
+    assert "piece 'Bed' names no model: drawn as a box" in messages
+    assert home.scene.room_object_labels(0, "nyuClass") == ["bed", "refrigerator"]
     whole = tmp_path / "whole.sh3d"
     with zipfile.ZipFile(whole, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("Home.xml", "<home>" + "<room name='Kitchen'/>" * 200 + "</home>")

@@ -182,6 +182,15 @@ class Piece:
     material_textures: dict = field(default_factory=dict)
 
 
+def _positive(element, name: str, where: str, default=None) -> float:
+    """``_float`` for a size that must be above zero (a level's height, the home's wall height)."""
+    number = _float(element, name, where, default)
+    if number <= 0:
+        what = f"<{element.tag}> {element.get('name')!r}" if element.get("name") else f"<{element.tag}>"
+        raise HomeFormatError(f"{where}: {what} attribute {name!r} = {number:g} must be above zero")
+    return number
+
+
 def _float(element, name: str, where: str, default=None) -> float:
     value = element.get(name)
     if value is None:
@@ -519,7 +528,8 @@ def _model_mesh(piece: Piece, resources: Resources, notes: Counter, where: str) 
     or unreadable model is a grey box, with a counted note."""
     data = resources.read(piece.model) if piece.model else None
     if data is None:
-        notes[f"model {piece.model!r} not found in the resources (piece {piece.name!r}): drawn as a box"] += 1
+        notes[f"model {piece.model!r} not found in the resources (piece {piece.name!r}): drawn as a box" if piece.model
+              else f"piece {piece.name!r} names no model: drawn as a box"] += 1
         mesh = trimesh.creation.box([1.0, 1.0, 1.0])
         mesh.apply_translation([0, 0.5, 0])   # model frame: y up, bottom at 0
         parts = [_colored(mesh, (150, 150, 150, 255))]
@@ -717,7 +727,7 @@ class HomeLevels:
 
     def __init__(self, root, where: str):
         self.where = where
-        wall_height = _float(root, "wallHeight", where, 250.0)
+        wall_height = _positive(root, "wallHeight", where, 250.0)
         self.levels, self.hidden = {}, set()
         for index, element in enumerate(root.findall("level")):
             if element.get("visible") == "false" or element.get("viewable") == "false":
@@ -725,7 +735,7 @@ class HomeLevels:
                 continue
             self.levels[element.get("id")] = (len(self.levels), element.get("name", f"level {index}"),
                                               _float(element, "elevation", where, 0.0),
-                                              _float(element, "height", where, wall_height))
+                                              _positive(element, "height", where, wall_height))
         if not self.levels:
             self.levels[None] = (0, "level 0", 0.0, wall_height)
 
@@ -812,9 +822,13 @@ def _import_walls(root, where: str, levels: HomeLevels, pieces: list[Piece], res
         level = levels.of(element.get("level"), f"<wall> {element.get('id', number)!r}")
         if level is None:
             continue
-        height = _float(element, "height", where, wall_height)
+        height, thickness = _float(element, "height", where, wall_height), _float(element, "thickness", where, 10.0)
+        if height <= 0 or thickness <= 0:
+            notes[f"<wall> {element.get('id', number)!r} has height {height:g} and thickness {thickness:g} cm "
+                  "(both must be above zero): dropped"] += 1
+            continue
         wall = (_float(element, "xStart", where), _float(element, "yStart", where), _float(element, "xEnd", where),
-                _float(element, "yEnd", where), _float(element, "thickness", where, 10.0), height, level[2])
+                _float(element, "yEnd", where), thickness, height, level[2])
         left, right = (_surface_paint(element, side, resources, where, notes, 0xEBE8E1)
                        for side in ("leftSide", "rightSide"))
         boards = _baseboards(element, {"leftSide": left, "rightSide": right}, resources, where, notes)
@@ -911,7 +925,7 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
         if level is None:
             continue
         if min(piece.width, piece.depth, piece.height) <= 0:
-            notes[f"piece {piece.name!r} has zero size (width {piece.width:g}, depth {piece.depth:g}, "
+            notes[f"piece {piece.name!r} has zero size or less (width {piece.width:g}, depth {piece.depth:g}, "
                   f"height {piece.height:g}): dropped"] += 1
             continue
         piece.elevation += level[2]
