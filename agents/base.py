@@ -55,6 +55,13 @@ class Agent:
         """Train on (observation, room label index) pairs; untrained agents ignore it."""
         return self
 
+    def fitted(self, attribute: str):
+        """What ``fit`` made (``self.<attribute>``), or a :class:`NotFittedError` naming the agent."""
+        value = getattr(self, attribute, None)
+        if value is None:
+            raise NotFittedError(f"{self.name} needs fit(training examples) first")
+        return value
+
     # -------------------------------------------------------------- helpers
     def object_names(self, obs: dict) -> list[str]:
         """Distinct object labels of an observation, sorted."""

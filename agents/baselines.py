@@ -19,7 +19,7 @@ class MajorityAgent(Agent):
         return self
 
     def scores(self, obs):
-        return self.log_prior
+        return self.fitted("log_prior")
 
 
 class RandomAgent(Agent):
@@ -60,7 +60,7 @@ class LogRegAgent(Agent):
         self.model = LogisticRegression(C=self.C, max_iter=2000, random_state=self.seed).fit(x, y)
 
     def scores(self, obs):
-        return class_log_probs(self.model, self.features(obs), len(self.room_labels))
+        return class_log_probs(self.fitted("model"), self.features(obs), len(self.room_labels))
 
 
 def class_log_probs(model, x: np.ndarray, n_labels: int) -> np.ndarray:

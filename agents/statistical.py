@@ -30,7 +30,7 @@ class StatisticalAgent(Agent):
         return self
 
     def scores(self, obs):
-        names = self.informativeness.select(self.object_names(obs), self.k)
+        names = self.fitted("informativeness").select(self.object_names(obs), self.k)
         if not names:
             return np.full(len(self.room_labels), -np.log(len(self.room_labels)))
         return log_softmax(np.log(self.p[[self._index[n] for n in names]]).sum(axis=0))

@@ -64,5 +64,5 @@ class SubsetLogRegAgent(LogRegAgent):
 
     def scores(self, obs):
         hot = self.multi_hot(obs)
-        model = self.small_model if 0 < hot.sum() <= self.max_small else self.model
+        model = self.fitted("small_model") if 0 < hot.sum() <= self.max_small else self.fitted("model")
         return class_log_probs(model, hot, len(self.room_labels))

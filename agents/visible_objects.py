@@ -39,4 +39,7 @@ class VisibleObjectsAgent(Agent):
         self.inner.reset()
 
     def scores(self, obs) -> np.ndarray:
+        if "visible_objects" not in obs:
+            raise ConfigError(f"agent {self.name!r} reads 'visible_objects' (the labels a rendered view shows), but "
+                              f"the observation has only {sorted(obs)}: add 'visible_objects' to the env's obs_keys")
         return self.inner.scores({"objects": np.asarray(obs["visible_objects"])})

@@ -4,6 +4,7 @@ import pytest
 from agents import UnknownAgentError, make_agent
 from roomenv.errors import ConfigError
 from agents import language
+from agents.base import NotFittedError
 from agents.baselines import LogRegAgent, MajorityAgent
 from agents.embedding_mlp import bootstrap_queries
 from agents.informativeness import Informativeness
@@ -408,6 +409,22 @@ def test_agent_option_of_the_wrong_type_or_sign_is_refused_before_training(name,
     with pytest.raises(ConfigError) as error:
         make_agent(name, ROOMS, VOCAB, "nyuClass", **options)
     assert f"agent {name!r} {message}" in str(error.value)
+
+
+@pytest.mark.parametrize("name", ["majority", "logreg", "logreg-nearby", "logreg-in-room", "subset-logreg",
+                                  "statistical", "graphsage", "ensemble"])
+def test_a_trained_agent_asked_for_scores_before_fit_says_so(name):
+    agent = make_agent(name, ROOMS, VOCAB, "nyuClass")
+    observation = {"objects": np.eye(len(VOCAB), dtype=np.float32)[0], "seen_distance": np.ones(len(VOCAB), np.float32),
+                   "seen_in_room": np.ones(len(VOCAB), np.float32)}
+    with pytest.raises(NotFittedError, match=r"needs fit\(training examples\) first"):
+        agent.scores(observation)
+
+
+def test_visible_objects_without_its_key_names_it():
+    agent = make_agent("visible-objects", ROOMS, VOCAB, "nyuClass")
+    with pytest.raises(ConfigError, match=r"reads 'visible_objects' .* has only \['objects'\]"):
+        agent.scores({"objects": np.zeros(len(VOCAB), np.float32)})
 
 
 def test_agent_options_of_the_right_type_pass():

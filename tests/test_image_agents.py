@@ -163,8 +163,8 @@ def test_fused_reads_depth_images_and_objects(tmp_path):
     # the RGB expert's options are checked even while it is off (image_weight 0), not silently ignored
     with pytest.raises(ValueError, match=r"dtype must be one of \['auto', 'float32', 'bfloat16'\], got 'float8'"):
         make_agent("fused", ROOMS, VOCAB, "nyuClass", dtype="float8")
-    with pytest.raises(ValueError, match="C must be >= 1e-06, got -1"):
-        make_agent("fused", ROOMS, VOCAB, "nyuClass", C=-1)
+    with pytest.raises(ValueError, match="C must be >= 1e-06, got 1e-09"):
+        make_agent("fused", ROOMS, VOCAB, "nyuClass", C=1e-9)
 
 
 def test_visible_objects_observation_agrees_with_the_semantic_image():
