@@ -8,12 +8,13 @@ them over a room's views for room-wise accuracy, as the paper does. Trained agen
 
 from __future__ import annotations
 
+import importlib
 import pickle
 from pathlib import Path
 
 import numpy as np
 
-from roomenv.errors import ConfigError, RoomenvError
+from roomenv.errors import ConfigError, MissingFileError, RoomenvError
 
 
 class NotFittedError(RoomenvError, RuntimeError):
@@ -91,15 +92,37 @@ class Agent:
         return hot
 
     def save(self, path: str | Path):
+        """Pickle the agent's state with the name of its class (``load`` checks it)."""
         Path(path).parent.mkdir(parents=True, exist_ok=True)
+        saved = {"agent_class": f"{type(self).__module__}:{type(self).__qualname__}", "state": self.__getstate__()}
         with open(path, "wb") as handle:
-            pickle.dump(self.__getstate__(), handle)
+            pickle.dump(saved, handle)
 
     @classmethod
     def load(cls, path: str | Path):
-        with open(path, "rb") as handle:
-            state = pickle.load(handle)
-        agent = cls.__new__(cls)
+        """The agent ``save`` wrote to ``path``, as its own class; ``SomeAgent.load`` refuses a file
+        that holds another kind of agent, ``Agent.load`` takes any. Only load files you trust (pickle)."""
+        path = Path(path)
+        if not path.is_file():
+            raise MissingFileError(f"agent file not found: {path}")
+        try:
+            with open(path, "rb") as handle:
+                saved = pickle.load(handle)
+        except Exception as error:   # noqa: BLE001  (pickle raises many kinds on a file it cannot read)
+            raise ConfigError(f"{path}: not an agent file written by Agent.save ({type(error).__name__}: {error})") \
+                from None
+        if isinstance(saved, dict) and "agent_class" in saved:
+            module, name = saved["agent_class"].split(":")
+            saved_class = getattr(importlib.import_module(module), name, None)
+            if not (isinstance(saved_class, type) and issubclass(saved_class, cls)):
+                raise ConfigError(f"{path} holds an agent of class {saved['agent_class']}, not {cls.__module__}:"
+                                  f"{cls.__qualname__}: load it with that class or with Agent.load")
+            state = saved["state"]
+        elif isinstance(saved, dict):   # written before the class was recorded
+            saved_class, state = cls, saved
+        else:
+            raise ConfigError(f"{path}: not an agent file written by Agent.save (it holds a {type(saved).__name__})")
+        agent = saved_class.__new__(saved_class)
         agent.__setstate__(state)
         return agent
 

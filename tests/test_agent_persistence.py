@@ -69,3 +69,28 @@ def test_every_agent_round_trips_through_save_and_load(name, tiny_lm, tmp_path, 
         got = again.scores(probe)
         assert got.shape == (len(ROOMS),) and np.all(np.isfinite(got))
         np.testing.assert_allclose(got, want, atol=1e-5)
+
+
+def test_load_names_a_missing_foreign_or_broken_file(tmp_path):
+    from agents.base import Agent
+    from agents.baselines import LogRegAgent, MajorityAgent
+    from roomenv.errors import ConfigError, MissingFileError
+
+    agent = make_agent("logreg", ROOMS, VOCAB, "nyuClass").fit(TOY)
+    agent.save(tmp_path / "logreg.pkl")
+    with pytest.raises(ConfigError, match=r"logreg.pkl holds an agent of class agents.baselines:LogRegAgent, not "
+                                          r"agents.baselines:MajorityAgent"):
+        MajorityAgent.load(tmp_path / "logreg.pkl")
+    again = Agent.load(tmp_path / "logreg.pkl")   # the base class loads any agent, as its own class
+    assert type(again) is LogRegAgent
+    np.testing.assert_allclose(again.scores(PROBES[0]), agent.scores(PROBES[0]))
+    with pytest.raises(MissingFileError, match="agent file not found: .*absent.pkl"):
+        LogRegAgent.load(tmp_path / "absent.pkl")
+    (tmp_path / "text.pkl").write_text("not a pickle")
+    with pytest.raises(ConfigError, match=r"text.pkl: not an agent file written by Agent.save \(UnpicklingError"):
+        LogRegAgent.load(tmp_path / "text.pkl")
+    import pickle
+
+    (tmp_path / "list.pkl").write_bytes(pickle.dumps([1, 2]))
+    with pytest.raises(ConfigError, match=r"list.pkl: not an agent file written by Agent.save \(it holds a list\)"):
+        LogRegAgent.load(tmp_path / "list.pkl")
