@@ -65,9 +65,11 @@ def tiled_mesh(mesh, copies: int, spacing: float, textured: bool = True):
     return SceneMesh(parts)
 
 
-#: the beliefs measured: the issue's logreg on whole rooms' objects, and logreg-nearby (objects and
-#: how near they were seen, trained on partial views: it also reads each view's distances)
-BELIEFS = ("logreg", "logreg-nearby", "logreg-in-room")
+#: the beliefs measured: the issue's logreg on whole rooms' objects, logreg-nearby (objects and how
+#: near they were seen, trained on partial views: it also reads each view's distances), logreg-in-room
+#: (and what each view shows through openings) and fused (objects x depth: an image belief, summed
+#: over the episode's views; it fits on the training rooms' partial views with their depth, ~1 min)
+BELIEFS = ("logreg", "logreg-nearby", "logreg-in-room", "fused")
 
 
 def active_steps_per_second(frames: int, belief_name: str = "logreg") -> float:

@@ -82,7 +82,8 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     An agent that reads images too (``rgb``/``depth``/``semantic`` in its ``needs``, e.g. ``fused``:
     objects x depth) is an image agent summed over the views seen: the belief is the normalised sum
     of its scores for every distinct view of the episode so far, each read with the objects seen so
-    far (as ``roomenv bench`` sums a room's view scores); it changes at every new view.
+    far (as ``roomenv bench`` sums a room's view scores); it changes at every new view. Each view is
+    scored once for what has been seen when it is first shown, and again only when something new is seen.
 
     ``held_out`` (optional) maps scene ids to agents to use in those houses instead of ``agent``:
     cross-fitting, where each training house gets a classifier that was trained without it, so a
@@ -119,9 +120,13 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
                                               "belief": spaces.Box(-self.clip, 0.0, (n_labels,), np.float32)})
         self._cache: OrderedDict[tuple, np.ndarray] = OrderedDict()   # least recently used first
         self._views: dict[bytes, dict] = {}   # the episode's distinct views (image agents only)
+        #: each view's scores with what had been seen when they were computed (``_seen_key``): a step
+        #: that shows nothing new scores only its own view, if new, not every view again
+        self._view_scores: dict[bytes, np.ndarray] = {}
+        self._seen_key: tuple | None = None
 
     def reset(self, **kwargs):
-        self._views = {}
+        self._views, self._view_scores, self._seen_key = {}, {}, None
         return super().reset(**kwargs)
 
     def observation(self, observation):
@@ -146,9 +151,15 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         digest = hashlib.sha1(b"".join(np.ascontiguousarray(view[k]).tobytes() for k in self.view_keys)).digest()
         self._views.setdefault(digest, view)   # a blocked step shows the same view: it counts once
         seen_so_far = {"objects": seen, **{k: observation[k] for k in self.seen_keys}}
-        batch = [{**v, **seen_so_far} for v in self._views.values()]
-        scores = agent.batch_scores(batch) if hasattr(agent, "batch_scores") else [agent.scores(o) for o in batch]
-        total = np.asarray(scores, dtype=np.float64).sum(axis=0)
+        seen_key = (id(agent), *(np.asarray(v).tobytes() for v in seen_so_far.values()))
+        if seen_key != self._seen_key:   # something new was seen: every view is read again with it
+            self._view_scores, self._seen_key = {}, seen_key
+        missing = [d for d in self._views if d not in self._view_scores]
+        if missing:
+            batch = [{**self._views[d], **seen_so_far} for d in missing]
+            scores = agent.batch_scores(batch) if hasattr(agent, "batch_scores") else [agent.scores(o) for o in batch]
+            self._view_scores.update(zip(missing, (np.asarray(s, dtype=np.float64) for s in scores)))
+        total = np.sum([self._view_scores[d] for d in self._views], axis=0)
         total -= total.max()
         return np.clip(total - np.log(np.exp(total).sum()), -self.clip, 0.0).astype(np.float32)
 

@@ -184,6 +184,43 @@ def test_a_belief_that_reads_views_and_distances_gets_both_for_every_view():
     env.close()
 
 
+def test_a_view_belief_scores_each_view_once_until_something_new_is_seen():
+    class CountingViews:
+        """The mean depth of a view, and how many objects were seen; counts the views it reads."""
+        needs = ("objects", "depth")
+
+        def __init__(self):
+            self.reads = 0
+
+        def scores(self, obs):
+            self.reads += 1
+            return np.log(np.full(23, 1 / 23)) + np.eye(23)[0] * float(np.mean(obs["depth"])) \
+                + np.eye(23)[1] * float(np.sum(obs["objects"]))
+
+    agent = CountingViews()
+    env = RoomBelief(gym.make("RoomClassifyActive-v0", **SMALL, max_steps=14,
+                              obs_keys=("seen_objects", "depth", "steps")), agent)
+    obs, _ = env.reset(seed=3)
+    views = {obs["depth"].tobytes(): float(np.mean(obs["depth"]))}   # the distinct views seen so far
+    expected_reads, seen_before = 1, obs["seen_objects"].copy()
+    for _ in range(12):   # the twelfth turn faces the start again: a view already seen
+        obs, *_ = env.step(1)
+        new_view = obs["depth"].tobytes() not in views
+        views.setdefault(obs["depth"].tobytes(), float(np.mean(obs["depth"])))
+        new_objects = not np.array_equal(obs["seen_objects"], seen_before)
+        # everything again with the new objects, else only the new view, if any
+        expected_reads += len(views) if new_objects else int(new_view)
+        seen_before = obs["seen_objects"].copy()
+        depths = list(views.values())
+        total = np.zeros(23)
+        total[0], total[1] = sum(depths), len(depths) * float(np.sum(obs["seen_objects"]))
+        total -= total.max()
+        np.testing.assert_allclose(obs["belief"], np.clip(total - np.log(np.exp(total).sum()), -30, 0), atol=1e-4)
+        assert agent.reads == expected_reads
+    assert expected_reads < sum(range(1, 14))   # fewer than scoring every view at every step
+    env.close()
+
+
 def test_cross_fitted_beliefs_never_saw_their_house(belief_agent):
     from eval.policy_eval import cross_fit_beliefs
 
