@@ -105,6 +105,17 @@ MUTANTS = [
     ("a cache file's temporary is left behind when writing fails", "roomenv/cache.py",
      "    except BaseException:\n        Path(temporary).unlink(missing_ok=True)\n        raise",
      "    except BaseException:\n        raise", ["tests/test_cache.py"]),
+    ("a negative regularisation strength C passes the option check", "agents/__init__.py",
+     'if (option == "C" or option.endswith("_C")) and not value > 0:',
+     'if (option == "C" or option.endswith("_C")) and value < 0:', ["tests/test_agents.py"]),
+    ("a Sweet Home 3D level of negative height is read (rooms' boxes upside down)", "roomenv/scene/sh3d.py",
+     '_positive(element, "height", where, wall_height))', '_float(element, "height", where, wall_height))',
+     ["tests/test_sh3d.py", "tests/test_fuzz_readers.py"]),
+    ("a PPO model is evaluated with another belief than it was trained with", "eval/policy_cli.py",
+     "    if trained != given:", "    if trained != given and False:", ["tests/test_policies.py"]),
+    ("a view belief keeps old views' scores after something new is seen", "roomenv/wrappers.py",
+     "            self._view_scores, self._seen_key = {}, seen_key", "            self._seen_key = seen_key",
+     ["tests/test_policies.py"]),
 ]
 
 
