@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import numbers
+
+import numpy as np
+
 from roomenv.errors import ConfigError, RoomenvError
 
 #: agent name -> "module:Class"
@@ -73,7 +77,11 @@ def agent_options(name: str) -> set[str]:
 
 
 def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _is_whole(value) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
 
 
 def _option_problem(option: str, default, value) -> str | None:
@@ -81,9 +89,9 @@ def _option_problem(option: str, default, value) -> str | None:
     if value is None or default is None or default is inspect.Parameter.empty:
         return None
     if isinstance(default, bool):
-        return None if isinstance(value, bool) else "must be true or false"
+        return None if isinstance(value, (bool, np.bool_)) else "must be true or false"
     if isinstance(default, int):
-        return None if isinstance(value, int) and not isinstance(value, bool) else "must be a whole number"
+        return None if _is_whole(value) else "must be a whole number"
     if isinstance(default, float):
         if not _is_number(value):
             return "must be a number"

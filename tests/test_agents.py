@@ -429,6 +429,7 @@ def test_visible_objects_without_its_key_names_it():
 
 def test_agent_options_of_the_right_type_pass():
     assert make_agent("logreg", ROOMS, VOCAB, "nyuClass", C=2, seed=3).C == 2    # an int is a number
+    assert make_agent("logreg", ROOMS, VOCAB, "nyuClass", C=np.float32(0.5), seed=np.int64(3)).seed == 3   # numpy's
     assert make_agent("statistical", ROOMS, VOCAB, "nyuClass", k=None).seed == 0
 
 
