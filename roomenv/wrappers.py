@@ -102,6 +102,15 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
                               f"(it has {sorted(env.observation_space.spaces)})")
         if not callable(getattr(agent, "scores", None)):
             raise ConfigError(f"RoomBelief needs an agent with scores(observation), got {type(agent).__name__}")
+        base = env.unwrapped
+        for each in (agent, *(held_out or {}).values()):
+            for what, env_labels in (("object_vocabulary", base.object_vocabulary), ("room_labels", base.room_labels)):
+                labels_ = getattr(each, what, None)
+                if labels_ is not None and tuple(labels_) != tuple(env_labels):
+                    raise ConfigError(
+                        f"RoomBelief's agent {getattr(each, 'name', type(each).__name__)!r} has another {what} than the "
+                        f"env ({len(labels_)} labels, label space {getattr(each, 'label_space', '?')!r}, against "
+                        f"{len(env_labels)}, {base.label_space!r}): build and fit it for this env's label space")
         self.held_out = dict(held_out or {})
         unknown = sorted(set(self.held_out) - {r.scene_id for r in env.unwrapped.records})
         if unknown:

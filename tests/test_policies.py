@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 import roomenv  # noqa: F401
 from agents.baselines import LogRegAgent
 from agents.policies import make_policy
+from roomenv.errors import ConfigError
 from roomenv.wrappers import RoomBelief, SB3Observation
 
 pytestmark = pytest.mark.slow
@@ -39,6 +40,16 @@ def test_belief_wrapper_passes_the_checkers(belief_agent):
     env = make_env(belief_agent)
     check_env(env, skip_render_check=True)
     sb3_check_env(SB3Observation(env), warn=True)
+    env.close()
+
+
+def test_belief_of_another_label_space_is_refused_by_name():
+    rooms = gym.make("RoomClassify-v0", split="train", obs_keys=("objects",), label_space="mpcat40").unwrapped
+    mpcat40 = LogRegAgent(rooms.room_labels, rooms.object_vocabulary, "mpcat40")
+    env = gym.make("RoomClassifyActive-v0", **SMALL, obs_keys=("seen_objects", "steps"))   # nyuClass
+    with pytest.raises(ConfigError, match=r"RoomBelief's agent 'logreg' has another object_vocabulary than the env "
+                                          r"\(35 labels, label space 'mpcat40', against 206, 'nyuClass'\)"):
+        RoomBelief(env, mpcat40)
     env.close()
 
 
