@@ -112,9 +112,11 @@ class Agent:
             raise ConfigError(f"{path}: not an agent file written by Agent.save ({type(error).__name__}: {error})") \
                 from None
         if isinstance(saved, dict) and "agent_class" in saved:
-            module, name = saved["agent_class"].split(":")
-            saved_class = getattr(importlib.import_module(module), name, None)
-            if not (isinstance(saved_class, type) and issubclass(saved_class, cls)):
+            saved_class = _class_named(saved["agent_class"])
+            if saved_class is None:
+                raise ConfigError(f"{path} holds an agent of class {saved['agent_class']!r}, which this roomenv "
+                                  "does not have")
+            if not issubclass(saved_class, cls):
                 raise ConfigError(f"{path} holds an agent of class {saved['agent_class']}, not {cls.__module__}:"
                                   f"{cls.__qualname__}: load it with that class or with Agent.load")
             state = saved["state"]
@@ -138,6 +140,16 @@ class Agent:
 
     def __setstate__(self, state):
         self.__dict__.update(state)
+
+
+def _class_named(qualified) -> type | None:
+    """The class ``"module:Name"`` names, or None when there is none."""
+    module, _, name = str(qualified).partition(":")
+    try:
+        found = getattr(importlib.import_module(module), name, None)
+    except (ImportError, ValueError):
+        return None
+    return found if isinstance(found, type) else None
 
 
 def log_softmax(x: np.ndarray) -> np.ndarray:

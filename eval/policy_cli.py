@@ -8,6 +8,8 @@
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import json
 from pathlib import Path
 
@@ -185,10 +187,11 @@ def run_eval(args):
     if args.rooms is not None and args.rooms < 1:
         raise ConfigError(f"--rooms must be at least 1, got {args.rooms}")
     for name in names:   # every name is checked, and every model read, before the belief is trained
-        if check_policy_name(name).endswith(".zip") and not Path(name).is_file():
-            raise ConfigError(f"--policy {name}: no such PPO model file")
-        if name.endswith(".zip") and not args.any_belief:
-            check_trained_belief(Path(name), args)
+        if check_policy_name(name).endswith(".zip"):
+            if not Path(name).is_file():
+                raise ConfigError(f"--policy {name}: no such PPO model file")
+            if not args.any_belief:
+                check_trained_belief(Path(name), args)
     models, wants_rgb = load_models(name for name in names if name.endswith(".zip"))   # each zip read once
     settings = env_settings(args)
     out = prepare_dir(args.out)
@@ -239,9 +242,6 @@ POLICY_COLUMNS = ("accuracy", "mean_steps", "mean_return", "n_episodes")
 
 def policy_csv(results: dict) -> str:
     """One row per policy: its name, then ``POLICY_COLUMNS`` (the per-episode rows stay in results.json)."""
-    import csv
-    import io
-
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(("policy", *POLICY_COLUMNS))

@@ -105,11 +105,11 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         base = env.unwrapped
         for each in (agent, *(held_out or {}).values()):
             for what, env_labels in (("object_vocabulary", base.object_vocabulary), ("room_labels", base.room_labels)):
-                labels_ = getattr(each, what, None)
-                if labels_ is not None and tuple(labels_) != tuple(env_labels):
+                agent_labels = getattr(each, what, None)
+                if agent_labels is not None and tuple(agent_labels) != tuple(env_labels):
                     raise ConfigError(
                         f"RoomBelief's agent {getattr(each, 'name', type(each).__name__)!r} has another {what} than the "
-                        f"env ({len(labels_)} labels, label space {getattr(each, 'label_space', '?')!r}, against "
+                        f"env ({len(agent_labels)} labels, label space {getattr(each, 'label_space', '?')!r}, against "
                         f"{len(env_labels)}, {base.label_space!r}): build and fit it for this env's label space")
         self.held_out = dict(held_out or {})
         unknown = sorted(set(self.held_out) - {r.scene_id for r in env.unwrapped.records})

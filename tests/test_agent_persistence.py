@@ -91,6 +91,9 @@ def test_load_names_a_missing_foreign_or_broken_file(tmp_path):
         LogRegAgent.load(tmp_path / "text.pkl")
     import pickle
 
+    (tmp_path / "gone.pkl").write_bytes(pickle.dumps({"agent_class": "agents.nowhere:GoneAgent", "state": {}}))
+    with pytest.raises(ConfigError, match=r"gone.pkl holds an agent of class 'agents.nowhere:GoneAgent', which this"):
+        Agent.load(tmp_path / "gone.pkl")
     (tmp_path / "list.pkl").write_bytes(pickle.dumps([1, 2]))
     with pytest.raises(ConfigError, match=r"list.pkl: not an agent file written by Agent.save \(it holds a list\)"):
         LogRegAgent.load(tmp_path / "list.pkl")

@@ -233,6 +233,7 @@ def read_home_xml(path: Path) -> tuple[ET.Element, Resources, str]:
     path = Path(path)
     if not path.is_file():
         raise MissingFileError(f"Sweet Home 3D file not found: {path}")
+    data = path.read_bytes()
     if zipfile.is_zipfile(path):
         try:
             with zipfile.ZipFile(path) as archive:
@@ -242,10 +243,10 @@ def read_home_xml(path: Path) -> tuple[ET.Element, Resources, str]:
         except (zipfile.BadZipFile, zlib.error, EOFError) as error:
             raise HomeFormatError(f"{path}: a damaged .sh3d archive, its Home.xml cannot be read ({error})") from None
         where, sources = f"{path}!Home.xml", [path]
-    elif path.read_bytes()[:4] == b"PK\x03\x04":
+    elif data[:4] == b"PK\x03\x04":
         raise HomeFormatError(f"{path}: a damaged .sh3d archive (a zip whose directory cannot be read)")
     else:
-        text, where, sources = path.read_bytes(), str(path), []
+        text, where, sources = data, str(path), []
     try:
         root = ET.fromstring(text)
     except ET.ParseError as error:
