@@ -36,6 +36,11 @@ def add_parser(sub):
     train.add_argument("--step-cost", type=float, default=TRAIN_STEP_COST,
                        help=f"reward cost per step while training (default {TRAIN_STEP_COST}; evaluation uses the env's)")
     train.add_argument("--split", default="train", choices=["train", "val", "test"])
+    train.add_argument("--train-houses", metavar="DIR",
+                       help="train in every room of the houses in DIR (habitat layout, e.g. made by `roomenv houses "
+                       "generate --seed 1000 --count 400 --out DIR`) instead of the built-in --split: houses the "
+                       "belief (trained on the built-in train split) has not seen, where it is as often right as "
+                       "in new houses; keep their seeds apart from the built-in val and test houses (24-39)")
     train.add_argument("--rgb-size", type=int, help="also feed the policy the view downscaled to N x N (N >= 36)")
     train.add_argument("--no-depth", action="store_true", help="do not feed the policy depth strips")
     train.add_argument("--mirror", choices=MIRROR_MODES,
@@ -122,6 +127,27 @@ def env_settings(args) -> dict:
     return settings if args.visible_range is None else {**settings, "visible_range": args.visible_range}
 
 
+def training_houses(args) -> dict:
+    """The training env's source for --train-houses (empty without it), checked before any work."""
+    if args.train_houses is None:
+        return {}
+    from roomenv.scene.builtin import house_dir, split_seeds
+    from roomenv.scene.mp3d import find_scenes
+
+    if args.split != "train":
+        raise ConfigError(f"--train-houses takes the place of --split: drop --split {args.split}")
+    if args.belief_folds > 1:
+        raise ConfigError(f"--belief-folds {args.belief_folds} holds the belief's own training houses out; the "
+                          f"houses of --train-houses {args.train_houses} are not the belief's, so there is nothing "
+                          "to hold out")
+    names = {scene.name for scene in find_scenes(args.train_houses)}   # names a missing or empty directory
+    evaluated = sorted(names & {house_dir(seed).name for seed in split_seeds("val") + split_seeds("test")})
+    if evaluated:
+        raise ConfigError(f"--train-houses {args.train_houses} holds built-in val or test houses ({', '.join(evaluated)}): "
+                          "a policy trained in them would be evaluated on the rooms it learned in")
+    return {"source": "mp3d", "data_path": str(Path(args.train_houses).resolve())}
+
+
 def run_train(args):
     from agents.ppo import ALGOS, check_mirror, ppo_settings, train_ppo
     from eval.output import prepare_dir
@@ -138,6 +164,7 @@ def run_train(args):
     if args.belief_folds > 1 and args.split != "train":
         raise ConfigError(f"--belief-folds {args.belief_folds} holds the belief's own training houses out; the "
                           f"belief is trained on the train split, so --split {args.split} has nothing to hold out")
+    houses = training_houses(args)
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     settings = env_settings(args)
@@ -149,10 +176,9 @@ def run_train(args):
         belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
                                   **args.belief_options)
         held_out = None
-    summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, args.split, depth=not args.no_depth,
-                        rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out, algo=args.algo,
-                        mirror=args.mirror,
-                        step_cost=args.step_cost, **settings)
+    summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, "all" if houses else args.split,
+                        depth=not args.no_depth, rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out,
+                        algo=args.algo, mirror=args.mirror, step_cost=args.step_cost, **houses, **settings)
     summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds,
                          "options": args.belief_options}
     last = summary["curve"][-1] if summary["curve"] else {}

@@ -643,3 +643,46 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "--max-steps must be within 1..1000, got 0" in capsys.readouterr().err
     assert main(["policy", "eval", "--policy", "rotate", "--visible-range", "0", "--out", str(out), "--quiet"]) == 1
     assert "--visible-range must be within 0.1..1000 metres, got 0.0" in capsys.readouterr().err
+
+
+def test_policy_train_in_other_houses(tmp_path, capsys, monkeypatch):
+    """--train-houses DIR: PPO's training envs are built from DIR's houses, not the built-in split,
+    while the belief stays trained on the built-in train split; bad uses fail before any work."""
+    import agents.ppo
+    from eval.cli import main
+
+    houses = tmp_path / "houses"
+    assert main(["houses", "generate", "--seed", "1000", "--count", "2", "--out", str(houses)]) == 0
+    built = {}
+
+    def train(belief, out, timesteps, n_envs, seed, split, depth, rgb_size, progress, held_out, algo, mirror,
+              **env_kwargs):
+        env = agents.ppo.training_env(split, belief, seed, depth, rgb_size, held_out=held_out, mirror=mirror,
+                                      **env_kwargs)
+        built["scenes"] = {record.scene_id for record in env.unwrapped.records}
+        obs, info = env.reset(seed=0)
+        built["scene"] = info["scene_id"]
+        env.close()
+        return {"curve": [], "env": env_kwargs}
+
+    monkeypatch.setattr(agents.ppo, "train_ppo", train)
+    out = tmp_path / "run"
+    assert main(["policy", "train", "--train-houses", str(houses), "--belief-data", "rooms", "--resolution", "32",
+                 "--out", str(out), "--quiet"]) == 0
+    assert built["scenes"] == {"procedural_001000", "procedural_001001"} and built["scene"] in built["scenes"]
+    assert json.loads((out / "training.json").read_text())["env"]["data_path"] == str(houses.resolve())
+    capsys.readouterr()
+    for flags, message in [
+            (["--split", "val"], "--train-houses takes the place of --split: drop --split val"),
+            (["--belief-folds", "4"], "are not the belief's, so there is nothing to hold out")]:
+        assert main(["policy", "train", "--train-houses", str(houses), *flags, "--out", str(tmp_path / "no"),
+                     "--quiet"]) == 1
+        assert message in capsys.readouterr().err
+    assert main(["policy", "train", "--train-houses", str(tmp_path / "none"), "--out", str(tmp_path / "no"),
+                 "--quiet"]) == 1
+    assert f"dataset directory not found: {tmp_path / 'none'}" in capsys.readouterr().err
+    (houses / "procedural_000033").mkdir()
+    (houses / "procedural_000033" / "procedural_000033.house").write_text("")
+    assert main(["policy", "train", "--train-houses", str(houses), "--out", str(tmp_path / "no"), "--quiet"]) == 1
+    assert "holds built-in val or test houses (procedural_000033)" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
