@@ -247,13 +247,20 @@ def run_eval(args):
 def check_trained_belief(model: Path, args):
     """Refuse to evaluate a PPO model with another belief than the one its run trained it with (as
     its folder's training.json, written by ``roomenv policy train``, says): its answers would be
-    silently worse. A model without a training.json beside it is not checked."""
+    silently worse. A model without a training.json beside it, or whose training.json names no belief
+    (``agents.ppo.train_ppo`` called from Python), is not checked; one that cannot be read is an error."""
     summary_path = model.parent / "training.json"
-    try:
-        trained = json.loads(summary_path.read_text())["belief"]
-        trained = {"agent": trained["agent"], "data": trained["data"], "options": trained.get("options", {})}
-    except (OSError, ValueError, KeyError, TypeError):
+    if not summary_path.is_file():
         return
+    try:
+        written = json.loads(summary_path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        raise ConfigError(f"--policy {model}: its run's {summary_path} cannot be read ({error}), so the belief it "
+                          "was trained with is unknown: mend or remove that file, or pass --any-belief") from None
+    trained = written.get("belief") if isinstance(written, dict) else None
+    if not isinstance(trained, dict) or not {"agent", "data"} <= set(trained):
+        return
+    trained = {"agent": trained["agent"], "data": trained["data"], "options": trained.get("options", {})}
     given = {"agent": args.belief, "data": args.belief_data, "options": args.belief_options}
     if trained != given:
         raise ConfigError(

@@ -177,9 +177,14 @@ class PartialViews:
             yield example
 
 
+#: steps the env that records the belief's turns allows: a full turn at the smallest turn the env
+#: takes (1 degree), whatever ``max_steps`` the policies' env has
+TURNING_MAX_STEPS = 361
+
+
 def _turning_env(split: str, view_keys, env_kwargs: dict):
     return gym.make(ENV_ID, split=split, obs_keys=("seen_objects", *view_keys),
-                    **{**POLICY_ENV, "progress": False, **env_kwargs})
+                    **{**POLICY_ENV, "progress": False, **env_kwargs, "max_steps": TURNING_MAX_STEPS})
 
 
 def _full_turn(env) -> int:

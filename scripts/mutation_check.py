@@ -116,6 +116,14 @@ MUTANTS = [
     ("a view belief keeps old views' scores after something new is seen", "roomenv/wrappers.py",
      "            self._view_scores, self._seen_key = {}, seen_key", "            self._seen_key = seen_key",
      ["tests/test_policies.py"]),
+    ("the belief's turns in place end at the policies' max_steps", "eval/policy_eval.py",
+     '**env_kwargs, "max_steps": TURNING_MAX_STEPS})', '**env_kwargs})', ["tests/test_policies.py"]),
+    ("a PPO run's unreadable training.json is taken for one that names no belief", "eval/policy_cli.py",
+     "    except (OSError, UnicodeDecodeError, ValueError) as error:\n",
+     "    except (OSError, UnicodeDecodeError, ValueError) as error:\n        return\n", ["tests/test_policies.py"]),
+    ("--train-houses is ignored: PPO trains in the built-in split", "eval/policy_cli.py",
+     'return {"source": "mp3d", "data_path": str(Path(args.train_houses).resolve())}', "return {}",
+     ["tests/test_policies.py"]),
 ]
 
 

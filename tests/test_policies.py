@@ -90,6 +90,21 @@ def test_partial_view_examples_are_each_turns_seen_objects():
     env.close()
 
 
+def test_the_beliefs_turns_are_whole_whatever_the_policies_max_steps():
+    """The belief's partial views are a full turn per start even where the policies' env cuts
+    episodes off sooner (--max-steps 8 once failed: 'episode is over')."""
+    from itertools import islice
+
+    from eval.policy_eval import _turns_in_place
+
+    turns = _turns_in_place("test", 1, 0, False, (), {"max_steps": 8, "resolution": 32})
+    first = list(islice(turns, 13))   # the first start's 13 steps (its first view and 12 turns)
+    turns.close()
+    assert len({scene for scene, _ in first}) == 1 and len({label for _, (_, label) in first}) == 1
+    seen = [example["objects"] for _, (example, _) in first]
+    assert all((later >= earlier).all() for earlier, later in zip(seen, seen[1:])) and seen[-1].sum() > seen[0].sum()
+
+
 def test_belief_data_must_be_views_or_rooms():
     from eval.policy_eval import fit_belief_agent
 
@@ -626,6 +641,15 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", "--belief-options", '{"C": 0.5}',
                  "--any-belief", *quick, "--out", str(tmp_path / "e3"), "--quiet"]) == 0
     assert json.loads((tmp_path / "e3" / "results.json").read_text())["policies"][model]["n_episodes"] == 1
+    # a training.json that cannot be read is named, not taken for one without a belief
+    written = (out / "training.json").read_text()
+    (out / "training.json").write_text(written[:50])
+    assert main(["policy", "eval", "--policy", model, *quick, "--out", str(tmp_path / "e4"), "--quiet"]) == 1
+    assert f"--policy {model}: its run's {out / 'training.json'} cannot be read (" in capsys.readouterr().err
+    (out / "training.json").write_text(json.dumps({k: v for k, v in json.loads(written).items() if k != "belief"}))
+    assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", "--belief-options", '{"C": 0.5}',
+                 *quick, "--out", str(tmp_path / "e4"), "--quiet"]) == 0
+    (out / "training.json").write_text(written)
     assert main(["policy", "train", "--timesteps", "0", "--out", str(out), "--quiet"]) == 1
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
     assert main(["policy", "train", "--n-envs", "3", "--out", str(out), "--quiet"]) == 1
