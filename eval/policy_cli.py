@@ -19,7 +19,7 @@ from roomenv.errors import ConfigError
 def add_parser(sub):
     policy = sub.add_parser("policy", help="active view selection: train and evaluate policies").add_subparsers(
         dest="action", required=True)
-    train = policy.add_parser("train", help="train a PPO policy on the built-in train houses")
+    train = policy.add_parser("train", help="train a PPO policy on the built-in train houses (or those of --train-houses)")
     from agents.ppo import ALGOS, DEFAULT_TIMESTEPS, TRAIN_STEP_COST
     from roomenv.wrappers import MIRROR_MODES
 
