@@ -145,7 +145,14 @@ def training_houses(args) -> dict:
     if evaluated:
         raise ConfigError(f"--train-houses {args.train_houses} holds built-in val or test houses ({', '.join(evaluated)}): "
                           "a policy trained in them would be evaluated on the rooms it learned in")
-    return {"source": "mp3d", "data_path": str(Path(args.train_houses).resolve())}
+    houses = {"source": "mp3d", "data_path": str(Path(args.train_houses).resolve())}
+    import gymnasium as gym
+
+    from eval.policy_eval import ENV_ID
+
+    # every house read here, so a malformed one is named now, not in a training process after the belief's fit
+    gym.make(ENV_ID, split="all", progress=False, **houses).close()
+    return houses
 
 
 def run_train(args):

@@ -124,6 +124,8 @@ MUTANTS = [
     ("--train-houses is ignored: PPO trains in the built-in split", "eval/policy_cli.py",
      'return {"source": "mp3d", "data_path": str(Path(args.train_houses).resolve())}', "return {}",
      ["tests/test_policies.py"]),
+    ("--train-houses reads its houses only in the training processes", "eval/policy_cli.py",
+     '    gym.make(ENV_ID, split="all", progress=False, **houses).close()', "    pass", ["tests/test_policies.py"]),
 ]
 
 

@@ -705,6 +705,14 @@ def test_policy_train_in_other_houses(tmp_path, capsys, monkeypatch):
     assert main(["policy", "train", "--train-houses", str(tmp_path / "none"), "--out", str(tmp_path / "no"),
                  "--quiet"]) == 1
     assert f"dataset directory not found: {tmp_path / 'none'}" in capsys.readouterr().err
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "procedural_001000").symlink_to(houses / "procedural_001000", target_is_directory=True)
+    (broken / "procedural_001009").mkdir()
+    (broken / "procedural_001009" / "procedural_001009.house").write_text("ASCII 1.0\nH nonsense\n")
+    assert main(["policy", "train", "--train-houses", str(broken), "--out", str(tmp_path / "no"), "--quiet"]) == 1
+    assert "procedural_001009.house" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()   # named before the belief is fitted or the folder made
     (houses / "procedural_000033").mkdir()
     (houses / "procedural_000033" / "procedural_000033.house").write_text("")
     assert main(["policy", "train", "--train-houses", str(houses), "--out", str(tmp_path / "no"), "--quiet"]) == 1
