@@ -32,6 +32,12 @@ PPO_SETTINGS = dict(batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99,
 #: env steps per PPO update, whatever the number of envs: each env collects ROLLOUT_STEPS // n_envs
 ROLLOUT_STEPS = 1024
 #: ``roomenv policy train --algo``: (module, class, SB3 policy, policy keyword arguments)
+#: ``roomenv policy train --lr-decay``: constant learning rate and clip range (SB3's default), or both
+#: decayed linearly to 0 over the run (habitat-lab's PPO: ``use_linear_lr_decay``, ``use_linear_clip_decay``),
+#: so the final model is where the updates settled rather than one noisy update's result
+LR_DECAYS = ("constant", "linear")
+#: PPO's clip range (SB3's default), the start of its decay with ``lr_decay="linear"``
+CLIP_RANGE = 0.2
 ALGOS = {"ppo": ("stable_baselines3", "PPO", "MultiInputPolicy", {}),
          "recurrent-ppo": ("sb3_contrib", "RecurrentPPO", "MultiInputLstmPolicy", {"lstm_hidden_size": 64})}
 
@@ -171,11 +177,13 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
 def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS, n_envs: int = 2, seed: int = 0,
               split: str = "train", depth: bool = True, rgb_size: int | None = None, progress: bool = True,
               checkpoints: int = 4, held_out: dict | None = None, algo: str = "ppo",
-              rollout_steps: int = ROLLOUT_STEPS, mirror: str | None = None, **env_kwargs) -> dict:
+              rollout_steps: int = ROLLOUT_STEPS, mirror: str | None = None, lr_decay: str = "constant",
+              **env_kwargs) -> dict:
     """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`; ``held_out``: cross-fitted beliefs per
     training house, which take the place of ``belief_agent`` there); write ``model.zip`` (SB3's
     checkpoint), ``checkpoint_<steps>.zip`` along the way and ``training.json`` (settings, the curve
-    of mean episode return and length; ``eval.policy_eval.plot_training`` draws it)."""
+    of mean episode return and length; ``eval.policy_eval.plot_training`` draws it). ``lr_decay``:
+    see :data:`LR_DECAYS`."""
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -187,6 +195,7 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
         raise ConfigError("the belief reads depth, so the training env renders it and the policy would see it: "
                           "drop --no-depth or use a belief that reads no depth")
     check_mirror(mirror, depth)
+    schedules = decay_schedules(lr_decay, settings["learning_rate"])
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}",
@@ -195,7 +204,7 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     vec = SubprocVecEnv(factories, start_method="forkserver") if n_envs > 1 else DummyVecEnv(factories)
     try:
         model = cls(policy, vec, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs or None,
-                    **settings)
+                    **{**settings, **schedules})
         model.roomenv_mirror = mirror   # saved in the zip: PPOPolicy acts in the same frame
         every = max(settings["n_steps"], timesteps // max(1, checkpoints) // n_envs)
         model.learn(total_timesteps=timesteps, progress_bar=progress,
@@ -206,9 +215,21 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     curve = training_curve(out, n_envs)
     summary = {"algo": algo, "timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
                "rgb_size": rgb_size, "ppo": settings, "policy_kwargs": policy_kwargs, "env": env_kwargs,
-               "cross_fitted": bool(held_out), "mirror": mirror, "curve": curve}
+               "cross_fitted": bool(held_out), "mirror": mirror, "lr_decay": lr_decay, "curve": curve}
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
+
+
+def decay_schedules(lr_decay: str, learning_rate: float) -> dict:
+    """PPO's ``learning_rate`` and ``clip_range`` for ``lr_decay`` (:data:`LR_DECAYS`): none to add for
+    "constant"; for "linear", SB3 schedules of the progress remaining, from their start to 0."""
+    from stable_baselines3.common.utils import LinearSchedule
+
+    if lr_decay not in LR_DECAYS:
+        raise ConfigError(f"lr_decay must be one of {', '.join(LR_DECAYS)}, got {lr_decay!r}")
+    if lr_decay == "constant":
+        return {}
+    return {"learning_rate": LinearSchedule(learning_rate, 0.0, 1.0), "clip_range": LinearSchedule(CLIP_RANGE, 0.0, 1.0)}
 
 
 def _factory(split, belief_agent, seed, depth, rgb_size, monitor, env_kwargs):

@@ -20,7 +20,7 @@ def add_parser(sub):
     policy = sub.add_parser("policy", help="active view selection: train and evaluate policies").add_subparsers(
         dest="action", required=True)
     train = policy.add_parser("train", help="train a PPO policy on the built-in train houses (or those of --train-houses)")
-    from agents.ppo import ALGOS, DEFAULT_TIMESTEPS, TRAIN_STEP_COST
+    from agents.ppo import ALGOS, DEFAULT_TIMESTEPS, LR_DECAYS, TRAIN_STEP_COST
     from roomenv.wrappers import MIRROR_MODES
 
     train.add_argument("--algo", default="ppo", choices=list(ALGOS),
@@ -35,6 +35,9 @@ def add_parser(sub):
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--step-cost", type=float, default=TRAIN_STEP_COST,
                        help=f"reward cost per step while training (default {TRAIN_STEP_COST}; evaluation uses the env's)")
+    train.add_argument("--lr-decay", default=LR_DECAYS[0], choices=LR_DECAYS,
+                       help="constant (default) or linear: learning rate and clip range decay linearly to 0 over "
+                            "the run, as habitat-lab's PPO does, so the final model is where training settled")
     train.add_argument("--split", default="train", choices=["train", "val", "test"])
     train.add_argument("--train-houses", metavar="DIR",
                        help="train in every room of the houses in DIR (habitat layout, e.g. made by `roomenv houses "
@@ -185,7 +188,8 @@ def run_train(args):
         held_out = None
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, "all" if houses else args.split,
                         depth=not args.no_depth, rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out,
-                        algo=args.algo, mirror=args.mirror, step_cost=args.step_cost, **houses, **settings)
+                        algo=args.algo, mirror=args.mirror, lr_decay=args.lr_decay, step_cost=args.step_cost,
+                        **houses, **settings)
     summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds,
                          "options": args.belief_options}
     last = summary["curve"][-1] if summary["curve"] else {}

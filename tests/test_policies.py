@@ -517,6 +517,24 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
     assert row["n_episodes"] == 75 and 1 <= row["mean_steps"] <= 20
 
 
+def test_linear_lr_decay_anneals_the_learning_rate_and_clip_range_to_zero(belief_agent, tmp_path):
+    from agents.ppo import load_model, train_ppo
+
+    with pytest.raises(ValueError, match="lr_decay must be one of constant, linear, got 'cosine'"):
+        train_ppo(belief_agent, tmp_path / "bad", timesteps=8, n_envs=1, lr_decay="cosine")
+    assert not (tmp_path / "bad").exists()   # refused before anything is written
+    summary = train_ppo(belief_agent, tmp_path / "ppo", timesteps=512, n_envs=1, seed=0, split="test",
+                        progress=False, checkpoints=1, resolution=32, rollout_steps=256, lr_decay="linear")
+    assert summary["lr_decay"] == "linear"
+    assert json.loads((tmp_path / "ppo" / "training.json").read_text())["lr_decay"] == "linear"
+    model, _ = load_model(tmp_path / "ppo" / "model.zip")
+    # progress remaining 1 at the start, 0 at the end: 3e-4 -> 0 and 0.2 -> 0, linearly
+    assert [model.lr_schedule(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0])
+    assert [model.clip_range(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([0.2, 0.1, 0.0])
+    # SB3 sets the rate before each update from the progress after its rollout: 0 for the last of the 2
+    assert model.policy.optimizer.param_groups[0]["lr"] == 0.0
+
+
 def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(belief_agent, tmp_path):
     from agents.ppo import train_ppo
 
