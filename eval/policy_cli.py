@@ -3,6 +3,7 @@
     roomenv policy train --algo ppo|recurrent-ppo --timesteps N --out DIR [--n-envs 2] [--seed 0]
         [--resolution 128] [--max-steps 20] [--visible-range METRES]
     roomenv policy eval --policy rotate,random-walk,answer-now,greedy,DIR/model.zip --split test --out DIR
+    roomenv policy compare A/results.json B/results.json [--reference rotate] [--format markdown|json|csv]
 """
 
 from __future__ import annotations
@@ -80,6 +81,17 @@ def add_parser(sub):
     ev.add_argument("--out", required=True)
     ev.add_argument("--quiet", action="store_true", help="no progress bars")
     ev.set_defaults(func=run_eval)
+
+    compare = policy.add_parser("compare", help="pool several `policy eval` results.json files (e.g. samples of "
+                                "start poses) and compare every policy with one on the same episodes")
+    compare.add_argument("results", nargs="+", metavar="RESULTS_JSON",
+                         help="results.json files of `roomenv policy eval`, each holding the same policies")
+    compare.add_argument("--policy", help="comma-separated policies to pool, each in every file (default: "
+                         "those of the first file)")
+    compare.add_argument("--reference", help="the policy the others are compared with (default: the first)")
+    compare.add_argument("--format", default="markdown", choices=["markdown", "json", "csv"],
+                         help="output on stdout (default markdown)")
+    compare.set_defaults(func=run_compare)
 
 
 def add_belief_options(parser):
@@ -244,6 +256,7 @@ def run_eval(args):
                "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
                             for name, policy in policies.items()},
                "environment": software_environment()}
+    add_paired(results["policies"])
     paths = [plot_accuracy_vs_steps(results, out / "accuracy_vs_steps.png"),
              plot_trajectories(env, results, out / "trajectories.png")]
     env.close()
@@ -253,6 +266,56 @@ def run_eval(args):
     paths.insert(0, atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n"))
     print(table)
     print("wrote " + ", ".join(str(p) for p in paths))
+
+
+def run_compare(args):
+    import numpy as np
+
+    from eval.paired import pooled_policies
+
+    results = [read_policy_results(Path(path)) for path in args.results]
+    names = None if args.policy is None else [n.strip() for n in args.policy.split(",") if n.strip()]
+    if names is not None and (not names or len(set(names)) != len(names)):
+        raise ConfigError(f"--policy must name each policy once: {args.policy!r}")
+    pooled = pooled_policies(results, names)
+    reference = args.reference or next(iter(pooled))
+    if reference not in pooled:
+        raise ConfigError(f"--reference {reference!r} is not among the pooled policies: {', '.join(pooled)}")
+    rows = {}
+    for name in [reference, *(n for n in pooled if n != reference)]:
+        episodes = pooled[name]
+        rows[name] = {"accuracy": float(np.mean([e["correct"] for e in episodes])),
+                      "mean_steps": float(np.mean([e["steps"] for e in episodes])),
+                      "mean_return": float(np.mean([e["return"] for e in episodes])),
+                      "n_episodes": len(episodes), "episodes": episodes}
+    add_paired(rows)
+    compared = {"files": args.results, "policies": {name: {k: v for k, v in row.items() if k != "episodes"}
+                                                    for name, row in rows.items()}}
+    if args.format == "json":
+        print(json.dumps(compared, indent=1))
+    elif args.format == "csv":
+        print(policy_csv(compared), end="")
+    else:
+        print(f"{len(args.results)} results files pooled, paired against `{reference}`\n")
+        print("\n".join(policy_rows(compared["policies"])))
+
+
+def read_policy_results(path: Path) -> dict:
+    """A results.json that `roomenv policy eval` wrote, or an error naming the file and what is wrong."""
+    try:
+        results = json.loads(path.read_text())
+    except (UnicodeDecodeError, ValueError) as error:
+        raise ConfigError(f"{path}: not a JSON file ({error})") from None
+    policies = results.get("policies") if isinstance(results, dict) else None
+    if not isinstance(policies, dict) or not policies or not all(
+            isinstance(row, dict) and isinstance(row.get("episodes"), list) and row["episodes"]
+            for row in policies.values()):
+        raise ConfigError(f"{path}: not a results.json of `roomenv policy eval` (no policies with episodes)")
+    for name, row in policies.items():
+        for number, episode in enumerate(row["episodes"]):
+            if not isinstance(episode, dict) or not {"correct", "steps", "return"} <= set(episode):
+                raise ConfigError(f"{path}: policy {name!r}, episode {number}: needs correct, steps and return")
+    return results
 
 
 def check_trained_belief(model: Path, args):
@@ -282,15 +345,40 @@ def check_trained_belief(model: Path, args):
 
 
 POLICY_COLUMNS = ("accuracy", "mean_steps", "mean_return", "n_episodes")
+#: a policy's paired comparison with the first policy evaluated (``eval.paired``), in results.csv
+PAIRED_COLUMNS = ("difference", "standard_error", "right_alone", "reference_right_alone")
+
+
+def add_paired(rows: dict) -> None:
+    """Give every policy but the first a ``paired`` entry: its comparison with the first on the same
+    episodes (``eval.paired.paired_comparison``), the first named as ``reference``."""
+    from eval.paired import paired_comparison
+
+    reference, *others = rows
+    for name in others:
+        rows[name]["paired"] = {"reference": reference,
+                                **paired_comparison(rows[name]["episodes"], rows[reference]["episodes"])}
+
+
+def paired_cell(row: dict) -> str:
+    """'+1.3 ± 0.8 (2 / 0)': the difference from the reference in points, its standard error, and
+    the episodes this policy / the reference alone gets right; empty for the reference itself."""
+    paired = row.get("paired")
+    if paired is None:
+        return ""
+    return (f"{100 * paired['difference']:+.1f} ± {100 * paired['standard_error']:.1f} "
+            f"({paired['right_alone']} / {paired['reference_right_alone']})")
 
 
 def policy_csv(results: dict) -> str:
     """One row per policy: its name, then ``POLICY_COLUMNS`` (the per-episode rows stay in results.json)."""
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(("policy", *POLICY_COLUMNS))
+    writer.writerow(("policy", *POLICY_COLUMNS, *(f"paired_{column}" for column in PAIRED_COLUMNS)))
     for name, row in results["policies"].items():
-        writer.writerow((name, *(row[column] for column in POLICY_COLUMNS)))
+        paired = row.get("paired", {})
+        writer.writerow((name, *(row[column] for column in POLICY_COLUMNS),
+                         *(paired.get(column, "") for column in PAIRED_COLUMNS)))
     return text.getvalue()
 
 
@@ -298,8 +386,16 @@ def policy_table(results: dict) -> str:
     config = results["config"]
     lines = [f"Active view selection, split `{config['split']}`: {config['n_rooms']} rooms x {config['starts']} "
              f"start poses, belief `{config['belief']}` trained on {config['belief_data']}", "",
-             "| policy | room acc. | mean steps | mean return | episodes |", "|---|---|---|---|---|"]
-    for name, row in results["policies"].items():
-        lines.append(f"| {name} | {100 * row['accuracy']:.1f}% | {row['mean_steps']:.2f} | {row['mean_return']:.3f} | "
-                     f"{row['n_episodes']} |")
+             *policy_rows(results["policies"])]
     return "\n".join(lines) + "\n"
+
+
+def policy_rows(rows: dict) -> list[str]:
+    """The Markdown table of policies: accuracy, steps, return, episodes and the paired comparison
+    with the first policy (points, standard error, episodes right alone: this / the first)."""
+    reference = next(iter(rows))
+    lines = [f"| policy | room acc. | mean steps | mean return | episodes | vs {reference} |", "|---|---|---|---|---|---|"]
+    for name, row in rows.items():
+        lines.append(f"| {name} | {100 * row['accuracy']:.1f}% | {row['mean_steps']:.2f} | {row['mean_return']:.3f} | "
+                     f"{row['n_episodes']} | {paired_cell(row)} |")
+    return lines

@@ -126,6 +126,11 @@ MUTANTS = [
      ["tests/test_policies.py"]),
     ("--train-houses reads its houses only in the training processes", "eval/policy_cli.py",
      '    gym.make(ENV_ID, split="all", progress=False, **houses).close()', "    pass", ["tests/test_policies.py"]),
+    ("--lr-decay linear trains at a constant rate", "agents/ppo.py",
+     '    if lr_decay == "constant":\n        return {}', '    if lr_decay in LR_DECAYS:\n        return {}',
+     ["tests/test_policies.py"]),
+    ("roomenv policy train drops --lr-decay", "eval/policy_cli.py",
+     "lr_decay=args.lr_decay, ", "", ["tests/test_policies.py"]),
 ]
 
 

@@ -596,11 +596,29 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
         assert row["n_episodes"] == 24   # the first 12 rooms, from 2 start poses each
         assert [e["seed"] for e in row["episodes"]] == [0] * 12 + [1] * 12
     assert [e["room_id"] for e in rows["rotate"]["episodes"]] == [e["room_id"] for e in rows["greedy"]["episodes"]]
+    # every policy but the first is compared with the first on the same episodes
+    assert "paired" not in rows["answer-now"]
+    for name in ("rotate", "greedy"):
+        pairs = list(zip(rows[name]["episodes"], rows["answer-now"]["episodes"]))
+        assert rows[name]["paired"]["reference"] == "answer-now"
+        assert rows[name]["paired"]["right_alone"] == sum(a["correct"] and not b["correct"] for a, b in pairs)
+        assert rows[name]["paired"]["difference"] == pytest.approx(rows[name]["accuracy"] - rows["answer-now"]["accuracy"])
+    assert "| policy | room acc. | mean steps | mean return | episodes | vs answer-now |" in (tmp_path / "a" / "results.md").read_text()
     with open(tmp_path / "a" / "results.csv", newline="") as handle:
         table = list(csv.DictReader(handle))
     assert [r["policy"] for r in table] == ["answer-now", "rotate", "greedy"]
     assert [float(r["accuracy"]) for r in table] == [rows[r["policy"]]["accuracy"] for r in table]
     assert [int(r["n_episodes"]) for r in table] == [24] * 3 and float(table[1]["mean_steps"]) == 13.0
+    assert table[0]["paired_difference"] == "" and int(table[2]["paired_right_alone"]) == rows["greedy"]["paired"]["right_alone"]
+    # two runs pooled: the same accuracies over twice the episodes
+    capsys.readouterr()
+    assert main(["policy", "compare", str(tmp_path / "a" / "results.json"), str(tmp_path / "b" / "results.json"),
+                 "--reference", "rotate", "--format", "json"]) == 0
+    pooled = json.loads(capsys.readouterr().out)["policies"]
+    assert list(pooled) == ["rotate", "answer-now", "greedy"] and pooled["greedy"]["n_episodes"] == 48
+    assert pooled["greedy"]["accuracy"] == pytest.approx(rows["greedy"]["accuracy"])
+    greedy_alone = sum(a["correct"] and not b["correct"] for a, b in zip(rows["greedy"]["episodes"], rows["rotate"]["episodes"]))
+    assert pooled["greedy"]["paired"]["reference"] == "rotate" and pooled["greedy"]["paired"]["right_alone"] == 2 * greedy_alone
     assert (tmp_path / "a" / "accuracy_vs_steps.png").is_file() and (tmp_path / "a" / "trajectories.png").is_file()
     with monkeypatch.context() as patch:   # a bad name fails at once, before the belief's views are rendered
         patch.setattr(policy_eval, "fit_belief_agent", lambda *a, **k: pytest.fail("belief trained before the check"))
@@ -630,7 +648,7 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "train",
                  "--select-on", "val", "--belief-data", "rooms", "--belief-folds", "4", "--resolution", "32",
-                 "--max-steps", "8", "--out", str(out), "--quiet"]) == 0
+                 "--max-steps", "8", "--lr-decay", "linear", "--out", str(out), "--quiet"]) == 0
     assert (out / "model.zip").is_file() and (out / "training.png").is_file()
     printed = capsys.readouterr().out
     assert "trained PPO for 128 steps" in printed
@@ -638,6 +656,7 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     training = json.loads((out / "training.json").read_text())
     assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4, "options": {}} and training["cross_fitted"]
     assert training["env"] == {"step_cost": 0.02, "resolution": 32, "max_steps": 8}
+    assert training["lr_decay"] == "linear"
     selection = training["selection"]
     names = [c["model"] for c in selection["candidates"]]
     assert selection["split"] == "val" and names[-1] == "final_model.zip" and selection["chosen"] in names
