@@ -131,6 +131,9 @@ MUTANTS = [
      ["tests/test_policies.py"]),
     ("roomenv policy train drops --lr-decay", "eval/policy_cli.py",
      "lr_decay=args.lr_decay, ", "", ["tests/test_policies.py"]),
+    ("a paired comparison pairs episodes of different rooms or start poses", "eval/paired.py",
+     "        if any(one.get(key) != other.get(key) for key in EPISODE_KEY):", "        if False:",
+     ["tests/test_paired.py"]),
 ]
 
 
