@@ -717,7 +717,7 @@ def test_policy_train_in_other_houses(tmp_path, capsys, monkeypatch):
     built = {}
 
     def train(belief, out, timesteps, n_envs, seed, split, depth, rgb_size, progress, held_out, algo, mirror,
-              **env_kwargs):
+              lr_decay, **env_kwargs):
         env = agents.ppo.training_env(split, belief, seed, depth, rgb_size, held_out=held_out, mirror=mirror,
                                       **env_kwargs)
         built["scenes"] = {record.scene_id for record in env.unwrapped.records}
