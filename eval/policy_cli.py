@@ -269,9 +269,8 @@ def run_eval(args):
 
 
 def run_compare(args):
-    import numpy as np
-
     from eval.paired import pooled_policies
+    from eval.policy_eval import episode_summary
 
     results = [read_policy_results(Path(path)) for path in args.results]
     names = None if args.policy is None else [n.strip() for n in args.policy.split(",") if n.strip()]
@@ -281,13 +280,8 @@ def run_compare(args):
     reference = args.reference or next(iter(pooled))
     if reference not in pooled:
         raise ConfigError(f"--reference {reference!r} is not among the pooled policies: {', '.join(pooled)}")
-    rows = {}
-    for name in [reference, *(n for n in pooled if n != reference)]:
-        episodes = pooled[name]
-        rows[name] = {"accuracy": float(np.mean([e["correct"] for e in episodes])),
-                      "mean_steps": float(np.mean([e["steps"] for e in episodes])),
-                      "mean_return": float(np.mean([e["return"] for e in episodes])),
-                      "n_episodes": len(episodes), "episodes": episodes}
+    rows = {name: {**episode_summary(pooled[name]), "episodes": pooled[name]}
+            for name in [reference, *(n for n in pooled if n != reference)]}
     add_paired(rows)
     compared = {"files": args.results, "policies": {name: {k: v for k, v in row.items() if k != "episodes"}
                                                     for name, row in rows.items()}}

@@ -248,10 +248,14 @@ def run_episode(env, policy, index: int, seed: int) -> dict:
 def evaluate_policy(env, policy, plan, progress: bool = True, desc: str | None = None) -> dict:
     episodes = [run_episode(env, policy, index, seed)
                 for index, seed in tqdm(plan, desc=desc or policy.name, disable=not progress)]
+    return {**episode_summary(episodes), "anytime_accuracy": anytime_accuracy(episodes), "episodes": episodes}
+
+
+def episode_summary(episodes: list[dict]) -> dict:
+    """Accuracy, mean steps, mean return and the number of ``episodes`` (results.json's rows)."""
     return {"accuracy": float(np.mean([e["correct"] for e in episodes])),
             "mean_steps": float(np.mean([e["steps"] for e in episodes])),
-            "mean_return": float(np.mean([e["return"] for e in episodes])),
-            "n_episodes": len(episodes), "anytime_accuracy": anytime_accuracy(episodes), "episodes": episodes}
+            "mean_return": float(np.mean([e["return"] for e in episodes])), "n_episodes": len(episodes)}
 
 
 def anytime_accuracy(episodes: list[dict]) -> list[float]:
