@@ -31,13 +31,13 @@ TRAIN_STEP_COST = 0.02
 PPO_SETTINGS = dict(batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
 #: env steps per PPO update, whatever the number of envs: each env collects ROLLOUT_STEPS // n_envs
 ROLLOUT_STEPS = 1024
-#: ``roomenv policy train --algo``: (module, class, SB3 policy, policy keyword arguments)
 #: ``roomenv policy train --lr-decay``: constant learning rate and clip range (SB3's default), or both
 #: decayed linearly to 0 over the run (habitat-lab's PPO: ``use_linear_lr_decay``, ``use_linear_clip_decay``),
 #: so the final model is where the updates settled rather than one noisy update's result
 LR_DECAYS = ("constant", "linear")
 #: PPO's clip range (SB3's default), the start of its decay with ``lr_decay="linear"``
 CLIP_RANGE = 0.2
+#: ``roomenv policy train --algo``: (module, class, SB3 policy, policy keyword arguments)
 ALGOS = {"ppo": ("stable_baselines3", "PPO", "MultiInputPolicy", {}),
          "recurrent-ppo": ("sb3_contrib", "RecurrentPPO", "MultiInputLstmPolicy", {"lstm_hidden_size": 64})}
 

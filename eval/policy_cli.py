@@ -309,6 +309,11 @@ def read_policy_results(path: Path) -> dict:
         for number, episode in enumerate(row["episodes"]):
             if not isinstance(episode, dict) or not {"correct", "steps", "return"} <= set(episode):
                 raise ConfigError(f"{path}: policy {name!r}, episode {number}: needs correct, steps and return")
+            if not isinstance(episode["correct"], bool) or not all(
+                    isinstance(episode[key], (int, float)) and not isinstance(episode[key], bool)
+                    for key in ("steps", "return")):
+                raise ConfigError(f"{path}: policy {name!r}, episode {number}: correct must be true or false, steps "
+                                  f"and return numbers, got {[episode[k] for k in ('correct', 'steps', 'return')]}")
     return results
 
 
@@ -365,7 +370,8 @@ def paired_cell(row: dict) -> str:
 
 
 def policy_csv(results: dict) -> str:
-    """One row per policy: its name, then ``POLICY_COLUMNS`` (the per-episode rows stay in results.json)."""
+    """One row per policy: its name, ``POLICY_COLUMNS``, then ``PAIRED_COLUMNS`` as ``paired_*`` (empty
+    for the first policy, the reference); the per-episode rows stay in results.json."""
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(("policy", *POLICY_COLUMNS, *(f"paired_{column}" for column in PAIRED_COLUMNS)))

@@ -58,6 +58,8 @@ def test_policy_compare_cli_pools_files_and_names_bad_ones(tmp_path, capsys):
     for args, message in [([a, str(tmp_path / "bad.json")], f"{tmp_path / 'bad.json'}: not a JSON file"),
                           ([str(tmp_path / "empty.json")], "not a results.json of `roomenv policy eval`"),
                           ([str(tmp_path / "short.json")], "policy 'rotate', episode 0: needs correct, steps and return"),
+                          ([write(tmp_path / "odd.json", {"rotate": [{"correct": True, "steps": "13", "return": 0.87}]})],
+                           "policy 'rotate', episode 0: correct must be true or false, steps and return numbers"),
                           ([str(tmp_path / "none.json")], f"{tmp_path / 'none.json'}: No such file or directory"),
                           ([a, "--reference", "greedy"], "--reference 'greedy' is not among the pooled policies: rotate, ppo"),
                           ([a, "--policy", "rotate,rotate"], "--policy must name each policy once"),
