@@ -13,19 +13,31 @@ cross-validation over the built-in train houses and on the val split with the de
 lighting, never on test (docs/results.md): depth weight 2 (depth C 0.1) lifts the objects alone
 from 77.1% to 78.1% (cross-validation) and 72.7% to 77.9% (val); an RGB weight of 0.1 or 0.3 added
 nothing on cross-validation and cost 1-3 points on val, so ``image_weight`` is 0 by default and the
-RGB network is not run unless it is raised."""
+RGB network is not run unless it is raised.
+
+``objects`` picks the object expert: ``logreg`` (the multi-hot of every label seen, the default),
+``logreg-nearby`` (also how near each was seen) or ``logreg-in-room`` (only the labels seen in the
+agent's own room, with their nearness): the last two read the active env's ``seen_distance`` /
+``seen_in_room``, for a belief of ``RoomClassifyActive-v0`` (``--belief fused --belief-options
+'{"objects": "logreg-in-room"}'``)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from agents.base import Agent, NotFittedError, log_softmax
-from agents.baselines import batch_log_probs
+from agents.baselines import LogRegAgent, batch_log_probs
 from agents.cnn import CNNAgent
 from agents.depth_geometry import DepthGeometryAgent
+from agents.in_room_objects import InRoomObjectsAgent
+from agents.nearby_objects import NearbyObjectsAgent
 from agents.view_classifier import view_arrays
 from roomenv import options
 from roomenv.errors import ConfigError
+
+
+#: the object experts ``objects`` may name: what the logistic regression on the objects reads
+OBJECT_EXPERTS = {"logreg": LogRegAgent, "logreg-nearby": NearbyObjectsAgent, "logreg-in-room": InRoomObjectsAgent}
 
 
 class FusedAgent(Agent):
@@ -38,7 +50,7 @@ class FusedAgent(Agent):
     def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0, *,
                  depth_weight: float = 2.0, image_weight: float = 0.0, object_C: float = 1.0,
                  depth_C: float = 0.1, C: float = 0.01, weights: str = "imagenet", dtype: str = "auto",
-                 hfov_deg: float = 90.0, paper: bool = False, progress: bool = True):
+                 hfov_deg: float = 90.0, objects: str = "logreg", paper: bool = False, progress: bool = True):
         super().__init__(room_labels, object_vocabulary, label_space, seed)
         if paper:
             raise ConfigError("fused has no paper schedule (the paper fine-tunes BLIP; use blip-vqa for that)")
@@ -47,6 +59,12 @@ class FusedAgent(Agent):
         if not (self.depth_weight or self.image_weight):
             raise ConfigError("fused needs a view expert: depth_weight or image_weight above 0 (both are 0)")
         self.object_C = options.number("object_C", object_C, 1e-6)
+        if objects not in OBJECT_EXPERTS:
+            raise ConfigError(f"fused: option 'objects' must be one of {', '.join(OBJECT_EXPERTS)}, got {objects!r}")
+        self.objects = objects
+        #: reads the features of what has been seen; its regression is ``objects_model``
+        self.object_expert = OBJECT_EXPERTS[objects](room_labels, object_vocabulary, label_space, seed,
+                                                      C=self.object_C)
         self.progress = options.boolean("progress", progress)
         common = dict(room_labels=room_labels, object_vocabulary=object_vocabulary, label_space=label_space,
                       seed=seed, progress=progress)
@@ -56,7 +74,8 @@ class FusedAgent(Agent):
         rgb_expert = CNNAgent(C=C, weights=weights, dtype=dtype, **common)   # checks its options; loads nothing yet
         if self.image_weight:
             self.experts.append((self.image_weight, rgb_expert))
-        self.needs = tuple(sorted({"objects", *(key for _, expert in self.experts for key in expert.needs)}))
+        self.needs = tuple(sorted({*self.object_expert.needs, *(key for _, expert in self.experts
+                                                                for key in expert.needs)}))
         self.objects_model = None
 
     def fit(self, examples):
@@ -65,10 +84,10 @@ class FusedAgent(Agent):
         rooms, last = [], [None]
 
         def keep_room(obs, label):   # a room's views come together: one object example per room
-            hot = self.multi_hot(obs)
-            if (label, hot.tobytes()) != last[0]:
-                rooms.append((hot, label))
-                last[0] = (label, hot.tobytes())
+            features = self.object_expert.features(obs)
+            if (label, features.tobytes()) != last[0]:
+                rooms.append((features, label))
+                last[0] = (label, features.tobytes())
 
         inputs, y = view_arrays(examples, [expert.inputs for _, expert in self.experts],
                                 f"{self.name} training views", self.progress, each=keep_room)
@@ -81,7 +100,7 @@ class FusedAgent(Agent):
     def batch_scores(self, observations) -> np.ndarray:
         if self.objects_model is None:
             raise NotFittedError("fused needs fit(training views) first")
-        total = batch_log_probs(self.objects_model, np.stack([self.multi_hot(o) for o in observations]),
+        total = batch_log_probs(self.objects_model, np.stack([self.object_expert.features(o) for o in observations]),
                                 len(self.room_labels))
         for weight, expert in self.experts:
             total = total + weight * (expert.batch_scores(observations) - expert.log_prior)
@@ -89,3 +108,9 @@ class FusedAgent(Agent):
 
     def scores(self, obs) -> np.ndarray:
         return self.batch_scores([obs])[0]
+
+    def __setstate__(self, state):
+        if "object_expert" not in state:   # saved before ``objects`` existed: the multi-hot expert
+            state = {**state, "objects": "logreg", "object_expert": LogRegAgent(
+                state["room_labels"], state["object_vocabulary"], state["label_space"], state["seed"])}
+        super().__setstate__(state)

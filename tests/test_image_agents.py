@@ -167,6 +167,40 @@ def test_fused_reads_depth_images_and_objects(tmp_path):
         make_agent("fused", ROOMS, VOCAB, "nyuClass", C=1e-9)
 
 
+def test_fused_with_the_in_room_object_expert_leaves_out_what_the_doors_show(tmp_path):
+    """``objects="logreg-in-room"``: the objects expert reads only the labels seen in the agent's own
+    room (``seen_in_room``), so a toilet seen through a kitchen's door does not make it a bathroom."""
+    from roomenv.wrappers import belief_seen_keys
+
+    def views(objects, in_room, n=12, seed=0):
+        seen = np.isin(VOCAB, objects).astype(np.int8)
+        extra = {"seen_in_room": np.isin(VOCAB, in_room).astype(np.int8),
+                 "seen_distance": np.where(seen > 0, 1.0, np.inf).astype(np.float32)}
+        return [{**d, "objects": seen, **extra} for d in wall_views(n, 2.0, seed)]   # one depth for both rooms
+
+    train = [(v, KITCHEN) for v in views(["stove"], ["stove"])] + \
+        [(v, BATHROOM) for v in views(["toilet", "stove"], ["toilet"])]   # a stove seen through the door
+    probe = views(["stove", "toilet"], ["stove"], n=2, seed=6)          # a kitchen with a toilet beyond its door
+    in_room = make_agent("fused", ROOMS, VOCAB, "nyuClass", objects="logreg-in-room", progress=False).fit(train)
+    every_label = make_agent("fused", ROOMS, VOCAB, "nyuClass", progress=False).fit(train)
+    assert in_room.needs == ("depth", "objects", "seen_distance", "seen_in_room")
+    assert belief_seen_keys(in_room) == ("seen_distance", "seen_in_room")   # what its partial views record
+    assert in_room.batch_scores(probe).argmax(axis=1).tolist() == [KITCHEN] * 2
+    assert every_label.batch_scores(probe).argmax(axis=1).tolist() == [BATHROOM] * 2
+    in_room.save(tmp_path / "in_room.pkl")
+    np.testing.assert_allclose(type(in_room).load(tmp_path / "in_room.pkl").batch_scores(probe),
+                               in_room.batch_scores(probe))
+    # a fused agent saved before the option existed loads with the multi-hot expert it was trained with
+    state = {k: v for k, v in every_label.__getstate__().items() if k not in ("objects", "object_expert")}
+    old = type(every_label).__new__(type(every_label))
+    old.__setstate__(state)
+    assert old.objects == "logreg"
+    np.testing.assert_allclose(old.batch_scores(probe), every_label.batch_scores(probe))
+    with pytest.raises(ValueError, match="fused: option 'objects' must be one of logreg, logreg-nearby, "
+                                         "logreg-in-room, got 'clip'"):
+        make_agent("fused", ROOMS, VOCAB, "nyuClass", objects="clip")
+
+
 def test_visible_objects_observation_agrees_with_the_semantic_image():
     env = gym.make("RoomClassify-v0", split="test", resolution=64, views_per_room=3,
                    obs_keys=("semantic", "visible_objects", "objects"), visible_min_pixels=5)
