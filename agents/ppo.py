@@ -214,7 +214,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
         vec.close()
     curve = training_curve(out, n_envs)
     summary = {"algo": algo, "timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
-               "rgb_size": rgb_size, "ppo": settings, "policy_kwargs": policy_kwargs, "env": env_kwargs,
+               "rgb_size": rgb_size, "ppo": recorded_settings(settings, lr_decay), "policy_kwargs": policy_kwargs,
+               "env": env_kwargs,
                "cross_fitted": bool(held_out), "mirror": mirror, "lr_decay": lr_decay, "curve": curve}
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
@@ -230,6 +231,15 @@ def decay_schedules(lr_decay: str, learning_rate: float) -> dict:
     if lr_decay == "constant":
         return {}
     return {"learning_rate": LinearSchedule(learning_rate, 0.0, 1.0), "clip_range": LinearSchedule(CLIP_RANGE, 0.0, 1.0)}
+
+
+def recorded_settings(settings: dict, lr_decay: str) -> dict:
+    """PPO's settings as training.json records them: the learning rate and clip range at the start
+    and, as ``final_learning_rate`` / ``final_clip_range``, at the end of the run (0 when decayed)."""
+    decayed = lr_decay != "constant"
+    return {**settings, "clip_range": CLIP_RANGE,
+            "final_learning_rate": 0.0 if decayed else settings["learning_rate"],
+            "final_clip_range": 0.0 if decayed else CLIP_RANGE}
 
 
 def _factory(split, belief_agent, seed, depth, rgb_size, monitor, env_kwargs):

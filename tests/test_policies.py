@@ -479,6 +479,7 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
                         progress=False, checkpoints=1, resolution=32, rollout_steps=256)
     assert (tmp_path / "ppo" / "model.zip").is_file() and (tmp_path / "ppo" / "training.json").is_file()
     assert summary["curve"] and summary["curve"][-1]["timesteps"] >= 1 and summary["ppo"]["n_steps"] == 256
+    assert summary["ppo"]["final_learning_rate"] == summary["ppo"]["learning_rate"] == 3e-4   # constant
     assert json.loads((tmp_path / "ppo" / "training.json").read_text())["timesteps"] == 256
     env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
     first = [run(env, make_policy(str(tmp_path / "ppo" / "model.zip"), env), seed=s)[0] for s in (0, 1)]
@@ -526,7 +527,11 @@ def test_linear_lr_decay_anneals_the_learning_rate_and_clip_range_to_zero(belief
     summary = train_ppo(belief_agent, tmp_path / "ppo", timesteps=512, n_envs=1, seed=0, split="test",
                         progress=False, checkpoints=1, resolution=32, rollout_steps=256, lr_decay="linear")
     assert summary["lr_decay"] == "linear"
-    assert json.loads((tmp_path / "ppo" / "training.json").read_text())["lr_decay"] == "linear"
+    recorded = json.loads((tmp_path / "ppo" / "training.json").read_text())
+    assert recorded["lr_decay"] == "linear"
+    assert {k: recorded["ppo"][k] for k in ("learning_rate", "final_learning_rate", "clip_range",
+                                            "final_clip_range")} == {"learning_rate": 3e-4, "final_learning_rate": 0.0,
+                                                                     "clip_range": 0.2, "final_clip_range": 0.0}
     model, _ = load_model(tmp_path / "ppo" / "model.zip")
     # progress remaining 1 at the start, 0 at the end: 3e-4 -> 0 and 0.2 -> 0, linearly
     assert [model.lr_schedule(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0])
