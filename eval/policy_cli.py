@@ -14,6 +14,7 @@ import io
 import json
 from pathlib import Path
 
+from eval.paired import EPISODE_KEY
 from roomenv.errors import ConfigError
 
 
@@ -307,8 +308,9 @@ def read_policy_results(path: Path) -> dict:
         raise ConfigError(f"{path}: not a results.json of `roomenv policy eval` (no policies with episodes)")
     for name, row in policies.items():
         for number, episode in enumerate(row["episodes"]):
-            if not isinstance(episode, dict) or not {"correct", "steps", "return"} <= set(episode):
-                raise ConfigError(f"{path}: policy {name!r}, episode {number}: needs correct, steps and return")
+            if not isinstance(episode, dict) or not {"correct", "steps", "return", *EPISODE_KEY} <= set(episode):
+                raise ConfigError(f"{path}: policy {name!r}, episode {number}: needs correct, steps and return, and "
+                                  f"{', '.join(EPISODE_KEY)} (which episode it is: policies are paired by them)")
             if not isinstance(episode["correct"], bool) or not all(
                     isinstance(episode[key], (int, float)) and not isinstance(episode[key], bool)
                     for key in ("steps", "return")):

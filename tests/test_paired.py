@@ -58,7 +58,10 @@ def test_policy_compare_cli_pools_files_and_names_bad_ones(tmp_path, capsys):
     for args, message in [([a, str(tmp_path / "bad.json")], f"{tmp_path / 'bad.json'}: not a JSON file"),
                           ([str(tmp_path / "empty.json")], "not a results.json of `roomenv policy eval`"),
                           ([str(tmp_path / "short.json")], "policy 'rotate', episode 0: needs correct, steps and return"),
-                          ([write(tmp_path / "odd.json", {"rotate": [{"correct": True, "steps": "13", "return": 0.87}]})],
+                          # an episode that does not say which it is would be paired by its place in the list
+                          ([write(tmp_path / "anonymous.json", {"rotate": [{"correct": True, "steps": 13, "return": 0.87}]})],
+                           "episode 0: needs correct, steps and return, and scene_id, room_id, seed (which episode it is"),
+                          ([write(tmp_path / "odd.json", {"rotate": [{**episodes([1])[0], "steps": "13"}]})],
                            "policy 'rotate', episode 0: correct must be true or false, steps and return numbers"),
                           ([str(tmp_path / "none.json")], f"{tmp_path / 'none.json'}: No such file or directory"),
                           ([a, "--reference", "greedy"], "--reference 'greedy' is not among the pooled policies: rotate, ppo"),
