@@ -67,9 +67,12 @@ def tiled_mesh(mesh, copies: int, spacing: float, textured: bool = True):
 
 #: the beliefs measured: the issue's logreg on whole rooms' objects, logreg-nearby (objects and how
 #: near they were seen, trained on partial views: it also reads each view's distances), logreg-in-room
-#: (and what each view shows through openings) and fused (objects x depth: an image belief, summed
+#: (and what each view shows through openings), fused (objects x depth: an image belief, summed
 #: over the episode's views; it fits on the training rooms' partial views with their depth, ~1 min)
-BELIEFS = ("logreg", "logreg-nearby", "logreg-in-room", "fused")
+#: and fused-in-room (fused over logreg-in-room's objects): name -> (the agent, its options)
+BELIEFS = {"logreg": ("logreg", {}), "logreg-nearby": ("logreg-nearby", {}), "logreg-in-room": ("logreg-in-room", {}),
+           "fused": ("fused", {}),
+           "fused-in-room": ("fused", {"objects": "logreg-in-room", "object_C": 0.1, "depth_weight": 1})}
 
 
 def active_steps_per_second(frames: int, belief_name: str = "logreg") -> float:
@@ -87,7 +90,8 @@ def active_steps_per_second(frames: int, belief_name: str = "logreg") -> float:
         belief = LogRegAgent.for_env(rooms).fit([(base.language_observation(i), base.room_labels.index(r.label))
                                                  for i, r in enumerate(base.records)])
     else:
-        belief = fit_belief_agent(belief_name, progress=False)
+        agent_name, belief_options = BELIEFS[belief_name]
+        belief = fit_belief_agent(agent_name, progress=False, **belief_options)
     env = make_active_env("test", belief)
     policy = make_policy("rotate", env)
     obs, _ = env.reset(seed=0)
