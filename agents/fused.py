@@ -23,6 +23,9 @@ agent's own room, with their nearness): the last two read the active env's ``see
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
+
 import numpy as np
 
 from agents.base import Agent, NotFittedError, log_softmax
@@ -46,6 +49,10 @@ class FusedAgent(Agent):
     needs = ("rgb", "depth", "objects")
     trainable = True
     trains_on = "views"
+    #: each view's expert terms, by the view's images: a belief scores the episode's views again
+    #: with every new thing seen, and only the objects term changes (``_view_terms``)
+    transient = ("_view_cache",)
+    VIEW_CACHE_SIZE = 4096
 
     def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0, *,
                  depth_weight: float = 2.0, image_weight: float = 0.0, object_C: float = 1.0,
@@ -95,6 +102,7 @@ class FusedAgent(Agent):
             expert.fit_head(x, y)
         x, y = np.stack([r for r, _ in rooms]), np.array([label for _, label in rooms])
         self.objects_model = LogisticRegression(C=self.object_C, max_iter=2000, random_state=self.seed).fit(x, y)
+        self._view_cache = None
         return self
 
     def batch_scores(self, observations) -> np.ndarray:
@@ -102,15 +110,41 @@ class FusedAgent(Agent):
             raise NotFittedError("fused needs fit(training views) first")
         total = batch_log_probs(self.objects_model, np.stack([self.object_expert.features(o) for o in observations]),
                                 len(self.room_labels))
-        for weight, expert in self.experts:
-            total = total + weight * (expert.batch_scores(observations) - expert.log_prior)
+        for number, (weight, expert) in enumerate(self.experts):
+            total = total + weight * self._view_terms(number, expert, observations)
         return np.stack([log_softmax(row) for row in total])
+
+    def _view_terms(self, number: int, expert, observations) -> np.ndarray:
+        """``log p(r | view) - log p(r)`` of expert ``number`` for each observation, kept by the
+        bytes of the images it reads (the last :attr:`VIEW_CACHE_SIZE` views)."""
+        if not all(isinstance(o.get(k), np.ndarray) for o in observations for k in expert.needs):
+            return expert.batch_scores(observations) - expert.log_prior   # the expert names what is wrong
+        if getattr(self, "_view_cache", None) is None:
+            self._view_cache = OrderedDict()
+        cache = self._view_cache
+        keys = [(number, *(image_digest(o[k]) for k in expert.needs)) for o in observations]
+        new = [i for i, key in enumerate(keys) if key not in cache]
+        if new:
+            terms = expert.batch_scores([observations[i] for i in new]) - expert.log_prior
+            cache.update((keys[i], row) for i, row in zip(new, terms))
+        rows = np.stack([cache[key] for key in keys])
+        for key in keys:
+            cache.move_to_end(key)
+        while len(cache) > self.VIEW_CACHE_SIZE:
+            cache.popitem(last=False)
+        return rows
 
     def scores(self, obs) -> np.ndarray:
         return self.batch_scores([obs])[0]
 
     def __setstate__(self, state):
+        state = {**state, "_view_cache": None}
         if "object_expert" not in state:   # saved before ``objects`` existed: the multi-hot expert
             state = {**state, "objects": "logreg", "object_expert": LogRegAgent(
                 state["room_labels"], state["object_vocabulary"], state["label_space"], state["seed"])}
         super().__setstate__(state)
+
+
+def image_digest(image: np.ndarray) -> bytes:
+    """A digest of an image's shape, type and pixels."""
+    return hashlib.sha1(f"{image.shape}{image.dtype}".encode() + np.ascontiguousarray(image).tobytes()).digest()

@@ -187,6 +187,14 @@ def test_fused_with_the_in_room_object_expert_leaves_out_what_the_doors_show(tmp
     assert belief_seen_keys(in_room) == ("seen_distance", "seen_in_room")   # what its partial views record
     assert in_room.batch_scores(probe).argmax(axis=1).tolist() == [KITCHEN] * 2
     assert every_label.batch_scores(probe).argmax(axis=1).tolist() == [BATHROOM] * 2
+    # a belief scores the same views again as more is seen: each view's depth term is kept, the objects
+    # term is not
+    assert len(in_room._view_cache) == 2
+    toilet_in_room = [{**v, "seen_in_room": np.isin(VOCAB, ["toilet"]).astype(np.int8)} for v in probe]
+    kept = in_room.batch_scores(toilet_in_room)
+    assert kept.argmax(axis=1).tolist() == [BATHROOM] * 2 and len(in_room._view_cache) == 2
+    in_room._view_cache = None
+    np.testing.assert_allclose(in_room.batch_scores(toilet_in_room), kept)
     in_room.save(tmp_path / "in_room.pkl")
     np.testing.assert_allclose(type(in_room).load(tmp_path / "in_room.pkl").batch_scores(probe),
                                in_room.batch_scores(probe))
