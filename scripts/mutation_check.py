@@ -134,6 +134,15 @@ MUTANTS = [
     ("a paired comparison pairs episodes of different rooms or start poses", "eval/paired.py",
      "        if any(one.get(key) != other.get(key) for key in EPISODE_KEY):", "        if False:",
      ["tests/test_paired.py"]),
+    ("fused trains its objects expert on every label seen, whatever option objects says", "agents/fused.py",
+     "            features = self.object_expert.features(obs)", "            features = self.multi_hot(obs)",
+     ["tests/test_image_agents.py"]),
+    ("fused keeps one depth term for every view", "agents/fused.py",
+     "keys = [(number, *(image_digest(o[k]) for k in expert.needs)) for o in observations]",
+     "keys = [(number,) for o in observations]", ["tests/test_image_agents.py"]),
+    ("policy compare pairs episodes that do not say which they are by their place", "eval/policy_cli.py",
+     '{"correct", "steps", "return", *EPISODE_KEY} <= set(episode)', '{"correct", "steps", "return"} <= set(episode)',
+     ["tests/test_paired.py"]),
 ]
 
 
