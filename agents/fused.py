@@ -86,8 +86,6 @@ class FusedAgent(Agent):
         self.objects_model = None
 
     def fit(self, examples):
-        from sklearn.linear_model import LogisticRegression
-
         rooms, last = [], [None]
 
         def keep_room(obs, label):   # a room's views come together: one object example per room
@@ -101,7 +99,8 @@ class FusedAgent(Agent):
         for (_, expert), x in zip(self.experts, inputs):
             expert.fit_head(x, y)
         x, y = np.stack([r for r, _ in rooms]), np.array([label for _, label in rooms])
-        self.objects_model = LogisticRegression(C=self.object_C, max_iter=2000, random_state=self.seed).fit(x, y)
+        self.object_expert.fit_arrays(x, y)   # the expert's own regression (C = object_C)
+        self.objects_model = self.object_expert.model
         self._view_cache = None
         return self
 
@@ -138,7 +137,6 @@ class FusedAgent(Agent):
         return self.batch_scores([obs])[0]
 
     def __setstate__(self, state):
-        state = {**state, "_view_cache": None}
         if "object_expert" not in state:   # saved before ``objects`` existed: the multi-hot expert
             state = {**state, "objects": "logreg", "object_expert": LogRegAgent(
                 state["room_labels"], state["object_vocabulary"], state["label_space"], state["seed"])}
