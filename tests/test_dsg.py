@@ -180,6 +180,20 @@ def test_bad_graphs_give_one_line_errors_naming_the_file(tmp_path, capsys):
         gym.make("RoomClassify-v0", source="dsg", data_path=str(empty_room), label_space="hydra")
 
 
+
+def test_implausible_coordinates_are_refused_naming_the_file_node_and_field(tmp_path):
+    """A position of 1e300 m or a room box 5 km wide is a corrupt graph: before, both loaded as they
+    were. (spark-dsg itself calls a box with a negative side invalid: the room then has no box.)"""
+    far = make_graph(tmp_path / "far.json", [KITCHEN, BEDROOM],
+                     [*OBJECTS[:2], (2, "bed", 2, (10, 1, 1e300), 1)], LABELS)
+    with pytest.raises(SceneGraphError, match=r"far.json: object node O2 \('bed'\): position = "
+                                              r"\[10.0, 1.0, 1e\+300\] is implausible \(each must be finite"):
+        read_scene_graph(far, embedding=False)
+    wide = make_graph(tmp_path / "wide.json", [KITCHEN, (1, "R1", ["bedroom"], (10, 0, 1), (4, 5000, 2))],
+                      OBJECTS, LABELS)
+    with pytest.raises(SceneGraphError, match=r"wide.json: room node R1 .*dimensions .* <= 1000 m"):
+        read_scene_graph(wide, embedding=False)
+
 def test_cli_export_and_info(small_dataset, tmp_path, capsys):
     scene_dir = sorted(small_dataset.iterdir())[0]
     out = tmp_path / "graph.json"

@@ -28,6 +28,7 @@ import numpy as np
 from roomenv import labels
 from roomenv.errors import MissingFileError, RoomenvError
 from roomenv.name_mapping import NameMapper
+from roomenv.scene.house_file import MAX_COORDINATE, MAX_ROOM_EXTENT
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
 #: file suffixes of spark-dsg graphs (JSON, or spark-dsg's binary encoding)
@@ -71,11 +72,32 @@ def _vector(values) -> np.ndarray:
     return np.array(values, dtype=np.float64, copy=True)
 
 
-def _box(attributes) -> Box | None:
+def _node_name(node) -> str:
+    name = node.id.str() if hasattr(node.id, "str") else str(node.id)
+    return f"{name} ({node.attributes.name!r})" if node.attributes.name else name
+
+
+def _coordinates(values, where: str, what: str, limit: float = MAX_COORDINATE) -> np.ndarray:
+    """Three finite numbers within ``limit`` metres, else a SceneGraphError naming ``where`` (the
+    file and node) and the field: a corrupt graph, not a building, and never silently used."""
+    try:
+        vector = _vector(values)
+    except (TypeError, ValueError):
+        vector = None
+    if vector is None or vector.shape != (3,):
+        raise SceneGraphError(f"{where}: {what} must be 3 numbers, got {values!r}")
+    if not np.isfinite(vector).all() or np.abs(vector).max() > limit:
+        raise SceneGraphError(f"{where}: {what} = {vector.tolist()} is implausible "
+                              f"(each must be finite, |value| <= {limit:g} m)")
+    return vector
+
+
+def _box(attributes, where: str) -> Box | None:
     box = attributes.bounding_box
-    if not box.is_valid():
+    if not box.is_valid():   # spark-dsg's: no box, or a negative side
         return None
-    center, size = _vector(box.world_P_center), _vector(box.dimensions)
+    center = _coordinates(box.world_P_center, where, "bounding_box.world_P_center")
+    size = _coordinates(box.dimensions, where, "bounding_box.dimensions", MAX_ROOM_EXTENT)
     return Box(center - size / 2, center + size / 2)
 
 
@@ -105,8 +127,8 @@ def read_scene_graph(path: str | Path, embedding: bool = True, mappers: dict | N
                                   f"layers with nodes: {[l.id for l in graph.layers if l.num_nodes()]}")
         layers[layer] = graph.get_layer(key)
     notes: list[str] = []
-    rooms, room_of_node = _read_rooms(graph, layers["ROOMS"], notes)
-    objects = _read_objects(graph, layers, rooms, room_of_node, mappers, notes)
+    rooms, room_of_node = _read_rooms(graph, layers["ROOMS"], notes, path)
+    objects = _read_objects(graph, layers, rooms, room_of_node, mappers, notes, path)
     for room in rooms:
         members = [o for o in objects if o.room_id == room.id]
         room.object_ids = [o.id for o in members]
@@ -144,7 +166,7 @@ def _room_labels(attributes, labelspace: dict[int, str]) -> tuple[str, ...]:
     return tuple(dict.fromkeys(m for m in mapped if m is not None))
 
 
-def _read_rooms(graph, layer, notes) -> tuple[list[Room], dict[int, int]]:
+def _read_rooms(graph, layer, notes, path) -> tuple[list[Room], dict[int, int]]:
     labelspace = _labelspace(graph, "ROOMS")
     rooms, room_of_node, used, unlabelled = [], {}, set(), []
     for node in sorted(layer.nodes, key=lambda n: n.id.value):
@@ -152,17 +174,19 @@ def _read_rooms(graph, layer, notes) -> tuple[list[Room], dict[int, int]]:
         room_id = node.id.category_id if node.id.category_id not in used else max(used) + 1
         used.add(room_id)
         room_labels = _room_labels(attributes, labelspace)
-        metadata = _metadata(attributes)
+        metadata, where = _metadata(attributes), f"{path}: room node {_node_name(node)}"
         label = room_labels[0] if room_labels else None
         if label is None:
-            unlabelled.append(f"{node.id.str() if hasattr(node.id, 'str') else node.id} ({attributes.name!r})")
-        box = _box(attributes)
+            unlabelled.append(_node_name(node))
+        box = _box(attributes, where)
         height = float(metadata["height"]) if isinstance(metadata.get("height"), (int, float)) else \
             (float(box.size[2]) if box is not None else 0.0)
+        if not 0 <= height <= MAX_ROOM_EXTENT:   # NaN fails this too
+            raise SceneGraphError(f"{where}: height = {height} is implausible (0..{MAX_ROOM_EXTENT:g} m)")
         code = metadata.get("region_code") if isinstance(metadata.get("region_code"), str) else \
             labels.ROOM_LABEL_CODES.get(label, "-")
         rooms.append(Room(room_id, int(metadata.get("level_id", 0)) if isinstance(metadata.get("level_id"), int) else 0,
-                          code, label, box, _vector(attributes.position), height,
+                          code, label, box, _coordinates(attributes.position, where, "position"), height,
                           extra_labels=tuple(room_labels[1:])))
         room_of_node[node.id.value] = room_id
     if unlabelled:
@@ -189,14 +213,15 @@ def _room_above(graph, node, room_of_node: dict[int, int]) -> int | None:
     return None
 
 
-def _read_objects(graph, layers, rooms, room_of_node, mappers, notes) -> list[Object]:
+def _read_objects(graph, layers, rooms, room_of_node, mappers, notes, path) -> list[Object]:
     labelspace = _labelspace(graph, "OBJECTS")
     boxes = sorted(((float(np.prod(np.maximum(r.box.size, 1e-6))), r) for r in rooms if r.box is not None),
                    key=lambda item: item[0])
     objects, outside_labelspace, by_box, homeless = [], 0, 0, []
     for index, node in enumerate(sorted(layers["OBJECTS"].nodes, key=lambda n: n.id.value)):
         attributes, metadata = node.attributes, _metadata(node.attributes)
-        position = _vector(attributes.position)
+        where = f"{path}: object node {_node_name(node)}"
+        position = _coordinates(attributes.position, where, "position")
         if "room_id" in metadata and isinstance(metadata["room_id"], int):   # written by roomenv
             room_id = metadata["room_id"]
         else:
@@ -218,7 +243,7 @@ def _read_objects(graph, layers, rooms, room_of_node, mappers, notes) -> list[Ob
         else:
             nyu, mpcat = mappers["nyuClass"](name), mappers["mpcat40"](name)
         objects.append(Object(index, room_id, int(metadata.get("category_index", -1)), str(name), nyu, mpcat,
-                              _obb(attributes, metadata, position)))
+                              _obb(attributes, metadata, position, where)))
     if outside_labelspace:
         notes.append(f"{outside_labelspace} object(s) have a semantic_label outside the objects labelspace; "
                      "their node names were used")
@@ -230,14 +255,18 @@ def _read_objects(graph, layers, rooms, room_of_node, mappers, notes) -> list[Ob
     return objects
 
 
-def _obb(attributes, metadata, position) -> OrientedBox:
+def _obb(attributes, metadata, position, where: str) -> OrientedBox:
     stored = metadata.get("obb")
     if isinstance(stored, dict) and all(k in stored for k in ("center", "axis0", "axis1", "radii")):
-        return OrientedBox(stored["center"], stored["axis0"], stored["axis1"], stored["radii"])
-    box = attributes.bounding_box
-    radii = _vector(box.dimensions) / 2 if box.is_valid() else np.zeros(3)
-    center = _vector(box.world_P_center) if box.is_valid() else position
-    return OrientedBox(center, [1, 0, 0], [0, 1, 0], radii)
+        center, axis0, axis1, radii = (_coordinates(stored[k], where, f"metadata.obb.{k}")
+                                       for k in ("center", "axis0", "axis1", "radii"))
+        if (radii < 0).any():
+            raise SceneGraphError(f"{where}: metadata.obb.radii = {radii.tolist()} has a negative radius")
+        return OrientedBox(center, axis0, axis1, radii)
+    box = _box(attributes, where)
+    if box is None:
+        return OrientedBox(position, [1, 0, 0], [0, 1, 0], np.zeros(3))
+    return OrientedBox(box.center, [1, 0, 0], [0, 1, 0], box.size / 2)
 
 
 def _read_portals(layer, room_of_node) -> list[Portal]:
