@@ -143,6 +143,9 @@ MUTANTS = [
     ("policy compare pairs episodes that do not say which they are by their place", "eval/policy_cli.py",
      '{"correct", "steps", "return", *EPISODE_KEY} <= set(episode)', '{"correct", "steps", "return"} <= set(episode)',
      ["tests/test_paired.py"]),
+    ("a scene graph's object positions are not checked", "roomenv/scene/dsg.py",
+     'position = _coordinates(attributes.position, where, "position")', "position = _vector(attributes.position)",
+     ["tests/test_dsg.py"]),
 ]
 
 

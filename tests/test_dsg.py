@@ -193,6 +193,22 @@ def test_implausible_coordinates_are_refused_naming_the_file_node_and_field(tmp_
                       OBJECTS, LABELS)
     with pytest.raises(SceneGraphError, match=r"wide.json: room node R1 .*dimensions .* <= 1000 m"):
         read_scene_graph(wide, embedding=False)
+    graph = json.loads(make_graph(tmp_path / "good.json", [KITCHEN, BEDROOM], OBJECTS, LABELS).read_text())
+    for node in graph["nodes"]:
+        if node["attributes"]["name"] == "Fridge":    # an oriented box as roomenv writes one, with a bad radius
+            node["attributes"]["metadata"] = {"obb": {"center": [1, 1, 1], "axis0": [1, 0, 0], "axis1": [0, 1, 0],
+                                                      "radii": [0.5, "x", 0.5]}}
+        if node["attributes"]["name"] == "R0":
+            node["attributes"]["metadata"] = {"gt_labels": ["kitchen"], "height": -3}
+    bad_obb = tmp_path / "bad_obb.json"
+    bad_obb.write_text(json.dumps(graph))
+    with pytest.raises(SceneGraphError, match=r"bad_obb.json: room node R0 \('R0'\): height = -3.0 is implausible"):
+        read_scene_graph(bad_obb, embedding=False)
+    next(n for n in graph["nodes"] if n["attributes"]["name"] == "R0")["attributes"]["metadata"]["height"] = 2.5
+    bad_obb.write_text(json.dumps(graph))
+    with pytest.raises(SceneGraphError, match=r"bad_obb.json: object node O0 \('Fridge'\): metadata.obb.radii "
+                                              r"must be 3 numbers, got \[0.5, 'x', 0.5\]"):
+        read_scene_graph(bad_obb, embedding=False)
 
 def test_cli_export_and_info(small_dataset, tmp_path, capsys):
     scene_dir = sorted(small_dataset.iterdir())[0]
