@@ -95,7 +95,7 @@ def builtin_records(split: str, progress: bool = True) -> list[RoomRecord]:
 
 
 def mp3d_records(path: str | Path, split: str) -> list[RoomRecord]:
-    if split not in MP3D_ROOM_SPLIT:
+    if not isinstance(split, str) or split not in MP3D_ROOM_SPLIT:
         raise DataSourceError(f"unknown split {split!r}; expected one of {list(MP3D_ROOM_SPLIT)}")
     records, without_mesh = [], []
     directories = find_scenes(path)

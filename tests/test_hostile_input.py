@@ -206,10 +206,20 @@ def test_room_object_file_errors_name_file_and_line(tmp_path):
     (dict(camera_height="1.5"), "camera_height must be a number"),
     (dict(max_objects=True), "max_objects must be an integer"),
     (dict(obs_keys="rgb"), "obs_keys must be a list of key names"),
+    (dict(obs_keys=0), "obs_keys must be a list of key names, got 0"),
+    (dict(view_cache=""), "view_cache must be a directory path, got ''"),
 ])
 def test_env_kwargs_of_the_wrong_type_are_errors(kwargs, message):
     with pytest.raises(ConfigError, match=message):
         gym.make("RoomClassify-v0", **{**SMALL, **kwargs})
+
+
+def test_a_split_that_is_not_a_name_is_an_error(small_dataset):
+    """Before, a list as the split was a TypeError ("unhashable type") from deep in the split table."""
+    with pytest.raises(RoomenvError, match=r"unknown split \['test'\]; expected one of \['train', 'val', 'test', 'all'\]"):
+        gym.make("RoomClassify-v0", split=["test"], resolution=32)
+    with pytest.raises(RoomenvError, match=r"unknown split \{\}; expected one of"):
+        gym.make("RoomClassify-v0", source="mp3d", data_path=str(small_dataset), split={})
 
 
 @pytest.mark.parametrize("kwargs,message", [

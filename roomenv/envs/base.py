@@ -76,7 +76,7 @@ class RoomEnvBase(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"unsupported render_mode {render_mode!r}; expected None or 'rgb_array'")
         self.backend, self.render_mode = backend, render_mode
-        if view_cache is not None and not isinstance(view_cache, (str, os.PathLike)):
+        if view_cache is not None and (not isinstance(view_cache, (str, os.PathLike)) or not str(view_cache)):
             raise ConfigError(f"view_cache must be a directory path, got {view_cache!r}")
         self.view_cache = None if view_cache is None else str(view_cache)
         self.lighting_jitter = options_.number("lighting_jitter", lighting_jitter, 0.0, 0.9)
@@ -102,7 +102,7 @@ class RoomEnvBase(gym.Env):
         if obs_keys is None:
             obs_keys = (self.default_obs_keys or DEFAULT_KEYS) if self.has_images else \
                 (("objects", *STRUCTURE_KEYS) if self.has_positions else LANGUAGE_KEYS)
-        if isinstance(obs_keys, str) or not all(isinstance(k, str) for k in obs_keys):
+        if not isinstance(obs_keys, (list, tuple)) or not all(isinstance(k, str) for k in obs_keys):
             raise ConfigError(f"obs_keys must be a list of key names, got {obs_keys!r}")
         obs_keys = tuple(obs_keys)
         known = [k for k in (*ALL_KEYS, *self.extra_obs_keys) if k not in self.excluded_obs_keys]

@@ -29,7 +29,7 @@ class UnknownSplitError(RoomenvError, ValueError):
 def split_seeds(split: str) -> list[int]:
     if split == "all":
         return list(range(N_HOUSES))
-    if split not in SPLITS:
+    if not isinstance(split, str) or split not in SPLITS:
         raise UnknownSplitError(f"unknown split {split!r}; expected one of {list(SPLIT_NAMES)}")
     return list(SPLITS[split])
 
