@@ -91,7 +91,17 @@ def _option_problem(option: str, default, value) -> str | None:
     if isinstance(default, bool):
         return None if isinstance(value, (bool, np.bool_)) else "must be true or false"
     if isinstance(default, int):
-        return None if _is_whole(value) else "must be a whole number"
+        if not _is_whole(value):
+            return "must be a whole number"
+        return "must not be negative" if option == "seed" and value < 0 else None
+    if isinstance(default, (tuple, list)):   # e.g. prompts, members, ks: a list of what the default holds
+        if not isinstance(value, (tuple, list)):
+            return "must be a list"
+        if all(isinstance(d, str) for d in default) and not all(isinstance(v, str) for v in value):
+            return "must be a list of strings"
+        if all(_is_whole(d) for d in default) and not all(_is_whole(v) for v in value):
+            return "must be a list of whole numbers"
+        return None
     if isinstance(default, float):
         if not _is_number(value):
             return "must be a number"

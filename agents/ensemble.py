@@ -7,6 +7,8 @@ also handle labels the training rooms never showed.
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
 from agents.base import Agent, log_softmax
@@ -26,6 +28,13 @@ class EnsembleAgent(Agent):
 
         super().__init__(room_labels, object_vocabulary, label_space, seed)
         members = tuple(members)
+        if weights is not None and not (isinstance(weights, (list, tuple))
+                                        and all(isinstance(w, numbers.Real) and not isinstance(w, bool) for w in weights)):
+            raise ConfigError(f"ensemble weights must be a list of numbers, one per member, got {weights!r}")
+        if member_options is not None and not (isinstance(member_options, dict)
+                                               and all(isinstance(o, dict) for o in member_options.values())):
+            raise ConfigError("ensemble member_options must map member names to their options, e.g. "
+                              f'{{"logreg": {{"C": 0.3}}}}, got {member_options!r}')
         weights = tuple(float(w) for w in (weights or [1.0] * len(members)))
         if not members or len(weights) != len(members) or "ensemble" in members or min(weights) <= 0:
             raise ConfigError(f"ensemble needs member agents (not itself) and one positive weight each, got "

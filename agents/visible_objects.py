@@ -29,6 +29,9 @@ class VisibleObjectsAgent(Agent):
         if set(inner.needs) - {"objects", "object_labels", "object_mask"} or agent == "visible-objects":
             raise ConfigError(f"visible-objects needs a language agent that reads object labels, got {agent!r} "
                               f"(it reads {list(inner.needs)})")
+        if agent_options is not None and not isinstance(agent_options, dict):
+            raise ConfigError(f"visible-objects agent_options must be a JSON object of {agent}'s options, got "
+                              f"{agent_options!r}")
         self.inner = make_agent(agent, room_labels, object_vocabulary, label_space, seed=seed, **(agent_options or {}))
 
     def fit(self, examples):

@@ -30,6 +30,20 @@ LABELS = ("This room is {label}.", "Room type: {name}.", "The room is {label}.",
 KS = (1, 2, 3, 4, 5, 6)
 
 
+def _check_wordings(option: str, templates, fields: tuple[str, ...]):
+    """Each wording must name one of ``fields`` and no other field: one that names none is the same
+    sentence for every room (or label), one with another field fails only when a room is scored."""
+    for template in templates:
+        try:
+            template.format(**{field: "" for field in fields})
+        except (KeyError, IndexError, ValueError) as error:
+            raise ConfigError(f"zero-shot-embedding {option} wording {template!r} does not format with "
+                              f"{{{'}, {'.join(fields)}}} ({type(error).__name__}: {error})") from None
+        if not any("{" + field + "}" in template for field in fields):
+            raise ConfigError(f"zero-shot-embedding {option} wording {template!r} names none of "
+                              f"{', '.join('{' + f + '}' for f in fields)}")
+
+
 def _unit(vectors: np.ndarray) -> np.ndarray:
     return vectors / np.linalg.norm(vectors, axis=-1, keepdims=True)
 
@@ -46,6 +60,12 @@ class ZeroShotEmbeddingAgent(Agent):
         self.ks, self.queries, self.label_templates = tuple(ks), tuple(queries), tuple(labels)
         if not (self.ks and self.queries and self.label_templates):
             raise ConfigError("zero-shot-embedding needs at least one k, one query and one label wording")
+        if min(self.ks) < 1:
+            raise ConfigError(f"zero-shot-embedding ks must be object counts of at least 1, got {list(self.ks)}")
+        if not temperature > 0:
+            raise ConfigError(f"zero-shot-embedding temperature must be positive, got {temperature!r}")
+        _check_wordings("queries", self.queries, ("objects",))
+        _check_wordings("labels", self.label_templates, ("label", "name"))
         self._cache = None
 
     def _embed(self, sentences):
