@@ -404,11 +404,35 @@ def test_unknown_agent_option_names_the_option():
     ("fused", {"object_C": 0}, "option 'object_C' must be positive"),
     ("graphsage", {"progress": "yes"}, "option 'progress' must be true or false, got 'yes'"),
     ("graphsage", {"epochs": 2.5}, "option 'epochs' must be a whole number, got 2.5"),
+    ("random", {"seed": -1}, "option 'seed' must not be negative, got -1"),
+    ("ensemble", {"members": "logreg"}, "option 'members' must be a list, got 'logreg'"),
+    ("zero-shot-embedding", {"ks": [1, 2.5]}, "option 'ks' must be a list of whole numbers, got [1, 2.5]"),
+    ("clip", {"prompts": 3}, "option 'prompts' must be a list, got 3"),
 ])
 def test_agent_option_of_the_wrong_type_or_sign_is_refused_before_training(name, options, message):
     with pytest.raises(ConfigError) as error:
         make_agent(name, ROOMS, VOCAB, "nyuClass", **options)
     assert f"agent {name!r} {message}" in str(error.value)
+
+
+@pytest.mark.parametrize("name, options, message", [
+    ("ensemble", {"weights": 2}, "ensemble weights must be a list of numbers, one per member, got 2"),
+    ("ensemble", {"weights": ["1", "2"]}, "ensemble weights must be a list of numbers"),
+    ("ensemble", {"member_options": {"logreg": 0.3}}, "ensemble member_options must map member names to their options"),
+    ("visible-objects", {"agent_options": "C=1"}, "visible-objects agent_options must be a JSON object of "
+                                                   "subset-logreg's options, got 'C=1'"),
+    ("zero-shot-embedding", {"ks": [0, 3]}, "zero-shot-embedding ks must be object counts of at least 1, got [0, 3]"),
+    ("zero-shot-embedding", {"temperature": 0.0}, "zero-shot-embedding temperature must be positive, got 0.0"),
+    ("zero-shot-embedding", {"queries": ["A room."]}, "queries wording 'A room.' names none of {objects}"),
+    ("zero-shot-embedding", {"labels": ["{room}"]}, "labels wording '{room}' does not format with {label}, {name} "
+                                                    "(KeyError: 'room')"),
+])
+def test_agent_options_that_would_fail_late_or_silently_are_refused_when_built(name, options, message):
+    """Before: a TypeError or AttributeError from inside the agent, or (ks [0], a wording without
+    {objects}) the same sentence for every room, scored without complaint."""
+    with pytest.raises(ConfigError) as error:
+        make_agent(name, ROOMS, VOCAB, "nyuClass", **options)
+    assert message in str(error.value)
 
 
 @pytest.mark.parametrize("name", ["majority", "logreg", "logreg-nearby", "logreg-in-room", "subset-logreg",
