@@ -323,18 +323,27 @@ def check_trained_belief(model: Path, args):
     """Refuse to evaluate a PPO model with another belief than the one its run trained it with (as
     its folder's training.json, written by ``roomenv policy train``, says): its answers would be
     silently worse. A model without a training.json beside it, or whose training.json names no belief
-    (``agents.ppo.train_ppo`` called from Python), is not checked; one that cannot be read is an error."""
+    (``agents.ppo.train_ppo`` called from Python), is not checked; one that cannot be read, or is not
+    a run's record (a JSON object with ``algo`` and ``env``), or names its belief without the agent
+    and its data, is an error."""
     summary_path = model.parent / "training.json"
     if not summary_path.is_file():
         return
+    advice = "mend or remove that file, or pass --any-belief"
     try:
         written = json.loads(summary_path.read_text())
     except (OSError, UnicodeDecodeError, ValueError) as error:
         raise ConfigError(f"--policy {model}: its run's {summary_path} cannot be read ({error}), so the belief it "
-                          "was trained with is unknown: mend or remove that file, or pass --any-belief") from None
-    trained = written.get("belief") if isinstance(written, dict) else None
-    if not isinstance(trained, dict) or not {"agent", "data"} <= set(trained):
+                          f"was trained with is unknown: {advice}") from None
+    if not isinstance(written, dict) or not {"algo", "env"} <= set(written):
+        raise ConfigError(f"--policy {model}: its run's {summary_path} is not a record roomenv policy train wrote "
+                          f"(a JSON object with 'algo' and 'env'), so the belief it was trained with is unknown: {advice}")
+    if "belief" not in written:   # agents.ppo.train_ppo called from Python records none
         return
+    trained = written["belief"]
+    if not isinstance(trained, dict) or not {"agent", "data"} <= set(trained):
+        raise ConfigError(f"--policy {model}: its run's {summary_path} names its belief without the agent and its "
+                          f"data (got {json.dumps(trained)[:200]}): {advice}")
     trained = {"agent": trained["agent"], "data": trained["data"], "options": trained.get("options", {})}
     given = {"agent": args.belief, "data": args.belief_data, "options": args.belief_options}
     if trained != given:

@@ -688,6 +688,15 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     (out / "training.json").write_text(written[:50])
     assert main(["policy", "eval", "--policy", model, *quick, "--out", str(tmp_path / "e4"), "--quiet"]) == 1
     assert f"--policy {model}: its run's {out / 'training.json'} cannot be read (" in capsys.readouterr().err
+    # ... nor is one that parses but is no run's record, or names its belief without its agent (before:
+    # evaluated with the default belief, without a word)
+    for bad, said in ((["a list"], "is not a record roomenv policy train wrote (a JSON object with 'algo' and 'env')"),
+                      ({"env": {}}, "is not a record roomenv policy train wrote"),
+                      ({**json.loads(written), "belief": "fused"}, 'names its belief without the agent and its data '
+                                                                   '(got "fused")')):
+        (out / "training.json").write_text(json.dumps(bad))
+        assert main(["policy", "eval", "--policy", model, *quick, "--out", str(tmp_path / "e4"), "--quiet"]) == 1
+        assert f"--policy {model}: its run's {out / 'training.json'} {said}" in capsys.readouterr().err
     (out / "training.json").write_text(json.dumps({k: v for k, v in json.loads(written).items() if k != "belief"}))
     assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", "--belief-options", '{"C": 0.5}',
                  *quick, "--out", str(tmp_path / "e4"), "--quiet"]) == 0
