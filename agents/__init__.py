@@ -105,6 +105,8 @@ def _option_problem(option: str, default, value) -> str | None:
     if isinstance(default, float):
         if not _is_number(value):
             return "must be a number"
+        if not np.isfinite(value):   # JSON options may say NaN or Infinity (or 1e400)
+            return "must be a finite number"
         if (option == "C" or option.endswith("_C")) and not value > 0:
             return "must be positive (an inverse regularisation strength)"
         return None

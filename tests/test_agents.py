@@ -405,6 +405,8 @@ def test_unknown_agent_option_names_the_option():
     ("graphsage", {"progress": "yes"}, "option 'progress' must be true or false, got 'yes'"),
     ("graphsage", {"epochs": 2.5}, "option 'epochs' must be a whole number, got 2.5"),
     ("random", {"seed": -1}, "option 'seed' must not be negative, got -1"),
+    ("logreg", {"C": float("inf")}, "option 'C' must be a finite number, got inf"),
+    ("zero-shot-embedding", {"temperature": float("nan")}, "option 'temperature' must be a finite number, got nan"),
     ("ensemble", {"members": "logreg"}, "option 'members' must be a list, got 'logreg'"),
     ("zero-shot-embedding", {"ks": [1, 2.5]}, "option 'ks' must be a list of whole numbers, got [1, 2.5]"),
     ("clip", {"prompts": 3}, "option 'prompts' must be a list, got 3"),
