@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from eval import arguments
 from eval.benchmark import DEFAULT_HOLDOUT
 from roomenv.errors import ConfigError
 from roomenv.rooms import OBJECT_NAMES, SOURCES
@@ -47,7 +48,7 @@ def add_parser(sub):
     parser.add_argument("--train-views", type=int, default=16, help="views per training room for agents that "
                         "train on images (the paper's 16)")
     parser.add_argument("--resolution", type=int, default=224)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=arguments.seed, default=0)
     parser.add_argument("--holdout-objects", nargs="?", const=",".join(DEFAULT_HOLDOUT),
                         default="", help="generalisation split: hold out rooms whose informative objects "
                         "include these labels (default list when given without a value)")

@@ -26,7 +26,7 @@ import time
 import warnings
 from pathlib import Path
 
-from eval import bench_cli, policy_cli, render_cli
+from eval import arguments, bench_cli, policy_cli, render_cli
 from eval.output import prepare_dir, prepare_file
 from roomenv.errors import ConfigError, RoomenvError
 
@@ -159,8 +159,6 @@ def cmd_houses_generate(args):
 
     if args.count < 1:
         raise ConfigError(f"--count must be at least 1, got {args.count}")
-    if args.seed < 0:
-        raise ConfigError(f"--seed must not be negative, got {args.seed}")
     out = prepare_dir(args.out)
     start = time.perf_counter()
     rows = []
@@ -209,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     houses = sub.add_parser("houses", help="procedural houses").add_subparsers(dest="action", required=True)
     gen = houses.add_parser("generate", help="generate houses in the Matterport3D habitat layout")
-    gen.add_argument("--seed", type=int, default=0, help="seed of the first house (house i uses seed+i)")
+    gen.add_argument("--seed", type=arguments.seed, default=0, help="seed of the first house (house i uses seed+i)")
     gen.add_argument("--count", type=int, default=1)
     gen.add_argument("--out", required=True, help="output directory (one sub-directory per house)")
     gen.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -14,6 +14,7 @@ import io
 import json
 from pathlib import Path
 
+from eval import arguments
 from eval.paired import EPISODE_KEY
 from roomenv.errors import ConfigError
 
@@ -34,7 +35,7 @@ def add_parser(sub):
                        help=f"environment steps (default {DEFAULT_TIMESTEPS:,}: under 30 minutes on 2 cores)")
     train.add_argument("--n-envs", type=int, default=2, help="vectorised envs, one process each (default 2); "
                        "they share each update's 1,024 steps, so more envs see more houses per update")
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--seed", type=arguments.seed, default=0)
     train.add_argument("--step-cost", type=float, default=TRAIN_STEP_COST,
                        help=f"reward cost per step while training (default {TRAIN_STEP_COST}; evaluation uses the env's)")
     train.add_argument("--lr-decay", default=LR_DECAYS[0], choices=LR_DECAYS,
@@ -71,7 +72,7 @@ def add_parser(sub):
                     help="comma-separated: answer-now, rotate, random-walk, greedy, or a PPO model's .zip")
     ev.add_argument("--split", default="test", choices=["train", "val", "test"])
     ev.add_argument("--starts", type=int, default=2, help="start poses per room (seeds SEED, SEED+1, ...)")
-    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--seed", type=arguments.seed, default=0)
     ev.add_argument("--rooms", type=int, metavar="N",
                     help="only the split's first N rooms (a quick check; default every room)")
     add_belief_options(ev)

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
+
+from eval import arguments
 from eval.output import atomic_path, atomic_write, prepare_dir
 from roomenv import options
 from roomenv.envs.base import CEILING_CLEARANCE
@@ -19,7 +21,7 @@ def add_parser(sub):
     parser.add_argument("--room", type=int, required=True, help="region index")
     parser.add_argument("--views", type=int, default=8)
     parser.add_argument("--out", required=True)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=arguments.seed, default=0)
     parser.add_argument("--resolution", type=int, default=224)
     parser.add_argument("--hfov", type=float, default=90.0)
     parser.add_argument("--camera-height", type=float, default=1.5)

@@ -360,6 +360,18 @@ def test_render_bad_options(small_dataset, tmp_path, capsys):
     _no_traceback(capsys, "exists and is not a directory")
 
 
+@pytest.mark.parametrize("command", [["houses", "generate"], ["render", "SCENE", "--room", "0"], ["bench"],
+                                     ["policy", "train"], ["policy", "eval", "--policy", "rotate"]])
+def test_every_seed_option_refuses_a_negative_seed_before_any_work(command, small_dataset, tmp_path, capsys):
+    """Before, render --seed -1 was numpy's "expected non-negative integer" traceback, and policy
+    train / eval started their work with it."""
+    command = [str(small_dataset / "procedural_000005") if part == "SCENE" else part for part in command]
+    with pytest.raises(SystemExit) as exit_:
+        main([*command, "--seed", "-1", "--out", str(tmp_path / "o")])
+    assert exit_.value.code == 2 and not (tmp_path / "o").exists()
+    assert capsys.readouterr().err.strip().splitlines()[-1].endswith("error: argument --seed: must not be negative, got -1")
+
+
 def test_houses_commands_bad_options(small_dataset, tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")
