@@ -496,7 +496,7 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
     with pytest.warns(UserWarning, match=r"trained with belief=logreg-nearby \(its training.json\) but acts in an "
                                          r"env with belief=logreg$"):
         make_policy(str(tmp_path / "ppo" / "model.zip"), env)
-    (tmp_path / "ppo" / "training.json").write_text(json.dumps({**training, "belief": {"agent": "logreg"}}))
+    (tmp_path / "ppo" / "training.json").write_text(json.dumps({**training, "belief": {"agent": "logreg", "data": "rooms"}}))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         make_policy(str(tmp_path / "ppo" / "model.zip"), env)
