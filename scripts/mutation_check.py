@@ -146,6 +146,11 @@ MUTANTS = [
     ("a scene graph's object positions are not checked", "roomenv/scene/dsg.py",
      'position = _coordinates(attributes.position, where, "position")', "position = _vector(attributes.position)",
      ["tests/test_dsg.py"]),
+    ("an agent's float option may be infinite", "agents/__init__.py",
+     "if not np.isfinite(value):   # JSON options", "if False:   # JSON options", ["tests/test_agents.py"]),
+    ("policy eval takes any JSON object beside a model for its run's record", "eval/policy_cli.py",
+     'if not isinstance(written, dict) or not {"algo", "env"} <= set(written):', "if not isinstance(written, dict):",
+     ["tests/test_policies.py"]),
 ]
 
 
