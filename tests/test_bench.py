@@ -126,7 +126,7 @@ def test_translate_observation_renames_and_drops_labels():
     assert translate_observation(obs, vocabulary, vocabulary) is obs
 
 
-def test_bench_extra_training_rooms_from_nyuclass(tmp_path):
+def test_bench_extra_training_rooms_from_nyuclass(tmp_path, capsys):
     nyu = [{"room": "kitchen", "objects": ["stove", "refrigerator", "sink", "door"]}] * 4 \
         + [{"room": "bedroom", "objects": ["bed", "pillow", "lamp", "door"]}] * 4 \
         + [{"room": "bathroom", "objects": ["vase"]}]                       # nothing left in mpcat40
@@ -143,6 +143,14 @@ def test_bench_extra_training_rooms_from_nyuclass(tmp_path):
     row = json.loads((out / "results.json").read_text())["agents"]["logreg"]
     # 2 mpcat40 rooms + 3 of the 4 kitchens (one is the mpcat40 kitchen) + 4 bedrooms; no vase room
     assert row["n_train_rooms"] == 9
+    # without --extra-train-label-space the nyuClass file is read as mpcat40: the error says which flag
+    assert main(["bench", "--source", "rooms-jsonl", "--train", str(files["mp"]), "--eval", str(files["mp"]),
+                 "--label-space", "mpcat40", "--extra-train", str(files["nyu"]), "--agents", "logreg",
+                 "--out", str(tmp_path / "refused"), "--quiet"]) == 1
+    error = capsys.readouterr().err
+    assert f"{files['nyu']}:1: field 'objects' has labels outside mpcat40: ['refrigerator', 'stove']" in error
+    assert f"or, if {files['nyu']} lists another label space's objects, name it with extra_train_label_space " \
+           "(--extra-train-label-space)" in error
 
 
 def test_bench_errors(jsonl_pair, tmp_path, capsys):
