@@ -7,8 +7,6 @@ also handle labels the training rooms never showed.
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 
 from agents.base import Agent, log_softmax
@@ -24,13 +22,15 @@ class EnsembleAgent(Agent):
 
     def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0,
                  members=DEFAULT_MEMBERS, weights=None, member_options: dict | None = None):
-        from agents import make_agent
+        from agents import _is_number, make_agent
 
         super().__init__(room_labels, object_vocabulary, label_space, seed)
         members = tuple(members)
         if weights is not None and not (isinstance(weights, (list, tuple))
-                                        and all(isinstance(w, numbers.Real) and not isinstance(w, bool) for w in weights)):
+                                        and all(_is_number(w) for w in weights)):
             raise ConfigError(f"ensemble weights must be a list of numbers, one per member, got {weights!r}")
+        if weights is not None and not np.isfinite(weights).all():   # NaN passes "> 0" and spoils every score
+            raise ConfigError(f"ensemble weights must be finite, got {weights!r}")
         if member_options is not None and not (isinstance(member_options, dict)
                                                and all(isinstance(o, dict) for o in member_options.values())):
             raise ConfigError("ensemble member_options must map member names to their options, e.g. "

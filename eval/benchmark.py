@@ -20,7 +20,7 @@ from eval.views import ViewExamples
 from roomenv.cache import cache_dir
 from roomenv.envs.base import ALL_KEYS, DEFAULT_KEYS, IMAGE_KEYS, VIEW_KEYS
 from roomenv.errors import RoomenvError
-from roomenv.rooms import DataSourceError
+from roomenv.rooms import DataSourceError, LabelsOutsideSpaceError
 
 DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
 #: sources of object lists only (no mesh: nothing to render)
@@ -149,8 +149,8 @@ def extra_training_examples(config: "BenchConfig", train_space: str, vocabulary,
     try:
         env = gym.make("RoomClassify-v0", source="rooms-jsonl", data_path=config.extra_train, label_space=space,
                        progress=config.progress)
-    except DataSourceError as error:
-        if config.extra_train_label_space is not None or "has labels outside" not in str(error):
+    except LabelsOutsideSpaceError as error:
+        if config.extra_train_label_space is not None:
             raise
         raise DataSourceError(f"{error}; or, if {config.extra_train} lists another label space's objects, name it "
                               "with extra_train_label_space (--extra-train-label-space)") from None

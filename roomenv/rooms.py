@@ -33,6 +33,10 @@ class DataSourceError(RoomenvError, ValueError):
     pass
 
 
+class LabelsOutsideSpaceError(DataSourceError):
+    """A room-object file names object labels its label space does not have."""
+
+
 @dataclass
 class RoomRecord:
     scene_id: str
@@ -195,7 +199,7 @@ def jsonl_records(path: str | Path, label_space: str, object_names: str = "label
             objects = [labels.normalize_object_label(o, label_space) for o in row["objects"]]
         unknown = sorted(set(objects) - vocab)
         if unknown:
-            raise DataSourceError(f"{where}: field 'objects' has labels outside {label_space}: {unknown} "
+            raise LabelsOutsideSpaceError(f"{where}: field 'objects' has labels outside {label_space}: {unknown} "
                                   "(free-text object names: object_names='free' / --object-names free)")
         room_id = str(row.get("id", f"{path.stem}-{number}"))
         ids.setdefault(room_id, []).append(number)

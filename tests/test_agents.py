@@ -420,6 +420,7 @@ def test_agent_option_of_the_wrong_type_or_sign_is_refused_before_training(name,
 @pytest.mark.parametrize("name, options, message", [
     ("ensemble", {"weights": 2}, "ensemble weights must be a list of numbers, one per member, got 2"),
     ("ensemble", {"weights": ["1", "2"]}, "ensemble weights must be a list of numbers"),
+    ("ensemble", {"weights": [float("nan"), 1.0]}, "ensemble weights must be finite, got [nan, 1.0]"),
     ("ensemble", {"member_options": {"logreg": 0.3}}, "ensemble member_options must map member names to their options"),
     ("visible-objects", {"agent_options": "C=1"}, "visible-objects agent_options must be a JSON object of "
                                                    "subset-logreg's options, got 'C=1'"),
