@@ -210,6 +210,36 @@ def test_implausible_coordinates_are_refused_naming_the_file_node_and_field(tmp_
                                               r"must be 3 numbers, got \[0.5, 'x', 0.5\]"):
         read_scene_graph(bad_obb, embedding=False)
 
+@pytest.mark.parametrize("node, metadata, message", [
+    ("R0", {"gt_labels": ["kitchen"], "height": True}, r"room node R0 \('R0'\): metadata 'height' must be a number, got True"),
+    ("R0", {"gt_labels": ["kitchen"], "level_id": "2"}, r"room node R0 \('R0'\): metadata 'level_id' must be a whole number, got '2'"),
+    ("R0", {"gt_labels": ["kitchen"], "region_code": 5}, r"metadata 'region_code' must be a string, got 5"),
+    ("Fridge", {"room_id": 1.0}, r"object node O0 \('Fridge'\): metadata 'room_id' must be a whole number, got 1.0"),
+    ("Fridge", {"category_index": "x"}, r"object node O0 \('Fridge'\): metadata 'category_index' must be a whole number"),
+    ("Fridge", {"nyuClass": 3, "mpcat40": "appliances"}, r"metadata 'nyuClass' must be a string, got 3"),
+])
+def test_metadata_of_the_wrong_type_is_refused_naming_the_node_and_key(tmp_path, node, metadata, message):
+    """Before, a room height of JSON true was read as 1 m, a level_id "2" as level 0 and a room_id
+    1.0 as no room at all (membership from edges instead), silently; a category_index "x" was a
+    ValueError from int()."""
+    graph = json.loads(make_graph(tmp_path / "good.json", [KITCHEN, BEDROOM], OBJECTS, LABELS).read_text())
+    next(n for n in graph["nodes"] if n["attributes"]["name"] == node)["attributes"]["metadata"] = metadata
+    bad = tmp_path / "bad_metadata.json"
+    bad.write_text(json.dumps(graph))
+    with pytest.raises(SceneGraphError, match="bad_metadata.json: .*" + message):
+        read_scene_graph(bad, embedding=False)
+    metadata = {"gt_labels": ["kitchen"], "height": 2, "level_id": 0, "region_code": "k"} if node == "R0" else \
+        {"room_id": 0, "category_index": 7, "nyuClass": "refridgerator", "mpcat40": "appliances"}
+    next(n for n in graph["nodes"] if n["attributes"]["name"] == node)["attributes"]["metadata"] = metadata
+    bad.write_text(json.dumps(graph))
+    scene = read_scene_graph(bad, embedding=False)   # the same keys with the right types are read
+    if node == "R0":
+        assert (scene.rooms[0].height, scene.rooms[0].level_id, scene.rooms[0].region_code) == (2.0, 0, "k")
+    else:
+        assert (scene.objects[0].room_id, scene.objects[0].category_index, scene.objects[0].nyu_class) == \
+            (0, 7, "refridgerator")
+
+
 def test_cli_export_and_info(small_dataset, tmp_path, capsys):
     scene_dir = sorted(small_dataset.iterdir())[0]
     out = tmp_path / "graph.json"

@@ -92,6 +92,20 @@ def _coordinates(values, where: str, what: str, limit: float = MAX_COORDINATE) -
     return vector
 
 
+def _metadata_field(metadata: dict, key: str, kind: type, where: str, nullable: bool = False):
+    """``metadata[key]`` if it is there (None if not), a ``kind`` (a float may be written as a whole
+    number; a JSON true or false is no number; null only where ``nullable``), else a SceneGraphError
+    naming ``where`` and the key."""
+    if key not in metadata or (nullable and metadata[key] is None):
+        return None
+    value = metadata[key]
+    kinds = (int, float) if kind is float else (kind,)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        what = {float: "a number", int: "a whole number", str: "a string"}[kind]
+        raise SceneGraphError(f"{where}: metadata {key!r} must be {what}, got {value!r}")
+    return value
+
+
 def _box(attributes, where: str) -> Box | None:
     box = attributes.bounding_box
     if not box.is_valid():   # spark-dsg's: no box, or a negative side
@@ -179,13 +193,13 @@ def _read_rooms(graph, layer, notes, path) -> tuple[list[Room], dict[int, int]]:
         if label is None:
             unlabelled.append(_node_name(node))
         box = _box(attributes, where)
-        height = float(metadata["height"]) if isinstance(metadata.get("height"), (int, float)) else \
-            (float(box.size[2]) if box is not None else 0.0)
+        height = _metadata_field(metadata, "height", float, where)
+        height = float(height) if height is not None else (float(box.size[2]) if box is not None else 0.0)
         if not 0 <= height <= MAX_ROOM_EXTENT:   # NaN fails this too
             raise SceneGraphError(f"{where}: height = {height} is implausible (0..{MAX_ROOM_EXTENT:g} m)")
-        code = metadata.get("region_code") if isinstance(metadata.get("region_code"), str) else \
-            labels.ROOM_LABEL_CODES.get(label, "-")
-        rooms.append(Room(room_id, int(metadata.get("level_id", 0)) if isinstance(metadata.get("level_id"), int) else 0,
+        code = _metadata_field(metadata, "region_code", str, where) or labels.ROOM_LABEL_CODES.get(label, "-")
+        level = _metadata_field(metadata, "level_id", int, where)
+        rooms.append(Room(room_id, 0 if level is None else level,
                           code, label, box, _coordinates(attributes.position, where, "position"), height,
                           extra_labels=tuple(room_labels[1:])))
         room_of_node[node.id.value] = room_id
@@ -222,9 +236,8 @@ def _read_objects(graph, layers, rooms, room_of_node, mappers, notes, path) -> l
         attributes, metadata = node.attributes, _metadata(node.attributes)
         where = f"{path}: object node {_node_name(node)}"
         position = _coordinates(attributes.position, where, "position")
-        if "room_id" in metadata and isinstance(metadata["room_id"], int):   # written by roomenv
-            room_id = metadata["room_id"]
-        else:
+        room_id = _metadata_field(metadata, "room_id", int, where)   # written by roomenv
+        if room_id is None:
             room_id = _room_above(graph, node, room_of_node)
             if room_id is None:
                 room_id = next((r.id for _, r in boxes if r.box.contains(position)), None)
@@ -238,11 +251,13 @@ def _read_objects(graph, layers, rooms, room_of_node, mappers, notes, path) -> l
             outside_labelspace += bool(labelspace) and attributes.semantic_label != attributes.NO_SEMANTIC_LABEL
             name = attributes.name
         if "nyuClass" in metadata and "mpcat40" in metadata:   # labels roomenv wrote
-            nyu, mpcat = metadata["nyuClass"], metadata["mpcat40"]
-            name = metadata.get("raw_category", name)
+            nyu, mpcat = (_metadata_field(metadata, key, str, where, nullable=True)   # null: unmapped
+                          for key in ("nyuClass", "mpcat40"))
+            name = _metadata_field(metadata, "raw_category", str, where) or name
         else:
             nyu, mpcat = mappers["nyuClass"](name), mappers["mpcat40"](name)
-        objects.append(Object(index, room_id, int(metadata.get("category_index", -1)), str(name), nyu, mpcat,
+        category = _metadata_field(metadata, "category_index", int, where)
+        objects.append(Object(index, room_id, -1 if category is None else category, str(name), nyu, mpcat,
                               _obb(attributes, metadata, position, where)))
     if outside_labelspace:
         notes.append(f"{outside_labelspace} object(s) have a semantic_label outside the objects labelspace; "
