@@ -14,12 +14,15 @@ variant, the objects are the k lowest-entropy ones by co-occurrence on training 
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
 from agents import language
 from agents.base import Agent, NotFittedError, log_softmax
 from agents.embedding_mlp import EmbeddingCache
 from agents.zero_shot_lm import ZeroShotLMAgent
+from roomenv import options
 from roomenv.errors import ConfigError
 
 #: wordings of a room's object list ({objects}: "o1, o2, and o3")
@@ -28,6 +31,17 @@ QUERIES = ("This room contains {objects}.", "There is {objects} in this room.", 
 #: wordings of a room label ({label}: "a kitchen", {name}: "kitchen")
 LABELS = ("This room is {label}.", "Room type: {name}.", "The room is {label}.", "{name}", "A {name}.")
 KS = (1, 2, 3, 4, 5, 6)
+
+
+def _listed(option: str, value) -> tuple:
+    """An option that is a list (a lone string or number is refused rather than split or failed on)."""
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"zero-shot-embedding {option} must be a list, got {value!r}")
+    return tuple(value)
+
+
+def _is_count(k) -> bool:
+    return isinstance(k, numbers.Integral) and not isinstance(k, bool) and k >= 1
 
 
 def _check_wordings(option: str, templates, fields: tuple[str, ...]):
@@ -56,14 +70,19 @@ class ZeroShotEmbeddingAgent(Agent):
     def __init__(self, *args, model: str | None = None, ks=KS, queries=QUERIES, labels=LABELS,
                  temperature: float = 0.05, **kwargs):
         super().__init__(*args, **kwargs)
-        self.model_name, self.temperature = model, temperature
-        self.ks, self.queries, self.label_templates = tuple(ks), tuple(queries), tuple(labels)
+        self.model_name = model
+        self.temperature = options.number("zero-shot-embedding temperature", temperature)
+        self.ks, self.queries, self.label_templates = (_listed(option, value) for option, value in
+                                                       (("ks", ks), ("queries", queries), ("labels", labels)))
         if not (self.ks and self.queries and self.label_templates):
             raise ConfigError("zero-shot-embedding needs at least one k, one query and one label wording")
-        if min(self.ks) < 1:
+        if not all(_is_count(k) for k in self.ks):
             raise ConfigError(f"zero-shot-embedding ks must be object counts of at least 1, got {list(self.ks)}")
-        if not temperature > 0:
+        if not self.temperature > 0:
             raise ConfigError(f"zero-shot-embedding temperature must be positive, got {temperature!r}")
+        if not all(isinstance(t, str) for t in (*self.queries, *self.label_templates)):
+            raise ConfigError(f"zero-shot-embedding queries and labels must be lists of strings, got "
+                              f"{list(self.queries)} and {list(self.label_templates)}")
         _check_wordings("queries", self.queries, ("objects",))
         _check_wordings("labels", self.label_templates, ("label", "name"))
         self._cache = None

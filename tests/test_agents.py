@@ -438,6 +438,24 @@ def test_agent_options_that_would_fail_late_or_silently_are_refused_when_built(n
     assert message in str(error.value)
 
 
+@pytest.mark.parametrize("options, message", [
+    ({"ks": ["a"]}, "ks must be object counts of at least 1, got ['a']"),
+    ({"ks": 3}, "ks must be a list, got 3"),
+    ({"ks": [True]}, "ks must be object counts of at least 1, got [True]"),
+    ({"queries": "{objects}"}, "queries must be a list, got '{objects}'"),
+    ({"labels": [3]}, "queries and labels must be lists of strings"),
+    ({"temperature": "hot"}, "zero-shot-embedding temperature must be a number, got 'hot'"),
+])
+def test_zero_shot_embedding_built_directly_checks_its_own_options(options, message):
+    """Built as a class (not through make_agent's option check), bad values were a TypeError from
+    min() or str.format, or (a lone string of queries) split into one-letter wordings."""
+    from agents.zero_shot_embedding import ZeroShotEmbeddingAgent
+
+    with pytest.raises(ConfigError) as error:
+        ZeroShotEmbeddingAgent(ROOMS, VOCAB, "nyuClass", **options)
+    assert message in str(error.value)
+
+
 @pytest.mark.parametrize("name", ["majority", "logreg", "logreg-nearby", "logreg-in-room", "subset-logreg",
                                   "statistical", "graphsage", "ensemble"])
 def test_a_trained_agent_asked_for_scores_before_fit_says_so(name):
