@@ -120,10 +120,16 @@ class Agent:
                 raise ConfigError(f"{path} holds an agent of class {saved['agent_class']}, not {cls.__module__}:"
                                   f"{cls.__qualname__}: load it with that class or with Agent.load")
             state = saved["state"]
-        elif isinstance(saved, dict):   # written before the class was recorded
+        elif isinstance(saved, dict):   # written before the class was recorded: only its class can say
+            if cls is Agent:
+                raise ConfigError(f"{path} was written before agent files named their class: load it with "
+                                  "the agent's own class (e.g. agents.baselines.LogRegAgent.load)")
             saved_class, state = cls, saved
         else:
             raise ConfigError(f"{path}: not an agent file written by Agent.save (it holds a {type(saved).__name__})")
+        missing = [key for key in AGENT_STATE if key not in state] if isinstance(state, dict) else list(AGENT_STATE)
+        if missing:
+            raise ConfigError(f"{path}: not an agent file written by Agent.save (its state lacks {missing})")
         agent = saved_class.__new__(saved_class)
         agent.__setstate__(state)
         return agent
@@ -140,6 +146,10 @@ class Agent:
 
     def __setstate__(self, state):
         self.__dict__.update(state)
+
+
+#: what every agent's saved state holds (``Agent.__init__`` sets them)
+AGENT_STATE = ("room_labels", "object_vocabulary", "label_space")
 
 
 def _class_named(qualified) -> type | None:

@@ -97,3 +97,15 @@ def test_load_names_a_missing_foreign_or_broken_file(tmp_path):
     (tmp_path / "list.pkl").write_bytes(pickle.dumps([1, 2]))
     with pytest.raises(ConfigError, match=r"list.pkl: not an agent file written by Agent.save \(it holds a list\)"):
         LogRegAgent.load(tmp_path / "list.pkl")
+    # written before agent files named their class: its own class loads it; the base class cannot know it
+    (tmp_path / "old.pkl").write_bytes(pickle.dumps(agent.__getstate__()))
+    np.testing.assert_allclose(LogRegAgent.load(tmp_path / "old.pkl").scores(PROBES[0]), agent.scores(PROBES[0]))
+    with pytest.raises(ConfigError, match=r"old.pkl was written before agent files named their class: load it "
+                                          r"with the agent's own class"):
+        Agent.load(tmp_path / "old.pkl")
+    # a dict, or a class record, whose state is not an agent's (before: loaded as a broken agent, or a TypeError)
+    for name, saved in (("dict", {"C": 1.0}), ("state", {"agent_class": "agents.baselines:LogRegAgent", "state": 5})):
+        (tmp_path / f"{name}.pkl").write_bytes(pickle.dumps(saved))
+        with pytest.raises(ConfigError, match=rf"{name}.pkl: not an agent file written by Agent.save \(its state "
+                                              r"lacks \['room_labels', 'object_vocabulary', 'label_space'\]\)"):
+            LogRegAgent.load(tmp_path / f"{name}.pkl")
