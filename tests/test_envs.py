@@ -140,6 +140,11 @@ def test_reset_options_pick_a_room():
         env.reset(options={"scene_id": "nope", "room_id": 0})
     with pytest.raises(ValueError, match="unknown reset options"):
         env.reset(options={"room": 3})
+    # before: a scene_id alone said there was no such room, and episode_index silently won over scene_id + room_id
+    with pytest.raises(ValueError, match="reset option scene_id needs room_id too: a room is named by scene_id"):
+        env.reset(options={"scene_id": record.scene_id})
+    with pytest.raises(ValueError, match="reset options name the episode twice .* give episode_index or scene_id"):
+        env.reset(options={"episode_index": 0, "scene_id": record.scene_id, "room_id": record.room_id})
     env.close()
 
 

@@ -167,9 +167,16 @@ class RoomEnvBase(gym.Env):
         unknown = set(options) - {"episode_index", "scene_id", "room_id"}
         if unknown:
             raise ConfigError(f"unknown reset options {sorted(unknown)}; use episode_index or scene_id + room_id")
+        by_room = {"scene_id", "room_id"} & set(options)
+        if "episode_index" in options and by_room:
+            raise ConfigError(f"reset options name the episode twice ({options!r}): give episode_index or "
+                              "scene_id + room_id, not both")
+        if by_room and by_room != {"scene_id", "room_id"}:
+            raise ConfigError(f"reset option {sorted(by_room)[0]} needs {sorted({'scene_id', 'room_id'} - by_room)[0]} "
+                              f"too: a room is named by scene_id + room_id (got {options!r})")
         if "episode_index" in options:
             index = options_.integer("reset option episode_index", options["episode_index"], 0, len(self.records) - 1)
-        elif "scene_id" in options or "room_id" in options:
+        elif by_room:
             matches = [i for i, r in enumerate(self.records)
                        if r.scene_id == options.get("scene_id") and r.room_id == options.get("room_id")]
             if not matches:
