@@ -107,6 +107,9 @@ def add_belief_options(parser):
     parser.add_argument("--belief-options", type=json_object, default={}, metavar="JSON",
                         help='options of the belief\'s agent, e.g. \'{"C": 0.3}\' (an agent that reads depth, such as '
                         "fused, sums its scores over the views seen)")
+    parser.add_argument("--belief-houses", metavar="DIR",
+                        help="train the belief on the rooms of these houses too (Matterport3D layout, e.g. from "
+                        "`roomenv houses generate`; no built-in val or test house), besides the train split's")
 
 
 def json_object(text: str) -> dict:
@@ -148,26 +151,40 @@ def training_houses(args) -> dict:
     """The training env's source for --train-houses (empty without it), checked before any work."""
     if args.train_houses is None:
         return {}
-    from roomenv.scene.builtin import house_dir, split_seeds
-    from roomenv.scene.mp3d import find_scenes
-
     if args.split != "train":
         raise ConfigError(f"--train-houses takes the place of --split: drop --split {args.split}")
     if args.belief_folds > 1:
         raise ConfigError(f"--belief-folds {args.belief_folds} holds the belief's own training houses out; the "
                           f"houses of --train-houses {args.train_houses} are not the belief's, so there is nothing "
                           "to hold out")
-    names = {scene.name for scene in find_scenes(args.train_houses)}   # names a missing or empty directory
-    evaluated = sorted(names & {house_dir(seed).name for seed in split_seeds("val") + split_seeds("test")})
-    if evaluated:
-        raise ConfigError(f"--train-houses {args.train_houses} holds built-in val or test houses ({', '.join(evaluated)}): "
-                          "a policy trained in them would be evaluated on the rooms it learned in")
-    houses = {"source": "mp3d", "data_path": str(Path(args.train_houses).resolve())}
+    return check_houses("--train-houses", args.train_houses, "a policy trained in them")
+
+
+def belief_houses(args) -> str | None:
+    """--belief-houses as an absolute path (None without it), checked before any work."""
+    if args.belief_houses is None:
+        return None
+    if getattr(args, "belief_folds", 1) > 1:
+        raise ConfigError(f"--belief-folds {args.belief_folds} holds the train split's houses out of the belief; "
+                          "it cannot be combined with --belief-houses")
+    return check_houses("--belief-houses", args.belief_houses, "a belief trained on them")["data_path"]
+
+
+def check_houses(flag: str, directory: str, trained: str) -> dict:
+    """The env source of the houses in ``directory`` (``flag``'s value): every house read now, so a
+    malformed one is named before any work, and no built-in val or test house among them."""
     import gymnasium as gym
 
-    from eval.policy_eval import ENV_ID
+    from eval.policy_eval import ENV_ID, house_source
+    from roomenv.scene.builtin import house_dir, split_seeds
+    from roomenv.scene.mp3d import find_scenes
 
-    # every house read here, so a malformed one is named now, not in a training process after the belief's fit
+    names = {scene.name for scene in find_scenes(directory)}   # names a missing or empty directory
+    evaluated = sorted(names & {house_dir(seed).name for seed in split_seeds("val") + split_seeds("test")})
+    if evaluated:
+        raise ConfigError(f"{flag} {directory} holds built-in val or test houses ({', '.join(evaluated)}): "
+                          f"{trained} would be evaluated on the rooms it learned from")
+    houses = house_source(directory)
     gym.make(ENV_ID, split="all", progress=False, **houses).close()
     return houses
 
@@ -189,6 +206,7 @@ def run_train(args):
         raise ConfigError(f"--belief-folds {args.belief_folds} holds the belief's own training houses out; the "
                           f"belief is trained on the train split, so --split {args.split} has nothing to hold out")
     houses = training_houses(args)
+    extra = belief_houses(args)
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     settings = env_settings(args)
@@ -198,14 +216,14 @@ def run_train(args):
                                              view_env=settings, **args.belief_options)
     else:
         belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
-                                  **args.belief_options)
+                                  houses=extra, **args.belief_options)
         held_out = None
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, "all" if houses else args.split,
                         depth=not args.no_depth, rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out,
                         algo=args.algo, mirror=args.mirror, lr_decay=args.lr_decay, step_cost=args.step_cost,
                         **houses, **settings)
     summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds,
-                         "options": args.belief_options}
+                         "options": args.belief_options, "houses": extra}
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained {ALGOS[args.algo][1]} for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' "
           f"mean return {last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
@@ -245,15 +263,17 @@ def run_eval(args):
                 check_trained_belief(Path(name), args)
     models, wants_rgb = load_models(name for name in names if name.endswith(".zip"))   # each zip read once
     settings = env_settings(args)
+    extra = belief_houses(args)
     out = prepare_dir(args.out)
     belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
-                              **args.belief_options)
+                              houses=extra, **args.belief_options)
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
     policies = {name: make_policy(name, env, **({"loaded": models[name]} if name in models else {}))
                 for name in names}
     plan = episode_plan(env, args.starts, args.seed, args.rooms)
     results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
-                          "belief_data": args.belief_data, "belief_options": args.belief_options, **settings,
+                          "belief_data": args.belief_data, "belief_options": args.belief_options,
+                          "belief_houses": extra, **settings,
                           "n_rooms": len({index for index, _ in plan})},
                "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
                             for name, policy in policies.items()},
@@ -345,14 +365,20 @@ def check_trained_belief(model: Path, args):
     if not isinstance(trained, dict) or not {"agent", "data"} <= set(trained):
         raise ConfigError(f"--policy {model}: its run's {summary_path} names its belief without the agent and its "
                           f"data (got {json.dumps(trained)[:200]}): {advice}")
-    trained = {"agent": trained["agent"], "data": trained["data"], "options": trained.get("options", {})}
-    given = {"agent": args.belief, "data": args.belief_data, "options": args.belief_options}
+    trained = {"agent": trained["agent"], "data": trained["data"], "options": trained.get("options", {}),
+               "houses": trained.get("houses")}
+    given = {"agent": args.belief, "data": args.belief_data, "options": args.belief_options,
+             "houses": None if args.belief_houses is None else str(Path(args.belief_houses).resolve())}
     if trained != given:
+        def houses(belief):
+            return f" and the houses {belief['houses']}" if belief["houses"] else ""
+
         raise ConfigError(
             f"--policy {model} was trained with the belief {trained['agent']!r} on {trained['data']} with options "
-            f"{json.dumps(trained['options'])} ({summary_path}), not {given['agent']!r} on {given['data']} with "
-            f"{json.dumps(given['options'])}: evaluate it with --belief {trained['agent']} --belief-data "
-            f"{trained['data']} --belief-options '{json.dumps(trained['options'])}', or pass --any-belief")
+            f"{json.dumps(trained['options'])}{houses(trained)} ({summary_path}), not {given['agent']!r} on "
+            f"{given['data']} with {json.dumps(given['options'])}{houses(given)}: evaluate it with --belief "
+            f"{trained['agent']} --belief-data {trained['data']} --belief-options '{json.dumps(trained['options'])}'"
+            + (f" --belief-houses {trained['houses']}" if trained["houses"] else "") + ", or pass --any-belief")
 
 
 POLICY_COLUMNS = ("accuracy", "mean_steps", "mean_return", "n_episodes")

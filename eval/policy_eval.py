@@ -45,12 +45,13 @@ VIEW_STARTS, VIEW_SEED = 3, 100
 
 
 def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", progress: bool = True,
-                     view_env: dict | None = None, **options):
+                     view_env: dict | None = None, houses: str | Path | None = None, **options):
     """The frozen classifier of the belief: an agent of ``agents/`` that reads ``objects``, trained on
     ``split``'s partial views (``data="views"``, see :func:`partial_view_examples`, rendered with the
-    active env's ``view_env`` settings) or on its whole rooms' objects (``data="rooms"``). The
-    default agent gets the default options."""
-    new_agent, examples = _belief_setup(name, split, data, progress, view_env, options)
+    active env's ``view_env`` settings) or on its whole rooms' objects (``data="rooms"``), and on those
+    of every room in ``houses`` too where given (a directory of houses in Matterport3D's layout, such
+    as ``roomenv houses generate`` writes). The default agent gets the default options."""
+    new_agent, examples = _belief_setup(name, split, data, progress, view_env, options, houses)
     agent = new_agent()
     if agent.trainable:
         agent.fit(examples if isinstance(examples, PartialViews) else [example for _, example in examples])
@@ -88,8 +89,15 @@ def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data:
     return everything, held_out
 
 
-def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: dict | None, options: dict):
-    """(a maker of fresh belief agents, the training examples as (scene id, example) pairs)."""
+def house_source(houses: str | Path) -> dict:
+    """The env keywords that read the houses in directory ``houses`` (all of them: split "all")."""
+    return {"source": "mp3d", "data_path": str(Path(houses).resolve())}
+
+
+def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: dict | None, options: dict,
+                  houses: str | Path | None = None):
+    """(a maker of fresh belief agents, the training examples as (scene id, example) pairs): of
+    ``split``'s rooms, and of every room in ``houses`` where given."""
     from agents import agent_options, check_options, make_agent
 
     if data not in BELIEF_DATA:
@@ -100,6 +108,8 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
     rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=progress)
     base = rooms.unwrapped
     label_spaces = (base.room_labels, base.object_vocabulary, base.label_space)
+    if houses is not None:
+        _check_house_labels(houses, split, label_spaces)
 
     quiet = {} if progress or "progress" not in agent_options(name) else {"progress": False}
 
@@ -116,16 +126,42 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
         if not agent.trainable:
             examples = []
         elif data == "rooms":
-            examples = [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
-                        for i, r in enumerate(base.records)]
+            examples = [example for source in _sources(split, houses, {}) for example in _whole_rooms(*source)]
         elif view_keys:   # views are rendered again on each pass, never all held in memory
-            examples = PartialViews(split, (*view_keys, *seen_keys), progress=progress, **(view_env or {}))
+            examples = PartialViews(split, (*view_keys, *seen_keys), progress=progress, houses=houses,
+                                    **(view_env or {}))
         else:
             examples = partial_view_examples(split, progress=progress, with_scenes=True, keys=seen_keys,
-                                             **(view_env or {}))
+                                             houses=houses, **(view_env or {}))
     finally:
         rooms.close()
     return new_agent, examples
+
+
+def _sources(split: str, houses, env_kwargs: dict) -> list[tuple[str, dict]]:
+    """(split, env keywords) of each set of rooms a belief trains on: ``split``, then ``houses``."""
+    return [(split, env_kwargs)] + ([("all", {**env_kwargs, **house_source(houses)})] if houses is not None else [])
+
+
+def _check_house_labels(houses, split: str, label_spaces: tuple):
+    """The houses' room labels and object vocabulary must be ``split``'s (one belief reads both)."""
+    env = gym.make("RoomClassify-v0", split="all", obs_keys=("objects",), progress=False, **house_source(houses))
+    base = env.unwrapped
+    env.close()
+    if (base.room_labels, base.object_vocabulary, base.label_space) != label_spaces:
+        raise ConfigError(f"the belief's houses {houses} have other room labels or objects than split {split!r} "
+                          f"({len(base.room_labels)} room labels, {len(base.object_vocabulary)} objects, label "
+                          f"space {base.label_space!r}): they cannot train one belief")
+
+
+def _whole_rooms(split: str, env_kwargs: dict) -> list:
+    rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=False, **env_kwargs)
+    base = rooms.unwrapped
+    try:
+        return [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
+                for i, r in enumerate(base.records)]
+    finally:
+        rooms.close()
 
 
 def belief_view_keys(agent, name: str) -> tuple[str, ...]:
@@ -143,16 +179,18 @@ def belief_view_keys(agent, name: str) -> tuple[str, ...]:
 
 
 def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIEW_SEED, progress: bool = True,
-                          with_scenes: bool = False, keys=(), **env_kwargs) -> list:
+                          with_scenes: bool = False, keys=(), houses: str | Path | None = None, **env_kwargs) -> list:
     """Training examples of what a policy sees: in every room of ``split``, from ``starts`` start
     poses (reset seeds ``seed``, ``seed + 1``, ...), a turn in place through 360 degrees; each
     step's ``seen_objects`` (the union so far, the first view included) is one example
     ``({"objects": seen}, label)`` (``(scene_id, example)`` with ``with_scenes``; :class:`PartialViews`
     adds each step's view; ``keys``, e.g. ``("seen_distance",)``, adds those keys of the step's
     observation). A classifier trained on whole rooms is over-confident and wrong on the one or two
-    objects of a first view; this is the distribution the belief is asked about."""
-    examples = _turns_in_place(split, starts, seed, progress, tuple(keys), env_kwargs)
-    return list(examples) if with_scenes else [example for _, example in examples]
+    objects of a first view; this is the distribution the belief is asked about. ``houses``: the
+    rooms of the houses in that directory too."""
+    examples = [example for source, kwargs in _sources(split, houses, env_kwargs)
+                for example in _turns_in_place(source, starts, seed, progress, tuple(keys), kwargs)]
+    return examples if with_scenes else [example for _, example in examples]
 
 
 class PartialViews:
@@ -161,20 +199,22 @@ class PartialViews:
     train rooms = 7,839 views: 0.5 GB of 128 x 128 depth alone)."""
 
     def __init__(self, split: str, view_keys, starts: int = VIEW_STARTS, seed: int = VIEW_SEED,
-                 progress: bool = True, **env_kwargs):
-        self.split, self.view_keys, self.starts, self.seed = split, tuple(view_keys), starts, seed
-        self.progress, self.env_kwargs = progress, env_kwargs
-        env = _turning_env(split, (), env_kwargs)
-        self.n_examples = len(episode_plan(env, starts, seed)) * (_full_turn(env) + 1)
-        env.close()
+                 progress: bool = True, houses: str | Path | None = None, **env_kwargs):
+        self.view_keys, self.starts, self.seed, self.progress = tuple(view_keys), starts, seed, progress
+        self.sources = _sources(split, houses, env_kwargs)
+        self.n_examples = 0
+        for source, kwargs in self.sources:
+            env = _turning_env(source, (), kwargs)
+            self.n_examples += len(episode_plan(env, starts, seed)) * (_full_turn(env) + 1)
+            env.close()
 
     def __len__(self) -> int:
         return self.n_examples
 
     def __iter__(self):
-        for _, example in _turns_in_place(self.split, self.starts, self.seed, self.progress, self.view_keys,
-                                          self.env_kwargs):
-            yield example
+        for source, kwargs in self.sources:
+            for _, example in _turns_in_place(source, self.starts, self.seed, self.progress, self.view_keys, kwargs):
+                yield example
 
 
 #: steps the env that records the belief's turns allows: a full turn at the smallest turn the env

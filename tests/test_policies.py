@@ -3,6 +3,7 @@
 import csv
 import json
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -659,7 +660,8 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "trained PPO for 128 steps" in printed
     # the model is chosen on the validation rooms among the checkpoints and the final model
     training = json.loads((out / "training.json").read_text())
-    assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4, "options": {}} and training["cross_fitted"]
+    assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4, "options": {},
+                                  "houses": None} and training["cross_fitted"]
     assert training["env"] == {"step_cost": 0.02, "resolution": 32, "max_steps": 8}
     assert training["lr_decay"] == "linear"
     selection = training["selection"]
@@ -768,4 +770,67 @@ def test_policy_train_in_other_houses(tmp_path, capsys, monkeypatch):
     (houses / "procedural_000033" / "procedural_000033.house").write_text("")
     assert main(["policy", "train", "--train-houses", str(houses), "--out", str(tmp_path / "no"), "--quiet"]) == 1
     assert "holds built-in val or test houses (procedural_000033)" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
+
+
+def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
+    """--belief-houses DIR: the belief's training examples are the train split's and every room of
+    DIR's houses (partial views or whole rooms); the run records the houses, policy eval refuses the
+    model with a belief trained without them, and bad uses fail before any work."""
+    import agents.ppo
+    from eval import policy_eval
+    from eval.cli import main
+
+    houses = tmp_path / "houses"
+    assert main(["houses", "generate", "--seed", "1000", "--count", "1", "--out", str(houses), "--quiet"]) == 0
+    capsys.readouterr()
+    test_only = policy_eval.partial_view_examples("test", starts=1, seed=5, progress=False, with_scenes=True,
+                                                  resolution=32)
+    both = policy_eval.partial_view_examples("test", starts=1, seed=5, progress=False, with_scenes=True,
+                                             houses=houses, resolution=32)
+    extra = [example for scene, example in both if scene == "procedural_001000"]
+    assert [(scene, label) for scene, (_, label) in both[:len(test_only)]] == \
+        [(scene, label) for scene, (_, label) in test_only]
+    house_rooms = gym.make("RoomClassify-v0", split="all", source="mp3d", data_path=str(houses),
+                           obs_keys=("objects",), progress=False)
+    assert len(extra) == len(both) - len(test_only) == len(house_rooms.unwrapped.records) * 13
+    house_rooms.close()
+    views = policy_eval.PartialViews("test", ("depth",), starts=1, seed=5, progress=False, houses=houses,
+                                     resolution=32)
+    assert len(views) == len(both) and sum(1 for _ in views) == len(both)
+    alone = policy_eval.fit_belief_agent("logreg", split="test", data="rooms", progress=False)
+    with_houses = policy_eval.fit_belief_agent("logreg", split="test", data="rooms", progress=False, houses=houses)
+    probe = {"objects": np.asarray(test_only[0][1][0]["objects"], np.float32)}
+    assert not np.allclose(alone.scores(probe), with_houses.scores(probe))   # the houses' rooms were learned from
+
+    trained = {}
+
+    def train(belief, out, *args, **kwargs):
+        trained["belief"] = belief
+        (Path(out) / "model.zip").write_bytes(b"")
+        return {"algo": "ppo", "curve": [], "env": {}}
+
+    monkeypatch.setattr(agents.ppo, "train_ppo", train)
+    out = tmp_path / "run"
+    assert main(["policy", "train", "--belief-houses", str(houses), "--belief-data", "rooms",
+                 "--resolution", "32", "--out", str(out), "--quiet"]) == 0
+    record = json.loads((out / "training.json").read_text())["belief"]
+    assert record["houses"] == str(houses.resolve())
+    capsys.readouterr()
+    assert main(["policy", "eval", "--policy", str(out / "model.zip"), "--belief-data", "rooms",
+                 "--out", str(tmp_path / "ev"), "--quiet"]) == 1
+    assert f"and the houses {houses.resolve()} ({out / 'training.json'}), not 'logreg' on rooms with {{}}: " \
+           f"evaluate it with --belief logreg --belief-data rooms --belief-options '{{}}' --belief-houses " \
+           f"{houses.resolve()}, or pass --any-belief" in capsys.readouterr().err
+    for flags, message in [
+            (["--belief-houses", str(tmp_path / "none")], f"dataset directory not found: {tmp_path / 'none'}"),
+            (["--belief-houses", str(houses), "--belief-folds", "2"], "cannot be combined with --belief-houses")]:
+        assert main(["policy", "train", *flags, "--out", str(tmp_path / "no"), "--quiet"]) == 1
+        assert message in capsys.readouterr().err
+    (houses / "procedural_000024").mkdir()
+    (houses / "procedural_000024" / "procedural_000024.house").write_text("")
+    assert main(["policy", "eval", "--policy", "rotate", "--belief-houses", str(houses), "--out", str(tmp_path / "no"),
+                 "--quiet"]) == 1
+    assert "--belief-houses" in (err := capsys.readouterr().err) and "holds built-in val or test houses " \
+        "(procedural_000024): a belief trained on them would be evaluated on the rooms it learned from" in err
     assert not (tmp_path / "no").exists()
