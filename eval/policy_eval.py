@@ -42,6 +42,9 @@ DEFAULT_BELIEF = ("logreg", {"C": 0.1})
 BELIEF_FOLDS = 1
 #: start poses per training room for the "views" data, and the first reset seed (evaluation uses 0, 1, ...)
 VIEW_STARTS, VIEW_SEED = 3, 100
+#: start poses per room of the belief's extra houses (``houses``): 400 generated houses hold 18 times
+#: the train split's rooms, so 2 starts there keep the fit near 100,000 views (20-25 min on 2 cores)
+HOUSE_VIEW_STARTS = 2
 
 
 def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", progress: bool = True,
@@ -126,7 +129,8 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
         if not agent.trainable:
             examples = []
         elif data == "rooms":
-            examples = [example for source in _sources(split, houses, {}) for example in _whole_rooms(*source)]
+            examples = [example for source, kwargs, _ in _sources(split, houses, {})
+                        for example in _whole_rooms(source, kwargs)]
         elif view_keys:   # views are rendered again on each pass, never all held in memory
             examples = PartialViews(split, (*view_keys, *seen_keys), progress=progress, houses=houses,
                                     **(view_env or {}))
@@ -138,9 +142,11 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
     return new_agent, examples
 
 
-def _sources(split: str, houses, env_kwargs: dict) -> list[tuple[str, dict]]:
-    """(split, env keywords) of each set of rooms a belief trains on: ``split``, then ``houses``."""
-    return [(split, env_kwargs)] + ([("all", {**env_kwargs, **house_source(houses)})] if houses is not None else [])
+def _sources(split: str, houses, env_kwargs: dict, starts: int = VIEW_STARTS) -> list[tuple[str, dict, int]]:
+    """(split, env keywords, start poses per room) of each set of rooms a belief trains on: ``split``
+    (``starts``), then ``houses`` (:data:`HOUSE_VIEW_STARTS`, or ``starts`` if fewer)."""
+    return [(split, env_kwargs, starts)] + ([("all", {**env_kwargs, **house_source(houses)},
+                                              min(starts, HOUSE_VIEW_STARTS))] if houses is not None else [])
 
 
 def _check_house_labels(houses, split: str, label_spaces: tuple):
@@ -187,9 +193,9 @@ def partial_view_examples(split: str, starts: int = VIEW_STARTS, seed: int = VIE
     adds each step's view; ``keys``, e.g. ``("seen_distance",)``, adds those keys of the step's
     observation). A classifier trained on whole rooms is over-confident and wrong on the one or two
     objects of a first view; this is the distribution the belief is asked about. ``houses``: the
-    rooms of the houses in that directory too."""
-    examples = [example for source, kwargs in _sources(split, houses, env_kwargs)
-                for example in _turns_in_place(source, starts, seed, progress, tuple(keys), kwargs)]
+    rooms of the houses in that directory too (from :data:`HOUSE_VIEW_STARTS` start poses)."""
+    examples = [example for source, kwargs, n in _sources(split, houses, env_kwargs, starts)
+                for example in _turns_in_place(source, n, seed, progress, tuple(keys), kwargs)]
     return examples if with_scenes else [example for _, example in examples]
 
 
@@ -200,20 +206,20 @@ class PartialViews:
 
     def __init__(self, split: str, view_keys, starts: int = VIEW_STARTS, seed: int = VIEW_SEED,
                  progress: bool = True, houses: str | Path | None = None, **env_kwargs):
-        self.view_keys, self.starts, self.seed, self.progress = tuple(view_keys), starts, seed, progress
-        self.sources = _sources(split, houses, env_kwargs)
+        self.view_keys, self.seed, self.progress = tuple(view_keys), seed, progress
+        self.sources = _sources(split, houses, env_kwargs, starts)
         self.n_examples = 0
-        for source, kwargs in self.sources:
+        for source, kwargs, n in self.sources:
             env = _turning_env(source, (), kwargs)
-            self.n_examples += len(episode_plan(env, starts, seed)) * (_full_turn(env) + 1)
+            self.n_examples += len(episode_plan(env, n, seed)) * (_full_turn(env) + 1)
             env.close()
 
     def __len__(self) -> int:
         return self.n_examples
 
     def __iter__(self):
-        for source, kwargs in self.sources:
-            for _, example in _turns_in_place(source, self.starts, self.seed, self.progress, self.view_keys, kwargs):
+        for source, kwargs, n in self.sources:
+            for _, example in _turns_in_place(source, n, self.seed, self.progress, self.view_keys, kwargs):
                 yield example
 
 

@@ -798,6 +798,9 @@ def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
     views = policy_eval.PartialViews("test", ("depth",), starts=1, seed=5, progress=False, houses=houses,
                                      resolution=32)
     assert len(views) == len(both) and sum(1 for _ in views) == len(both)
+    # the train split's rooms from VIEW_STARTS start poses, the many houses' from HOUSE_VIEW_STARTS
+    assert len(policy_eval.PartialViews("test", ("depth",), progress=False, houses=houses, resolution=32)) == \
+        13 * (policy_eval.VIEW_STARTS * len(test_only) // 13 + policy_eval.HOUSE_VIEW_STARTS * len(extra) // 13)
     alone = policy_eval.fit_belief_agent("logreg", split="test", data="rooms", progress=False)
     with_houses = policy_eval.fit_belief_agent("logreg", split="test", data="rooms", progress=False, houses=houses)
     probe = {"objects": np.asarray(test_only[0][1][0]["objects"], np.float32)}
