@@ -207,6 +207,9 @@ def run_train(args):
                           f"belief is trained on the train split, so --split {args.split} has nothing to hold out")
     houses = training_houses(args)
     extra = belief_houses(args)
+    if extra is not None and houses.get("data_path") == extra:
+        raise ConfigError(f"--train-houses and --belief-houses are both {extra}: the policy would learn when to "
+                          "trust a belief in the very rooms it was trained on; give each its own houses")
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     settings = env_settings(args)

@@ -827,7 +827,8 @@ def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
            f"{houses.resolve()}, or pass --any-belief" in capsys.readouterr().err
     for flags, message in [
             (["--belief-houses", str(tmp_path / "none")], f"dataset directory not found: {tmp_path / 'none'}"),
-            (["--belief-houses", str(houses), "--belief-folds", "2"], "cannot be combined with --belief-houses")]:
+            (["--belief-houses", str(houses), "--belief-folds", "2"], "cannot be combined with --belief-houses"),
+            (["--belief-houses", str(houses), "--train-houses", str(houses)], "give each its own houses")]:
         assert main(["policy", "train", *flags, "--out", str(tmp_path / "no"), "--quiet"]) == 1
         assert message in capsys.readouterr().err
     (houses / "procedural_000024").mkdir()
