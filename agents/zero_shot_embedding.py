@@ -14,8 +14,6 @@ variant, the objects are the k lowest-entropy ones by co-occurrence on training 
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 
 from agents import language
@@ -38,10 +36,6 @@ def _listed(option: str, value) -> tuple:
     if not isinstance(value, (list, tuple)):
         raise ConfigError(f"zero-shot-embedding {option} must be a list, got {value!r}")
     return tuple(value)
-
-
-def _is_count(k) -> bool:
-    return isinstance(k, numbers.Integral) and not isinstance(k, bool) and k >= 1
 
 
 def _check_wordings(option: str, templates, fields: tuple[str, ...]):
@@ -69,6 +63,8 @@ class ZeroShotEmbeddingAgent(Agent):
 
     def __init__(self, *args, model: str | None = None, ks=KS, queries=QUERIES, labels=LABELS,
                  temperature: float = 0.05, **kwargs):
+        from agents import _is_whole   # the registry's own number check (agents imports this module)
+
         super().__init__(*args, **kwargs)
         self.model_name = model
         self.temperature = options.number("zero-shot-embedding temperature", temperature)
@@ -76,7 +72,7 @@ class ZeroShotEmbeddingAgent(Agent):
                                                        (("ks", ks), ("queries", queries), ("labels", labels)))
         if not (self.ks and self.queries and self.label_templates):
             raise ConfigError("zero-shot-embedding needs at least one k, one query and one label wording")
-        if not all(_is_count(k) for k in self.ks):
+        if not all(_is_whole(k) and k >= 1 for k in self.ks):
             raise ConfigError(f"zero-shot-embedding ks must be object counts of at least 1, got {list(self.ks)}")
         if not self.temperature > 0:
             raise ConfigError(f"zero-shot-embedding temperature must be positive, got {temperature!r}")

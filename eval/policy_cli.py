@@ -350,6 +350,8 @@ def check_trained_belief(model: Path, args):
     (``agents.ppo.train_ppo`` called from Python), is not checked; one that cannot be read, or is not
     a run's record (a JSON object with ``algo`` and ``env``), or names its belief without the agent
     and its data, is an error."""
+    from eval.policy_eval import house_source
+
     summary_path = model.parent / "training.json"
     if not summary_path.is_file():
         return
@@ -371,7 +373,7 @@ def check_trained_belief(model: Path, args):
     trained = {"agent": trained["agent"], "data": trained["data"], "options": trained.get("options", {}),
                "houses": trained.get("houses")}
     given = {"agent": args.belief, "data": args.belief_data, "options": args.belief_options,
-             "houses": None if args.belief_houses is None else str(Path(args.belief_houses).resolve())}
+             "houses": None if args.belief_houses is None else house_source(args.belief_houses)["data_path"]}
     if trained != given:
         def houses(belief):
             return f" and the houses {belief['houses']}" if belief["houses"] else ""

@@ -129,8 +129,12 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
         if not agent.trainable:
             examples = []
         elif data == "rooms":
-            examples = [example for source, kwargs, _ in _sources(split, houses, {})
-                        for example in _whole_rooms(source, kwargs)]
+            examples = _whole_rooms(rooms)
+            if houses is not None:
+                extra = gym.make("RoomClassify-v0", split="all", obs_keys=("objects",), progress=False,
+                                 **house_source(houses))
+                examples += _whole_rooms(extra)
+                extra.close()
         elif view_keys:   # views are rendered again on each pass, never all held in memory
             examples = PartialViews(split, (*view_keys, *seen_keys), progress=progress, houses=houses,
                                     **(view_env or {}))
@@ -160,14 +164,11 @@ def _check_house_labels(houses, split: str, label_spaces: tuple):
                           f"space {base.label_space!r}): they cannot train one belief")
 
 
-def _whole_rooms(split: str, env_kwargs: dict) -> list:
-    rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=False, **env_kwargs)
+def _whole_rooms(rooms) -> list:
+    """(scene id, (the room's objects, its label index)) for every room of a ``RoomClassify-v0`` env."""
     base = rooms.unwrapped
-    try:
-        return [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
-                for i, r in enumerate(base.records)]
-    finally:
-        rooms.close()
+    return [(r.scene_id, (base.language_observation(i), base.room_labels.index(r.label)))
+            for i, r in enumerate(base.records)]
 
 
 def belief_view_keys(agent, name: str) -> tuple[str, ...]:

@@ -200,7 +200,7 @@ def jsonl_records(path: str | Path, label_space: str, object_names: str = "label
         unknown = sorted(set(objects) - vocab)
         if unknown:
             raise LabelsOutsideSpaceError(f"{where}: field 'objects' has labels outside {label_space}: {unknown} "
-                                  "(free-text object names: object_names='free' / --object-names free)")
+                                          "(free-text object names: object_names='free' / --object-names free)")
         room_id = str(row.get("id", f"{path.stem}-{number}"))
         ids.setdefault(room_id, []).append(number)
         records.append(RoomRecord(room_id, number - 1, room, {label_space: sorted(objects)}))
