@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
 import json
+import shutil
 from pathlib import Path
 
 from eval import arguments
@@ -110,6 +112,39 @@ def add_belief_options(parser):
     parser.add_argument("--belief-houses", metavar="DIR",
                         help="train the belief on the rooms of these houses too (Matterport3D layout, e.g. from "
                         "`roomenv houses generate`; no built-in val or test house), besides the train split's")
+    parser.add_argument("--belief-file", metavar="FILE",
+                        help=f"the belief saved in FILE (the {BELIEF_FILE} that `policy train` writes beside its "
+                        "model) instead of one trained now, which skips the fit (20-25 min with --belief-houses); "
+                        "--belief, --belief-data, --belief-options and --belief-houses then do not apply")
+
+
+#: the file ``policy train`` saves its belief in, beside the model (``--belief-file`` reads it back)
+BELIEF_FILE = "belief.agent"
+
+
+def saved_belief(args):
+    """(the belief agent saved in --belief-file, the file's SHA-256), or (None, None) without it;
+    checked and read before any work. The flags that say how to train a belief are refused with it."""
+    from agents.base import Agent
+    from eval.policy_eval import BELIEF_DATA, DEFAULT_BELIEF
+
+    if args.belief_file is None:
+        return None, None
+    given = [flag for flag, value, default in (
+        ("--belief", args.belief, DEFAULT_BELIEF[0]), ("--belief-data", args.belief_data, BELIEF_DATA[0]),
+        ("--belief-options", args.belief_options, {}), ("--belief-houses", args.belief_houses, None),
+        ("--belief-folds", getattr(args, "belief_folds", 1), 1)) if value != default]
+    if given:
+        raise ConfigError(f"--belief-file {args.belief_file} is a belief already trained; {', '.join(given)} "
+                          "say how to train one: drop them")
+    agent = Agent.load(args.belief_file)
+    if not callable(getattr(agent, "scores", None)) or getattr(agent, "room_labels", None) is None:
+        raise ConfigError(f"--belief-file {args.belief_file}: holds a {type(agent).__name__}, not a fitted agent")
+    return agent, file_sha256(Path(args.belief_file))
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def json_object(text: str) -> dict:
@@ -206,6 +241,7 @@ def run_train(args):
         raise ConfigError(f"--belief-folds {args.belief_folds} holds the belief's own training houses out; the "
                           f"belief is trained on the train split, so --split {args.split} has nothing to hold out")
     houses = training_houses(args)
+    loaded, _ = saved_belief(args)
     extra = belief_houses(args)
     if extra is not None and houses.get("data_path") == extra:
         raise ConfigError(f"--train-houses and --belief-houses are both {extra}: the policy would learn when to "
@@ -214,19 +250,30 @@ def run_train(args):
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     settings = env_settings(args)
     out = prepare_dir(args.out)
-    if args.belief_folds > 1:
+    held_out = None
+    if loaded is not None:
+        belief = loaded
+        record = {"loaded_from": str(Path(args.belief_file).resolve())}
+    elif args.belief_folds > 1:
         belief, held_out = cross_fit_beliefs(args.belief, "train", args.belief_data, args.belief_folds, not args.quiet,
                                              view_env=settings, **args.belief_options)
     else:
         belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
                                   houses=extra, **args.belief_options)
-        held_out = None
+    if loaded is None:
+        record = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds,
+                  "options": args.belief_options, "houses": extra}
+    saved = out / BELIEF_FILE   # policy eval --belief-file reads it back instead of training the belief again
+    if loaded is None:
+        belief.save(saved)
+    elif not (saved.exists() and saved.samefile(args.belief_file)):
+        shutil.copyfile(args.belief_file, saved)   # the very bytes given, so their SHA-256 is the run's
+    record.update(file=BELIEF_FILE, sha256=file_sha256(saved))
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, "all" if houses else args.split,
                         depth=not args.no_depth, rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out,
                         algo=args.algo, mirror=args.mirror, lr_decay=args.lr_decay, step_cost=args.step_cost,
                         **houses, **settings)
-    summary["belief"] = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds,
-                         "options": args.belief_options, "houses": extra}
+    summary["belief"] = record
     last = summary["curve"][-1] if summary["curve"] else {}
     print(f"trained {ALGOS[args.algo][1]} for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' "
           f"mean return {last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
@@ -258,25 +305,27 @@ def run_eval(args):
         raise ConfigError(f"--starts must be within 1..100, got {args.starts}")
     if args.rooms is not None and args.rooms < 1:
         raise ConfigError(f"--rooms must be at least 1, got {args.rooms}")
+    loaded, loaded_sha = saved_belief(args)
     for name in names:   # every name is checked, and every model read, before the belief is trained
         if check_policy_name(name).endswith(".zip"):
             if not Path(name).is_file():
                 raise ConfigError(f"--policy {name}: no such PPO model file")
             if not args.any_belief:
-                check_trained_belief(Path(name), args)
+                check_trained_belief(Path(name), args, loaded_sha)
     models, wants_rgb = load_models(name for name in names if name.endswith(".zip"))   # each zip read once
     settings = env_settings(args)
     extra = belief_houses(args)
     out = prepare_dir(args.out)
-    belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
-                              houses=extra, **args.belief_options)
+    belief = loaded or fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet,
+                                        view_env=settings, houses=extra, **args.belief_options)
+    described = ({"belief_file": str(Path(args.belief_file).resolve()), "belief_sha256": loaded_sha}
+                 if loaded is not None else {"belief": args.belief, "belief_data": args.belief_data,
+                                             "belief_options": args.belief_options, "belief_houses": extra})
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
     policies = {name: make_policy(name, env, **({"loaded": models[name]} if name in models else {}))
                 for name in names}
     plan = episode_plan(env, args.starts, args.seed, args.rooms)
-    results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, "belief": args.belief,
-                          "belief_data": args.belief_data, "belief_options": args.belief_options,
-                          "belief_houses": extra, **settings,
+    results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, **described, **settings,
                           "n_rooms": len({index for index, _ in plan})},
                "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
                             for name, policy in policies.items()},
@@ -343,13 +392,14 @@ def read_policy_results(path: Path) -> dict:
     return results
 
 
-def check_trained_belief(model: Path, args):
+def check_trained_belief(model: Path, args, belief_sha256: str | None = None):
     """Refuse to evaluate a PPO model with another belief than the one its run trained it with (as
     its folder's training.json, written by ``roomenv policy train``, says): its answers would be
     silently worse. A model without a training.json beside it, or whose training.json names no belief
     (``agents.ppo.train_ppo`` called from Python), is not checked; one that cannot be read, or is not
     a run's record (a JSON object with ``algo`` and ``env``), or names its belief without the agent
-    and its data, is an error."""
+    and its data, is an error. A belief given as --belief-file (``belief_sha256``, its file's SHA-256)
+    must be the file the run saved, byte for byte."""
     from eval.policy_eval import house_source
 
     summary_path = model.parent / "training.json"
@@ -367,9 +417,25 @@ def check_trained_belief(model: Path, args):
     if "belief" not in written:   # agents.ppo.train_ppo called from Python records none
         return
     trained = written["belief"]
+    saved = model.parent / BELIEF_FILE
+    if isinstance(trained, dict) and "sha256" in trained:
+        if belief_sha256 is not None:
+            if belief_sha256 != trained["sha256"]:
+                raise ConfigError(f"--belief-file {args.belief_file} is not the belief --policy {model} was trained "
+                                  f"with (its run's {summary_path} gives the SHA-256 of another file): pass "
+                                  f"--belief-file {saved}, or --any-belief")
+            return
+        if "agent" not in trained:
+            raise ConfigError(f"--policy {model} was trained with a belief read from a file ({summary_path}): "
+                              f"evaluate it with --belief-file {saved}, or pass --any-belief")
+    elif belief_sha256 is not None:
+        raise ConfigError(f"--policy {model}: its run's {summary_path} keeps no belief file to compare "
+                          f"--belief-file {args.belief_file} with (it was written before runs saved their belief): "
+                          "evaluate it with the belief flags it names, or pass --any-belief")
     if not isinstance(trained, dict) or not {"agent", "data"} <= set(trained):
         raise ConfigError(f"--policy {model}: its run's {summary_path} names its belief without the agent and its "
                           f"data (got {json.dumps(trained)[:200]}): {advice}")
+    kept = f", or --belief-file {saved} (no fit)" if "sha256" in trained else ""
     trained = {"agent": trained["agent"], "data": trained["data"], "options": trained.get("options", {}),
                "houses": trained.get("houses")}
     given = {"agent": args.belief, "data": args.belief_data, "options": args.belief_options,
@@ -383,7 +449,7 @@ def check_trained_belief(model: Path, args):
             f"{json.dumps(trained['options'])}{houses(trained)} ({summary_path}), not {given['agent']!r} on "
             f"{given['data']} with {json.dumps(given['options'])}{houses(given)}: evaluate it with --belief "
             f"{trained['agent']} --belief-data {trained['data']} --belief-options '{json.dumps(trained['options'])}'"
-            + (f" --belief-houses {trained['houses']}" if trained["houses"] else "") + ", or pass --any-belief")
+            + (f" --belief-houses {trained['houses']}" if trained["houses"] else "") + f"{kept}, or pass --any-belief")
 
 
 POLICY_COLUMNS = ("accuracy", "mean_steps", "mean_return", "n_episodes")
@@ -427,8 +493,10 @@ def policy_csv(results: dict) -> str:
 
 def policy_table(results: dict) -> str:
     config = results["config"]
+    belief = (f"belief from `{config['belief_file']}`" if "belief_file" in config else
+              f"belief `{config['belief']}` trained on {config['belief_data']}")
     lines = [f"Active view selection, split `{config['split']}`: {config['n_rooms']} rooms x {config['starts']} "
-             f"start poses, belief `{config['belief']}` trained on {config['belief_data']}", "",
+             f"start poses, {belief}", "",
              *policy_rows(results["policies"])]
     return "\n".join(lines) + "\n"
 

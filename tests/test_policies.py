@@ -1,6 +1,7 @@
 """The belief wrapper and the scripted policies of the active env."""
 
 import csv
+import hashlib
 import json
 import warnings
 from pathlib import Path
@@ -650,6 +651,7 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
 
 def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     from eval.cli import main
+    from eval.policy_eval import fit_belief_agent
 
     out = tmp_path / "run"
     assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "train",
@@ -660,8 +662,9 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert "trained PPO for 128 steps" in printed
     # the model is chosen on the validation rooms among the checkpoints and the final model
     training = json.loads((out / "training.json").read_text())
-    assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4, "options": {},
-                                  "houses": None} and training["cross_fitted"]
+    assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4, "options": {}, "houses": None,
+                                  "file": "belief.agent", "sha256": training["belief"]["sha256"]}
+    assert training["cross_fitted"]
     assert training["env"] == {"step_cost": 0.02, "resolution": 32, "max_steps": 8}
     assert training["lr_decay"] == "linear"
     selection = training["selection"]
@@ -678,13 +681,39 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert main(["policy", "eval", "--policy", f"rotate,{model}", "--out", str(tmp_path / "e1"), "--quiet"]) == 1
     error = capsys.readouterr().err
     assert f"--policy {model} was trained with the belief 'logreg' on rooms with options {{}}" in error
-    assert "--belief logreg --belief-data rooms --belief-options '{}', or pass --any-belief" in error
+    assert f"--belief logreg --belief-data rooms --belief-options '{{}}', or --belief-file {out / 'belief.agent'} " \
+        "(no fit), or pass --any-belief" in error
     assert not (tmp_path / "e1").exists()
     assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", *quick,
                  "--out", str(tmp_path / "e2"), "--quiet"]) == 0
     assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", "--belief-options", '{"C": 0.5}',
                  "--any-belief", *quick, "--out", str(tmp_path / "e3"), "--quiet"]) == 0
     assert json.loads((tmp_path / "e3" / "results.json").read_text())["policies"][model]["n_episodes"] == 1
+    # the run saved its belief: evaluated from that file, without a fit, the model does what it does with
+    # the belief trained again (the fit is deterministic), and the file is checked against the run's record
+    saved = out / "belief.agent"
+    assert training["belief"]["sha256"] == hashlib.sha256(saved.read_bytes()).hexdigest()
+    assert main(["policy", "eval", "--policy", model, "--belief-file", str(saved), *quick,
+                 "--out", str(tmp_path / "e5"), "--quiet"]) == 0
+    from_file = json.loads((tmp_path / "e5" / "results.json").read_text())
+    refitted = json.loads((tmp_path / "e2" / "results.json").read_text())
+    assert from_file["policies"] == refitted["policies"]
+    assert from_file["config"]["belief_file"] == str(saved) and "belief" not in from_file["config"]
+    assert f"belief from `{saved}`" in capsys.readouterr().out
+    other = tmp_path / "other.agent"
+    fit_belief_agent("logreg", data="rooms", progress=False, C=0.5).save(other)
+    assert main(["policy", "eval", "--policy", model, "--belief-file", str(other), *quick,
+                 "--out", str(tmp_path / "e6"), "--quiet"]) == 1
+    assert f"--belief-file {other} is not the belief --policy {model} was trained with" in capsys.readouterr().err
+    for flags, said in ((["--belief-file", str(saved), "--belief-data", "rooms", "--belief-options", '{"C": 1}'],
+                         f"--belief-file {saved} is a belief already trained; --belief-data, --belief-options say "
+                         "how to train one: drop them"),
+                        (["--belief-file", str(tmp_path / "none.agent")], f"agent file not found: {tmp_path}"),
+                        (["--belief-file", str(out / "training.json")], "not an agent file written by Agent.save")):
+        assert main(["policy", "eval", "--policy", "rotate", *flags, *quick, "--out", str(tmp_path / "e6"),
+                     "--quiet"]) == 1
+        assert said in capsys.readouterr().err
+    assert not (tmp_path / "e6").exists()
     # a training.json that cannot be read is named, not taken for one without a belief
     written = (out / "training.json").read_text()
     (out / "training.json").write_text(written[:50])
@@ -819,12 +848,29 @@ def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
                  "--resolution", "32", "--out", str(out), "--quiet"]) == 0
     record = json.loads((out / "training.json").read_text())["belief"]
     assert record["houses"] == str(houses.resolve())
+    # trained again from the belief the run saved: no fit, the same belief, and the very file kept
+    fitted = trained.pop("belief")
+    again = tmp_path / "again"
+    assert main(["policy", "train", "--belief-file", str(out / "belief.agent"), "--resolution", "32",
+                 "--out", str(again), "--quiet"]) == 0
+    assert type(trained["belief"]) is type(fitted) and trained["belief"] is not fitted
+    assert np.array_equal(trained["belief"].scores(probe), fitted.scores(probe))
+    assert (again / "belief.agent").read_bytes() == (out / "belief.agent").read_bytes()
+    assert json.loads((again / "training.json").read_text())["belief"] == {
+        "loaded_from": str(out / "belief.agent"), "file": "belief.agent", "sha256": record["sha256"]}
     capsys.readouterr()
+    assert main(["policy", "eval", "--policy", str(again / "model.zip"), "--out", str(tmp_path / "ev"), "--quiet"]) == 1
+    assert f"--policy {again / 'model.zip'} was trained with a belief read from a file ({again / 'training.json'}): " \
+           f"evaluate it with --belief-file {again / 'belief.agent'}, or pass --any-belief" in capsys.readouterr().err
+    assert main(["policy", "train", "--belief-file", str(out / "belief.agent"), "--belief-folds", "2",
+                 "--out", str(tmp_path / "no"), "--quiet"]) == 1
+    assert "--belief-folds say how to train one: drop them" in capsys.readouterr().err
     assert main(["policy", "eval", "--policy", str(out / "model.zip"), "--belief-data", "rooms",
                  "--out", str(tmp_path / "ev"), "--quiet"]) == 1
     assert f"and the houses {houses.resolve()} ({out / 'training.json'}), not 'logreg' on rooms with {{}}: " \
            f"evaluate it with --belief logreg --belief-data rooms --belief-options '{{}}' --belief-houses " \
-           f"{houses.resolve()}, or pass --any-belief" in capsys.readouterr().err
+           f"{houses.resolve()}, or --belief-file {out / 'belief.agent'} (no fit), or pass --any-belief" \
+           in capsys.readouterr().err
     for flags, message in [
             (["--belief-houses", str(tmp_path / "none")], f"dataset directory not found: {tmp_path / 'none'}"),
             (["--belief-houses", str(houses), "--belief-folds", "2"], "cannot be combined with --belief-houses"),
