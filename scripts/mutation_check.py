@@ -151,6 +151,11 @@ MUTANTS = [
     ("policy eval takes any JSON object beside a model for its run's record", "eval/policy_cli.py",
      'if not isinstance(written, dict) or not {"algo", "env"} <= set(written):', "if not isinstance(written, dict):",
      ["tests/test_policies.py"]),
+    ("policy eval takes any --belief-file for a model's own belief", "eval/policy_cli.py",
+     '            if belief_sha256 != trained["sha256"]:', "            if False:", ["tests/test_policies.py"]),
+    ("policy train --belief-file saves the loaded belief again (other bytes than the file given)",
+     "eval/policy_cli.py", "        shutil.copyfile(args.belief_file, saved)", "        belief.save(saved)",
+     ["tests/test_policies.py"]),
 ]
 
 
