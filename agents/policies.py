@@ -159,12 +159,26 @@ class PPOPolicy(Policy):
 
     name = "ppo"
 
-    def __init__(self, env, path: str, loaded: tuple | None = None):
-        """``loaded``: ``agents.ppo.load_model(path)``'s (model, space), where the caller has read it."""
+    def __init__(self, env, path: str, loaded: tuple | None = None, answer_threshold: float | None = None):
+        """``loaded``: ``agents.ppo.load_model(path)``'s (model, space), where the caller has read it.
+        ``answer_threshold`` (PPO models only): answer when the model's probability of its answer
+        action is at least this, else take its most probable move, instead of its most probable
+        action (None, the default); above 1 it never answers (``eval.answer_thresholds`` plays so)."""
         super().__init__(env)
         from agents.ppo import load_model, trained_env_settings
 
         self.model, self.space = loaded if loaded is not None else load_model(path)
+        if answer_threshold is not None:
+            if isinstance(answer_threshold, bool) or not isinstance(answer_threshold, (int, float)) \
+                    or not answer_threshold > 0:
+                raise ConfigError(f"answer_threshold must be a positive number, got {answer_threshold!r}")
+            if type(self.model).__name__ != "PPO":
+                raise ConfigError(f"answer_threshold reads a PPO model's action probabilities; {path} is a "
+                                  f"{type(self.model).__name__} model: evaluate it without one")
+        self.answer_threshold = answer_threshold
+        #: the model's probability of each action (moves, then answer) at the last step, where it has
+        #: an ``answer_threshold``
+        self.probabilities: np.ndarray | None = None
         trained, base = trained_env_settings(path), env.unwrapped
         here = {"resolution": (base.width, base.height), "max_steps": base.max_steps,
                 "visible_range": base.visible_range, "belief": belief_name(env)}
@@ -201,12 +215,26 @@ class PPOPolicy(Policy):
             if self.episode_start[0]:
                 self.frame.start(features)
             features = self.frame.features(features)
-        action, self.state = self.model.predict(features, state=self.state, episode_start=self.episode_start,
-                                                deterministic=True)
+        if self.answer_threshold is None:
+            action, self.state = self.model.predict(features, state=self.state, episode_start=self.episode_start,
+                                                    deterministic=True)
+        else:
+            self.probabilities = self.action_probabilities(features)
+            action = self.n_moves if self.probabilities[self.n_moves] >= self.answer_threshold else \
+                int(np.argmax(self.probabilities[:self.n_moves]))
         self.episode_start = np.zeros((1,), dtype=bool)
         action = int(action) if self.frame is None else self.frame.action(action)
         self.motion.moved(action)
         return action if action < self.n_moves else self.answer(obs)
+
+
+    def action_probabilities(self, features) -> np.ndarray:
+        """The model's probability of each of its actions (moves, then answer) given ``features``."""
+        import torch
+
+        with torch.no_grad():
+            tensor, _ = self.model.policy.obs_to_tensor(features)
+            return self.model.policy.get_distribution(tensor).distribution.probs[0].cpu().numpy()
 
 
 POLICIES = {"answer-now": AnswerNowPolicy, "rotate": RotatePolicy, "random-walk": RandomWalkPolicy,

@@ -4,6 +4,7 @@
         [--resolution 128] [--max-steps 20] [--visible-range METRES]
     roomenv policy eval --policy rotate,random-walk,answer-now,greedy,DIR/model.zip --split test --out DIR
     roomenv policy compare A/results.json B/results.json [--reference rotate] [--format markdown|json|csv]
+    roomenv policy thresholds --policy DIR/model.zip --split val [--max-mean-steps 6.5] --out DIR
 """
 
 from __future__ import annotations
@@ -81,10 +82,32 @@ def add_parser(sub):
     ev.add_argument("--any-belief", action="store_true",
                     help="evaluate a PPO model with this belief even where its run's training.json names another "
                          "(by default that is refused: the model learned to read the belief it was trained with)")
+    ev.add_argument("--answer-threshold", type=float, metavar="P",
+                    help="PPO models answer as soon as their probability of answering reaches P (0 < P <= 1; "
+                    "choose it on val with `policy thresholds`) instead of when answering is their most "
+                    "probable action (default); PPO, not recurrent-ppo")
     add_env_options(ev)
     ev.add_argument("--out", required=True)
     ev.add_argument("--quiet", action="store_true", help="no progress bars")
     ev.set_defaults(func=run_eval)
+
+    sweep = policy.add_parser("thresholds", help="a PPO model's accuracy and mean steps for every answer "
+                              "threshold (one pass), and the best within a step budget: choose it on val")
+    sweep.add_argument("--policy", required=True, help="a PPO model's .zip")
+    sweep.add_argument("--split", default="val", choices=["train", "val", "test"])
+    sweep.add_argument("--starts", type=int, default=2, help="start poses per room (seeds SEED, SEED+1, ...)")
+    sweep.add_argument("--seed", type=arguments.seed, default=0)
+    sweep.add_argument("--rooms", type=int, metavar="N", help="only the split's first N rooms")
+    sweep.add_argument("--max-mean-steps", type=float, metavar="S",
+                       help="choose the most accurate threshold at no more than S mean steps (e.g. 6.5, half "
+                       "rotate's 13)")
+    add_belief_options(sweep)
+    sweep.add_argument("--any-belief", action="store_true",
+                       help="use this belief even where the model's training.json names another")
+    add_env_options(sweep)
+    sweep.add_argument("--out", required=True)
+    sweep.add_argument("--quiet", action="store_true", help="no progress bars")
+    sweep.set_defaults(func=run_thresholds)
 
     compare = policy.add_parser("compare", help="pool several `policy eval` results.json files (e.g. samples of "
                                 "start poses) and compare every policy with one on the same episodes")
@@ -290,23 +313,56 @@ def run_train(args):
 
 
 def run_eval(args):
-    from agents.policies import check_policy_name, make_policy
+    from agents.policies import make_policy
     from eval.environment import software_environment
-    from eval.output import atomic_write, prepare_dir
-    from eval.policy_eval import (episode_plan, evaluate_policy, fit_belief_agent, load_models, make_active_env,
-                                  plot_accuracy_vs_steps, plot_trajectories)
+    from eval.output import atomic_write
+    from eval.policy_eval import evaluate_policy, plot_accuracy_vs_steps, plot_trajectories
 
     names = [n.strip() for n in args.policy.split(",") if n.strip()]
     if not names:
         raise ConfigError(f"--policy names no policy: {args.policy!r}")
     if len(set(names)) != len(names):
         raise ConfigError(f"--policy names a policy more than once: {names}")
+    threshold = {}
+    if args.answer_threshold is not None:
+        if not 0 < args.answer_threshold <= 1:
+            raise ConfigError(f"--answer-threshold must be within (0, 1], got {args.answer_threshold}")
+        if not any(name.endswith(".zip") for name in names):
+            raise ConfigError("--answer-threshold sets when a PPO model answers; --policy names no model's .zip")
+        threshold = {"answer_threshold": args.answer_threshold}
+    env, models, plan, config, out = evaluation_setup(args, names)
+    policies = {name: make_policy(name, env, **({"loaded": models[name], **threshold} if name in models else {}))
+                for name in names}
+    results = {"config": {**config, **threshold},
+               "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
+                            for name, policy in policies.items()},
+               "environment": software_environment()}
+    add_paired(results["policies"])
+    paths = [plot_accuracy_vs_steps(results, out / "accuracy_vs_steps.png"),
+             plot_trajectories(env, results, out / "trajectories.png")]
+    env.close()
+    table = policy_table(results)
+    paths.insert(0, atomic_write(out / "results.md", table))
+    paths.insert(0, atomic_write(out / "results.csv", policy_csv(results)))
+    paths.insert(0, atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n"))
+    print(table)
+    print("wrote " + ", ".join(str(p) for p in paths))
+
+
+def evaluation_setup(args, names: list[str]):
+    """(the active env with its belief, {model name: its load_model}, the episode plan, results.json's
+    config, the --out folder) for evaluating ``names``: every name checked, every model read and its
+    run's belief compared before the belief is trained or the folder made."""
+    from agents.policies import check_policy_name
+    from eval.output import prepare_dir
+    from eval.policy_eval import episode_plan, fit_belief_agent, load_models, make_active_env
+
     if not 1 <= args.starts <= 100:
         raise ConfigError(f"--starts must be within 1..100, got {args.starts}")
     if args.rooms is not None and args.rooms < 1:
         raise ConfigError(f"--rooms must be at least 1, got {args.rooms}")
     loaded, loaded_sha = saved_belief(args)
-    for name in names:   # every name is checked, and every model read, before the belief is trained
+    for name in names:
         if check_policy_name(name).endswith(".zip"):
             if not Path(name).is_file():
                 raise ConfigError(f"--policy {name}: no such PPO model file")
@@ -322,24 +378,82 @@ def run_eval(args):
                  if loaded is not None else {"belief": args.belief, "belief_data": args.belief_data,
                                              "belief_options": args.belief_options, "belief_houses": extra})
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
-    policies = {name: make_policy(name, env, **({"loaded": models[name]} if name in models else {}))
-                for name in names}
     plan = episode_plan(env, args.starts, args.seed, args.rooms)
-    results = {"config": {"split": args.split, "starts": args.starts, "seed": args.seed, **described, **settings,
-                          "n_rooms": len({index for index, _ in plan})},
-               "policies": {name: evaluate_policy(env, policy, plan, not args.quiet, name)
-                            for name, policy in policies.items()},
-               "environment": software_environment()}
-    add_paired(results["policies"])
-    paths = [plot_accuracy_vs_steps(results, out / "accuracy_vs_steps.png"),
-             plot_trajectories(env, results, out / "trajectories.png")]
+    config = {"split": args.split, "starts": args.starts, "seed": args.seed, **described, **settings,
+              "n_rooms": len({index for index, _ in plan})}
+    return env, models, plan, config, out
+
+
+def run_thresholds(args):
+    from eval.answer_thresholds import (THRESHOLDS, answer_probability_episodes, choose_threshold, point,
+                                        threshold_curve)
+    from eval.environment import software_environment
+    from eval.output import atomic_write
+
+    if not args.policy.endswith(".zip"):
+        raise ConfigError(f"--policy must be one PPO model's .zip, got {args.policy!r}")
+    if args.max_mean_steps is not None and not args.max_mean_steps > 0:
+        raise ConfigError(f"--max-mean-steps must be positive, got {args.max_mean_steps}")
+    env, models, plan, config, out = evaluation_setup(args, [args.policy])
+    model, space = models[args.policy]
+    if type(model).__name__ != "PPO":
+        raise ConfigError(f"--policy {args.policy} is a {type(model).__name__} model: answer thresholds read a PPO "
+                          "model's action probabilities")
+    episodes = answer_probability_episodes(env, args.policy, plan, loaded=(model, space), progress=not args.quiet)
     env.close()
-    table = policy_table(results)
-    paths.insert(0, atomic_write(out / "results.md", table))
-    paths.insert(0, atomic_write(out / "results.csv", policy_csv(results)))
-    paths.insert(0, atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n"))
+    curve = threshold_curve(episodes)
+    chosen = None if args.max_mean_steps is None else choose_threshold(curve, args.max_mean_steps)
+    written = {"config": {**config, "policy": args.policy, "max_mean_steps": args.max_mean_steps},
+               "own": point(episodes, None), "curve": curve, "chosen": chosen, "episodes": episodes,
+               "environment": software_environment()}
+    rows = [f"Answer thresholds of `{args.policy}`, split `{args.split}`: {config['n_rooms']} rooms x "
+            f"{args.starts} start poses", "", "| answers when | room acc. | mean steps |", "|---|---|---|",
+            f"| answering is most probable (the model's own rule) | {100 * written['own']['accuracy']:.1f}% | "
+            f"{written['own']['mean_steps']:.2f} |",
+            *(f"| P(answer) >= {row['threshold']:.2f}{' (chosen)' if row['threshold'] == chosen else ''} | "
+              f"{100 * row['accuracy']:.1f}% | {row['mean_steps']:.2f} |" for row in curve)]
+    if args.max_mean_steps is not None:
+        rows += ["", f"chosen: {chosen} (the most accurate at <= {args.max_mean_steps} mean steps)"
+                 if chosen is not None else f"no threshold of {THRESHOLDS[0]}..{THRESHOLDS[-1]} answers within "
+                 f"{args.max_mean_steps} mean steps"]
+    table = "\n".join(rows) + "\n"
+    paths = [atomic_write(out / "thresholds.json", json.dumps(written, indent=1, allow_nan=False) + "\n"),
+             atomic_write(out / "thresholds.md", table), plot_thresholds(written, out / "thresholds.png")]
     print(table)
     print("wrote " + ", ".join(str(p) for p in paths))
+
+
+def plot_thresholds(written: dict, path: Path) -> Path:
+    """Accuracy against mean steps along the threshold curve, with the model's own rule."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from eval.output import atomic_path
+
+    curve, own = written["curve"], written["own"]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot([r["mean_steps"] for r in curve], [r["accuracy"] for r in curve], "o-", color="C0", markersize=4,
+            label="answer when P(answer) >= threshold")
+    for row in curve[::4]:
+        ax.annotate(f"{row['threshold']:.2f}", (row["mean_steps"], row["accuracy"]), fontsize=7,
+                    textcoords="offset points", xytext=(4, -10))
+    ax.scatter([own["mean_steps"]], [own["accuracy"]], color="C1", s=70, edgecolor="black", zorder=3,
+               label=f"its own rule: {100 * own['accuracy']:.1f}% at {own['mean_steps']:.2f} steps")
+    if written["config"]["max_mean_steps"] is not None:
+        ax.axvline(written["config"]["max_mean_steps"], color="grey", linestyle="--", linewidth=1,
+                   label=f"budget {written['config']['max_mean_steps']} steps")
+    ax.set_xlabel("mean steps")
+    ax.set_ylabel("room accuracy")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Answer thresholds, {written['config']['split']}")
+    fig.tight_layout()
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=120, format="png")
+    plt.close(fig)
+    return path
 
 
 def run_compare(args):
@@ -495,6 +609,8 @@ def policy_table(results: dict) -> str:
     config = results["config"]
     belief = (f"belief from `{config['belief_file']}`" if "belief_file" in config else
               f"belief `{config['belief']}` trained on {config['belief_data']}")
+    if "answer_threshold" in config:
+        belief += f"; PPO models answer at P(answer) >= {config['answer_threshold']}"
     lines = [f"Active view selection, split `{config['split']}`: {config['n_rooms']} rooms x {config['starts']} "
              f"start poses, {belief}", "",
              *policy_rows(results["policies"])]

@@ -520,6 +520,68 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
     assert row["n_episodes"] == 75 and 1 <= row["mean_steps"] <= 20
 
 
+def test_answer_thresholds_replay_what_the_model_does_with_them(belief_agent, tmp_path, capsys):
+    """One never-answering pass gives, for every threshold, the very episodes the model plays when it
+    answers at that threshold (and its own rule's): same rightness and steps, episode by episode."""
+    from agents.policies import PPOPolicy
+    from agents.ppo import train_ppo
+    from eval.answer_thresholds import answer_probability_episodes, answered, choose_threshold, point
+    from eval.policy_eval import episode_plan, evaluate_policy
+
+    train_ppo(belief_agent, tmp_path / "ppo", timesteps=256, n_envs=1, seed=0, split="test", progress=False,
+              checkpoints=1, resolution=32, rollout_steps=256, max_steps=8)
+    model = str(tmp_path / "ppo" / "model.zip")
+    env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"), max_steps=8)
+    plan = episode_plan(env, starts=2, seed=3, rooms=6)
+    episodes = answer_probability_episodes(env, model, plan, progress=False)
+    assert all(len(e["answer_probability"]) == len(e["belief_correct"]) == 8 for e in episodes)
+    probabilities = sorted(p for e in episodes for p in e["answer_probability"])
+    assert probabilities[0] < probabilities[-1]   # the model's answer probability changes over the steps
+    middle = probabilities[len(probabilities) // 2]
+    for threshold in (None, probabilities[0], middle, probabilities[-1] + 1e-6):
+        played = evaluate_policy(env, PPOPolicy(env, model, answer_threshold=threshold), plan, progress=False)
+        assert [answered(e, threshold) for e in episodes] == [(e["correct"], e["steps"]) for e in played["episodes"]]
+        assert point(episodes, threshold) == {"threshold": threshold, "accuracy": played["accuracy"],
+                                              "mean_steps": played["mean_steps"]}
+    assert point(episodes, probabilities[0])["mean_steps"] == 1.0   # every episode answers at once
+    assert point(episodes, probabilities[-1] + 1e-6) == {"threshold": probabilities[-1] + 1e-6, "accuracy": 0.0,
+                                                         "mean_steps": 8.0}   # none answers: cut off, wrong
+    with pytest.raises(ConfigError, match="answer_threshold must be a positive number, got 0"):
+        PPOPolicy(env, model, answer_threshold=0)
+    env.close()
+    curve = [{"threshold": 0.1, "accuracy": 0.5, "mean_steps": 2.0}, {"threshold": 0.2, "accuracy": 0.7, "mean_steps": 4.0},
+             {"threshold": 0.3, "accuracy": 0.7, "mean_steps": 3.5}, {"threshold": 0.4, "accuracy": 0.9, "mean_steps": 7.0}]
+    assert choose_threshold(curve, 6.5) == 0.3 and choose_threshold(curve, 7) == 0.4
+    assert choose_threshold(curve, 1.5) is None
+    # the CLI: the sweep, then eval at its chosen threshold gives the sweep's point for it
+    from eval.cli import main
+
+    common = ["--policy", model, "--split", "test", "--rooms", "3", "--starts", "1", "--belief-data", "rooms",
+              "--resolution", "32", "--max-steps", "8", "--quiet"]
+    assert main(["policy", "thresholds", *common, "--max-mean-steps", "5", "--out", str(tmp_path / "t")]) == 0
+    swept = json.loads((tmp_path / "t" / "thresholds.json").read_text())
+    assert [row["threshold"] for row in swept["curve"]] == [round(0.05 * k, 2) for k in range(1, 20)]
+    assert swept["chosen"] == choose_threshold(swept["curve"], 5) and (tmp_path / "t" / "thresholds.png").is_file()
+    assert "| answering is most probable (the model's own rule) |" in capsys.readouterr().out
+    chosen = swept["chosen"] or 0.5
+    assert main(["policy", "eval", *common, "--answer-threshold", str(chosen), "--out", str(tmp_path / "e")]) == 0
+    evaluated = json.loads((tmp_path / "e" / "results.json").read_text())
+    assert evaluated["config"]["answer_threshold"] == chosen
+    row = evaluated["policies"][model]
+    assert {"accuracy": row["accuracy"], "mean_steps": row["mean_steps"]} == \
+        {k: v for k, v in point(swept["episodes"], chosen).items() if k != "threshold"}
+    for flags, said in ((["--answer-threshold", "0"], "--answer-threshold must be within (0, 1], got 0.0"),
+                        (["--answer-threshold", "1.5"], "--answer-threshold must be within (0, 1], got 1.5")):
+        assert main(["policy", "eval", *common, *flags, "--out", str(tmp_path / "no")]) == 1
+        assert said in capsys.readouterr().err
+    assert main(["policy", "eval", "--policy", "rotate", "--answer-threshold", "0.5", "--out", str(tmp_path / "no"),
+                 "--quiet"]) == 1
+    assert "--policy names no model's .zip" in capsys.readouterr().err
+    assert main(["policy", "thresholds", "--policy", "rotate", "--out", str(tmp_path / "no"), "--quiet"]) == 1
+    assert "--policy must be one PPO model's .zip, got 'rotate'" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
+
+
 def test_linear_lr_decay_anneals_the_learning_rate_and_clip_range_to_zero(belief_agent, tmp_path):
     from agents.ppo import load_model, train_ppo
 
