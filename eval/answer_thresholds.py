@@ -12,9 +12,12 @@ than a budget of mean steps), then evaluate it on test with ``roomenv policy eva
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
+
+from eval.output import atomic_path
 
 #: the thresholds of the curve: 0.05, 0.10, ..., 0.95
 THRESHOLDS = tuple(round(0.05 * k, 2) for k in range(1, 20))
@@ -79,3 +82,50 @@ def choose_threshold(curve: list[dict], max_mean_steps: float) -> float | None:
     if not within:
         return None
     return min(within, key=lambda row: (-round(row["accuracy"], 9), row["mean_steps"], row["threshold"]))["threshold"]
+
+
+def threshold_table(written: dict) -> str:
+    """thresholds.json (``roomenv policy thresholds``'s) as a Markdown table."""
+    config, own, chosen = written["config"], written["own"], written["chosen"]
+    rows = [f"Answer thresholds of `{config['policy']}`, split `{config['split']}`: {config['n_rooms']} rooms x "
+            f"{config['starts']} start poses", "", "| answers when | room acc. | mean steps |", "|---|---|---|",
+            f"| answering is most probable (the model's own rule) | {100 * own['accuracy']:.1f}% | "
+            f"{own['mean_steps']:.2f} |",
+            *(f"| P(answer) >= {row['threshold']:.2f}{' (chosen)' if row['threshold'] == chosen else ''} | "
+              f"{100 * row['accuracy']:.1f}% | {row['mean_steps']:.2f} |" for row in written["curve"])]
+    budget = config["max_mean_steps"]
+    if budget is not None:
+        rows += ["", f"chosen: {chosen} (the most accurate at <= {budget} mean steps)" if chosen is not None else
+                 f"no threshold of {THRESHOLDS[0]}..{THRESHOLDS[-1]} answers within {budget} mean steps"]
+    return "\n".join(rows) + "\n"
+
+
+def plot_thresholds(written: dict, path: Path) -> Path:
+    """Accuracy against mean steps along the threshold curve, with the model's own rule."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curve, own = written["curve"], written["own"]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot([r["mean_steps"] for r in curve], [r["accuracy"] for r in curve], "o-", color="C0", markersize=4,
+            label="answer when P(answer) >= threshold")
+    for row in curve[::4]:
+        ax.annotate(f"{row['threshold']:.2f}", (row["mean_steps"], row["accuracy"]), fontsize=7,
+                    textcoords="offset points", xytext=(4, -10))
+    ax.scatter([own["mean_steps"]], [own["accuracy"]], color="C1", s=70, edgecolor="black", zorder=3,
+               label=f"its own rule: {100 * own['accuracy']:.1f}% at {own['mean_steps']:.2f} steps")
+    if written["config"]["max_mean_steps"] is not None:
+        ax.axvline(written["config"]["max_mean_steps"], color="grey", linestyle="--", linewidth=1,
+                   label=f"budget {written['config']['max_mean_steps']} steps")
+    ax.set_xlabel("mean steps")
+    ax.set_ylabel("room accuracy")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Answer thresholds, {written['config']['split']}")
+    fig.tight_layout()
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=120, format="png")
+    plt.close(fig)
+    return path

@@ -273,24 +273,21 @@ def run_train(args):
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     settings = env_settings(args)
     out = prepare_dir(args.out)
-    held_out = None
+    held_out, saved = None, out / BELIEF_FILE   # policy eval --belief-file reads it back, instead of a second fit
     if loaded is not None:
-        belief = loaded
-        record = {"loaded_from": str(Path(args.belief_file).resolve())}
-    elif args.belief_folds > 1:
-        belief, held_out = cross_fit_beliefs(args.belief, "train", args.belief_data, args.belief_folds, not args.quiet,
-                                             view_env=settings, **args.belief_options)
+        belief, record = loaded, {"loaded_from": str(Path(args.belief_file).resolve())}
+        if not (saved.exists() and saved.samefile(args.belief_file)):
+            shutil.copyfile(args.belief_file, saved)   # the very bytes given, so their SHA-256 is the run's
     else:
-        belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
-                                  houses=extra, **args.belief_options)
-    if loaded is None:
+        if args.belief_folds > 1:   # the belief trained on every room is saved (evaluation's); folds only train
+            belief, held_out = cross_fit_beliefs(args.belief, "train", args.belief_data, args.belief_folds,
+                                                 not args.quiet, view_env=settings, **args.belief_options)
+        else:
+            belief = fit_belief_agent(args.belief, data=args.belief_data, progress=not args.quiet, view_env=settings,
+                                      houses=extra, **args.belief_options)
         record = {"agent": args.belief, "data": args.belief_data, "folds": args.belief_folds,
                   "options": args.belief_options, "houses": extra}
-    saved = out / BELIEF_FILE   # policy eval --belief-file reads it back instead of training the belief again
-    if loaded is None:
         belief.save(saved)
-    elif not (saved.exists() and saved.samefile(args.belief_file)):
-        shutil.copyfile(args.belief_file, saved)   # the very bytes given, so their SHA-256 is the run's
     record.update(file=BELIEF_FILE, sha256=file_sha256(saved))
     summary = train_ppo(belief, out, args.timesteps, args.n_envs, args.seed, "all" if houses else args.split,
                         depth=not args.no_depth, rgb_size=args.rgb_size, progress=not args.quiet, held_out=held_out,
@@ -330,7 +327,7 @@ def run_eval(args):
         if not any(name.endswith(".zip") for name in names):
             raise ConfigError("--answer-threshold sets when a PPO model answers; --policy names no model's .zip")
         threshold = {"answer_threshold": args.answer_threshold}
-    env, models, plan, config, out = evaluation_setup(args, names)
+    env, models, plan, config, out = evaluation_setup(args, names, ppo_only=threshold and "--answer-threshold")
     policies = {name: make_policy(name, env, **({"loaded": models[name], **threshold} if name in models else {}))
                 for name in names}
     results = {"config": {**config, **threshold},
@@ -349,10 +346,11 @@ def run_eval(args):
     print("wrote " + ", ".join(str(p) for p in paths))
 
 
-def evaluation_setup(args, names: list[str]):
+def evaluation_setup(args, names: list[str], ppo_only: str | None = None):
     """(the active env with its belief, {model name: its load_model}, the episode plan, results.json's
     config, the --out folder) for evaluating ``names``: every name checked, every model read and its
-    run's belief compared before the belief is trained or the folder made."""
+    run's belief compared before the belief is trained or the folder made. ``ppo_only``: what reads a
+    PPO model's action probabilities, so refuses a RecurrentPPO model."""
     from agents.policies import check_policy_name
     from eval.output import prepare_dir
     from eval.policy_eval import episode_plan, fit_belief_agent, load_models, make_active_env
@@ -369,6 +367,10 @@ def evaluation_setup(args, names: list[str]):
             if not args.any_belief:
                 check_trained_belief(Path(name), args, loaded_sha)
     models, wants_rgb = load_models(name for name in names if name.endswith(".zip"))   # each zip read once
+    for name, (model, _) in models.items():
+        if ppo_only and type(model).__name__ != "PPO":
+            raise ConfigError(f"--policy {name} is a {type(model).__name__} model: {ppo_only} read a PPO model's "
+                              "action probabilities")
     settings = env_settings(args)
     extra = belief_houses(args)
     out = prepare_dir(args.out)
@@ -385,8 +387,8 @@ def evaluation_setup(args, names: list[str]):
 
 
 def run_thresholds(args):
-    from eval.answer_thresholds import (THRESHOLDS, answer_probability_episodes, choose_threshold, point,
-                                        threshold_curve)
+    from eval.answer_thresholds import (answer_probability_episodes, choose_threshold, plot_thresholds, point,
+                                        threshold_curve, threshold_table)
     from eval.environment import software_environment
     from eval.output import atomic_write
 
@@ -394,66 +396,19 @@ def run_thresholds(args):
         raise ConfigError(f"--policy must be one PPO model's .zip, got {args.policy!r}")
     if args.max_mean_steps is not None and not args.max_mean_steps > 0:
         raise ConfigError(f"--max-mean-steps must be positive, got {args.max_mean_steps}")
-    env, models, plan, config, out = evaluation_setup(args, [args.policy])
-    model, space = models[args.policy]
-    if type(model).__name__ != "PPO":
-        raise ConfigError(f"--policy {args.policy} is a {type(model).__name__} model: answer thresholds read a PPO "
-                          "model's action probabilities")
-    episodes = answer_probability_episodes(env, args.policy, plan, loaded=(model, space), progress=not args.quiet)
+    env, models, plan, config, out = evaluation_setup(args, [args.policy], ppo_only="answer thresholds")
+    episodes = answer_probability_episodes(env, args.policy, plan, loaded=models[args.policy], progress=not args.quiet)
     env.close()
     curve = threshold_curve(episodes)
     chosen = None if args.max_mean_steps is None else choose_threshold(curve, args.max_mean_steps)
     written = {"config": {**config, "policy": args.policy, "max_mean_steps": args.max_mean_steps},
                "own": point(episodes, None), "curve": curve, "chosen": chosen, "episodes": episodes,
                "environment": software_environment()}
-    rows = [f"Answer thresholds of `{args.policy}`, split `{args.split}`: {config['n_rooms']} rooms x "
-            f"{args.starts} start poses", "", "| answers when | room acc. | mean steps |", "|---|---|---|",
-            f"| answering is most probable (the model's own rule) | {100 * written['own']['accuracy']:.1f}% | "
-            f"{written['own']['mean_steps']:.2f} |",
-            *(f"| P(answer) >= {row['threshold']:.2f}{' (chosen)' if row['threshold'] == chosen else ''} | "
-              f"{100 * row['accuracy']:.1f}% | {row['mean_steps']:.2f} |" for row in curve)]
-    if args.max_mean_steps is not None:
-        rows += ["", f"chosen: {chosen} (the most accurate at <= {args.max_mean_steps} mean steps)"
-                 if chosen is not None else f"no threshold of {THRESHOLDS[0]}..{THRESHOLDS[-1]} answers within "
-                 f"{args.max_mean_steps} mean steps"]
-    table = "\n".join(rows) + "\n"
+    table = threshold_table(written)
     paths = [atomic_write(out / "thresholds.json", json.dumps(written, indent=1, allow_nan=False) + "\n"),
              atomic_write(out / "thresholds.md", table), plot_thresholds(written, out / "thresholds.png")]
     print(table)
     print("wrote " + ", ".join(str(p) for p in paths))
-
-
-def plot_thresholds(written: dict, path: Path) -> Path:
-    """Accuracy against mean steps along the threshold curve, with the model's own rule."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from eval.output import atomic_path
-
-    curve, own = written["curve"], written["own"]
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot([r["mean_steps"] for r in curve], [r["accuracy"] for r in curve], "o-", color="C0", markersize=4,
-            label="answer when P(answer) >= threshold")
-    for row in curve[::4]:
-        ax.annotate(f"{row['threshold']:.2f}", (row["mean_steps"], row["accuracy"]), fontsize=7,
-                    textcoords="offset points", xytext=(4, -10))
-    ax.scatter([own["mean_steps"]], [own["accuracy"]], color="C1", s=70, edgecolor="black", zorder=3,
-               label=f"its own rule: {100 * own['accuracy']:.1f}% at {own['mean_steps']:.2f} steps")
-    if written["config"]["max_mean_steps"] is not None:
-        ax.axvline(written["config"]["max_mean_steps"], color="grey", linestyle="--", linewidth=1,
-                   label=f"budget {written['config']['max_mean_steps']} steps")
-    ax.set_xlabel("mean steps")
-    ax.set_ylabel("room accuracy")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(f"Answer thresholds, {written['config']['split']}")
-    fig.tight_layout()
-    with atomic_path(path) as temporary:
-        fig.savefig(temporary, dpi=120, format="png")
-    plt.close(fig)
-    return path
 
 
 def run_compare(args):

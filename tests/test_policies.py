@@ -604,7 +604,7 @@ def test_linear_lr_decay_anneals_the_learning_rate_and_clip_range_to_zero(belief
     assert model.policy.optimizer.param_groups[0]["lr"] == 0.0
 
 
-def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(belief_agent, tmp_path):
+def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(belief_agent, tmp_path, capsys):
     from agents.ppo import train_ppo
 
     summary = train_ppo(belief_agent, tmp_path / "lstm", timesteps=256, n_envs=1, seed=0, split="test",
@@ -634,7 +634,17 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     assert run(env, make_policy(model, env), seed=0)[0] == fresh
     policy.reset()
     assert policy.state is None and policy.episode_start.tolist() == [True]
+    # answer thresholds read a PPO model's action probabilities: refused for an LSTM's, before any work
+    with pytest.raises(ConfigError, match="answer_threshold reads a PPO model's action probabilities; .* is a "
+                                          "RecurrentPPO model"):
+        make_policy(model, env, answer_threshold=0.5)
     env.close()
+    from eval.cli import main
+
+    assert main(["policy", "thresholds", "--policy", model, "--out", str(tmp_path / "no"), "--quiet"]) == 1
+    assert f"--policy {model} is a RecurrentPPO model: answer thresholds read a PPO model's action probabilities" \
+        in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
     # choosing a checkpoint of a run that reads the view renders the view (--rgb-size with --select-on val)
     from eval.policy_eval import select_checkpoint
 
