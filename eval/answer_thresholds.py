@@ -116,6 +116,11 @@ def plot_thresholds(written: dict, path: Path) -> Path:
                     textcoords="offset points", xytext=(4, -10))
     ax.scatter([own["mean_steps"]], [own["accuracy"]], color="C1", s=70, edgecolor="black", zorder=3,
                label=f"its own rule: {100 * own['accuracy']:.1f}% at {own['mean_steps']:.2f} steps")
+    chosen = next((row for row in curve if row["threshold"] == written["chosen"]), None)
+    if chosen is not None:
+        ax.scatter([chosen["mean_steps"]], [chosen["accuracy"]], marker="*", color="C3", s=160, zorder=4,
+                   label=f"chosen {chosen['threshold']:.2f}: {100 * chosen['accuracy']:.1f}% at "
+                   f"{chosen['mean_steps']:.2f} steps")
     if written["config"]["max_mean_steps"] is not None:
         ax.axvline(written["config"]["max_mean_steps"], color="grey", linestyle="--", linewidth=1,
                    label=f"budget {written['config']['max_mean_steps']} steps")
