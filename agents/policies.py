@@ -227,7 +227,6 @@ class PPOPolicy(Policy):
         self.motion.moved(action)
         return action if action < self.n_moves else self.answer(obs)
 
-
     def action_probabilities(self, features) -> np.ndarray:
         """The model's probability of each of its actions (moves, then answer) given ``features``."""
         import torch
