@@ -160,10 +160,8 @@ def saved_belief(args):
     if given:
         raise ConfigError(f"--belief-file {args.belief_file} is a belief already trained; {', '.join(given)} "
                           "say how to train one: drop them")
-    agent = Agent.load(args.belief_file)
-    if not callable(getattr(agent, "scores", None)) or getattr(agent, "room_labels", None) is None:
-        raise ConfigError(f"--belief-file {args.belief_file}: holds a {type(agent).__name__}, not a fitted agent")
-    return agent, file_sha256(Path(args.belief_file))
+    # Agent.load names a missing or foreign file; RoomBelief, another label space
+    return Agent.load(args.belief_file), file_sha256(Path(args.belief_file))
 
 
 def file_sha256(path: Path) -> str:
@@ -327,7 +325,7 @@ def run_eval(args):
         if not any(name.endswith(".zip") for name in names):
             raise ConfigError("--answer-threshold sets when a PPO model answers; --policy names no model's .zip")
         threshold = {"answer_threshold": args.answer_threshold}
-    env, models, plan, config, out = evaluation_setup(args, names, ppo_only=threshold and "--answer-threshold")
+    env, models, plan, config, out = evaluation_setup(args, names, ppo_only="--answer-threshold" if threshold else None)
     policies = {name: make_policy(name, env, **({"loaded": models[name], **threshold} if name in models else {}))
                 for name in names}
     results = {"config": {**config, **threshold},
