@@ -8,12 +8,11 @@ them over a room's views for room-wise accuracy, as the paper does. Trained agen
 
 from __future__ import annotations
 
-import importlib
-import pickle
 from pathlib import Path
 
 import numpy as np
 
+from agents.agent_file import AgentFileError, class_named, read_agent_file, write_agent_file
 from roomenv.errors import ConfigError, MissingFileError, RoomenvError
 
 
@@ -92,47 +91,26 @@ class Agent:
         return hot
 
     def save(self, path: str | Path):
-        """Pickle the agent's state with the name of its class (``load`` checks it)."""
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        saved = {"agent_class": f"{type(self).__module__}:{type(self).__qualname__}", "state": self.__getstate__()}
-        with open(path, "wb") as handle:
-            pickle.dump(saved, handle)
+        """Write the agent's state as an agent file (arrays plus JSON naming its class; see
+        agents/agent_file.py): ``load`` reads it back without executing anything from it."""
+        write_agent_file(Path(path), f"{type(self).__module__}:{type(self).__qualname__}", self.__getstate__())
 
     @classmethod
     def load(cls, path: str | Path):
         """The agent ``save`` wrote to ``path``, as its own class; ``SomeAgent.load`` refuses a file
-        that holds another kind of agent, ``Agent.load`` takes any. Only load files you trust (pickle)."""
+        that holds another kind of agent, ``Agent.load`` takes any. Nothing in the file is executed:
+        a pickle is refused (``roomenv agent convert`` rewrites one you trust)."""
         path = Path(path)
         if not path.is_file():
             raise MissingFileError(f"agent file not found: {path}")
-        try:
-            with open(path, "rb") as handle:
-                saved = pickle.load(handle)
-        except Exception as error:   # noqa: BLE001  (pickle raises many kinds on a file it cannot read)
-            raise ConfigError(f"{path}: not an agent file written by Agent.save ({type(error).__name__}: {error})") \
-                from None
-        if isinstance(saved, dict) and "agent_class" in saved:
-            saved_class = _class_named(saved["agent_class"])
-            if saved_class is None:
-                raise ConfigError(f"{path} holds an agent of class {saved['agent_class']!r}, which this roomenv "
-                                  "does not have")
-            if not issubclass(saved_class, cls):
-                raise ConfigError(f"{path} holds an agent of class {saved['agent_class']}, not {cls.__module__}:"
-                                  f"{cls.__qualname__}: load it with that class or with Agent.load")
-            state = saved["state"]
-        elif isinstance(saved, dict):   # written before the class was recorded: only its class can say
-            if cls is Agent:
-                raise ConfigError(f"{path} was written before agent files named their class: load it with "
-                                  "the agent's own class (e.g. agents.baselines.LogRegAgent.load)")
-            saved_class, state = cls, saved
-        else:
-            raise ConfigError(f"{path}: not an agent file written by Agent.save (it holds a {type(saved).__name__})")
-        missing = [key for key in AGENT_STATE if key not in state] if isinstance(state, dict) else list(AGENT_STATE)
-        if missing:
-            raise ConfigError(f"{path}: not an agent file written by Agent.save (its state lacks {missing})")
-        agent = saved_class.__new__(saved_class)
-        agent.__setstate__(state)
-        return agent
+        agent_class, state = read_agent_file(path)
+        saved_class = class_named(agent_class)
+        if saved_class is None or not issubclass(saved_class, Agent):
+            raise AgentFileError(f"{path} holds an agent of class {agent_class!r}, which this roomenv does not have")
+        if not issubclass(saved_class, cls):
+            raise AgentFileError(f"{path} holds an agent of class {agent_class}, not {cls.__module__}:"
+                                 f"{cls.__qualname__}: load it with that class or with Agent.load")
+        return agent_from_state(path, saved_class, state)
 
     def informativeness_from(self, examples):
         """Entropy of ground-truth p(room | object) over training examples (see informativeness.py)."""
@@ -152,14 +130,13 @@ class Agent:
 AGENT_STATE = ("room_labels", "object_vocabulary", "label_space")
 
 
-def _class_named(qualified) -> type | None:
-    """The class ``"module:Name"`` names, or None when there is none."""
-    module, _, name = str(qualified).partition(":")
-    try:
-        found = getattr(importlib.import_module(module), name, None)
-    except (ImportError, ValueError):
-        return None
-    return found if isinstance(found, type) else None
+def agent_from_state(path: Path, saved_class: type, state: dict) -> Agent:
+    missing = [key for key in AGENT_STATE if key not in state]
+    if missing:
+        raise AgentFileError(f"{path}: not an agent file written by Agent.save (its state lacks {missing})")
+    agent = saved_class.__new__(saved_class)
+    agent.__setstate__(state)
+    return agent
 
 
 def log_softmax(x: np.ndarray) -> np.ndarray:

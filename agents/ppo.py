@@ -12,15 +12,14 @@ random start pose drawn from the run's seed (a house's rooms for a while, then t
 
 from __future__ import annotations
 
-import importlib
 import json
-import zipfile
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
-from roomenv.errors import ConfigError, MissingFileError
+from agents.model_zip import ALGOS, algorithm, load_model, record_spaces  # noqa: F401  (load_model: re-exported)
+from roomenv.errors import ConfigError
 
 #: defaults chosen to train within 30 minutes on 2 CPU cores (see docs/results.md)
 DEFAULT_TIMESTEPS = 150_000
@@ -37,9 +36,7 @@ ROLLOUT_STEPS = 1024
 LR_DECAYS = ("constant", "linear")
 #: PPO's clip range (SB3's default), the start of its decay with ``lr_decay="linear"``
 CLIP_RANGE = 0.2
-#: ``roomenv policy train --algo``: (module, class, SB3 policy, policy keyword arguments)
-ALGOS = {"ppo": ("stable_baselines3", "PPO", "MultiInputPolicy", {}),
-         "recurrent-ppo": ("sb3_contrib", "RecurrentPPO", "MultiInputLstmPolicy", {"lstm_hidden_size": 64})}
+
 
 
 def ppo_settings(n_envs: int, rollout_steps: int = ROLLOUT_STEPS) -> dict:
@@ -61,19 +58,6 @@ def check_mirror(mirror: str | None, depth: bool) -> None:
         raise ConfigError(f"mirror mode must be one of {', '.join(MIRROR_MODES)}, got {mirror!r}")
     if mirror == "deeper-left" and not depth:
         raise ConfigError("mirror 'deeper-left' compares the depth strips of the first view: drop --no-depth")
-
-
-def algorithm(algo: str):
-    """(the SB3 algorithm class, its policy name, the policy's keyword arguments) for ``algo``."""
-    if algo not in ALGOS:
-        raise ConfigError(f"unknown algorithm {algo!r}; available: {', '.join(ALGOS)}")
-    module, name, policy, policy_kwargs = ALGOS[algo]
-    try:
-        cls = getattr(importlib.import_module(module), name)
-    except ImportError:
-        raise ConfigError(f"--algo {algo} needs the '{module.replace('_', '-')}' package: pip install "
-                          f"{module.replace('_', '-')}") from None
-    return cls, policy, dict(policy_kwargs)
 
 
 class RandomStarts(gym.Wrapper):
@@ -206,6 +190,7 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
         model = cls(policy, vec, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs or None,
                     **{**settings, **schedules})
         model.roomenv_mirror = mirror   # saved in the zip: PPOPolicy acts in the same frame
+        record_spaces(model, {name: [schedule.start, schedule.end] for name, schedule in schedules.items()})
         every = max(settings["n_steps"], timesteps // max(1, checkpoints) // n_envs)
         model.learn(total_timesteps=timesteps, progress_bar=progress,
                     callback=CheckpointCallback(every, str(out), name_prefix="checkpoint"))
@@ -267,24 +252,6 @@ def training_curve(out: Path, n_envs: int, window: int = 200) -> list[dict]:
                       "mean_return": float(np.mean([r[0] for r in chunk])),
                       "mean_length": float(np.mean([r[1] for r in chunk]))})
     return curve
-
-
-def load_model(path: str | Path):
-    """(model, its observation space) from a zip that ``train_ppo`` wrote: PPO or RecurrentPPO,
-    told apart by the policy class the zip records."""
-    path = Path(path)
-    if not path.is_file():
-        raise MissingFileError(f"PPO model not found: {path}")
-    try:
-        with zipfile.ZipFile(path) as archive:
-            policy_module = json.loads(archive.read("data"))["policy_class"]["__module__"]
-        cls = algorithm("recurrent-ppo" if policy_module.startswith("sb3_contrib") else "ppo")[0]
-        model = cls.load(path, device="cpu")
-    except ConfigError:
-        raise
-    except Exception as error:   # noqa: BLE001  (SB3 raises zipfile, pickle and key errors alike)
-        raise ConfigError(f"{path}: not a stable-baselines3 PPO model ({type(error).__name__}: {error})") from None
-    return model, model.observation_space
 
 
 def trained_env_settings(path: str | Path) -> dict | None:

@@ -11,6 +11,7 @@
     roomenv bench ...
     roomenv policy train --algo ppo --timesteps N --out DIR
     roomenv policy eval --policy rotate,greedy,DIR/model.zip --split test --out DIR
+    roomenv agent convert OLD.pkl NEW.agent --trust-pickle   (an agent pickle from roomenv < 0.4)
 
 Exit codes: 0 success, 1 bad input or failure (message on stderr), 2 usage error.
 """
@@ -200,6 +201,17 @@ def cmd_houses_builtin(args):
           f"{builtin.builtin_dir()} ({time.perf_counter() - start:.1f} s)")
 
 
+def cmd_agent_convert(args):
+    from agents.legacy_pickle import convert_pickled_agent
+
+    if not args.trust_pickle:
+        raise ConfigError(f"{args.old}: converting unpickles the file, which runs any code it holds: "
+                          "pass --trust-pickle if you trust where it came from")
+    prepare_file(Path(args.new))
+    agent = convert_pickled_agent(args.old, args.new)
+    print(f"wrote {args.new} ({type(agent).__name__}, {len(agent.room_labels)} room labels)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="roomenv", description="Room classification benchmark for 3D houses.")
     parser.add_argument("--debug", action="store_true", help="show the full traceback of an error")
@@ -240,6 +252,14 @@ def build_parser() -> argparse.ArgumentParser:
     sh3d.add_argument("--out", required=True, help="output directory (the scene is written in OUT/<scene>/)")
     sh3d.add_argument("--no-embedding", action="store_true", help="map object names by tables and rules only")
     sh3d.set_defaults(func=cmd_scene_import_sh3d)
+
+    agent = sub.add_parser("agent", help="agent files").add_subparsers(dest="action", required=True)
+    convert = agent.add_parser("convert", help="rewrite an agent pickle from roomenv < 0.4 as an agent file "
+                               "(unpickles it once: only for a file you trust)")
+    convert.add_argument("old", help="the pickled agent file")
+    convert.add_argument("new", help="the agent file to write")
+    convert.add_argument("--trust-pickle", action="store_true", help="required: you trust the file's origin")
+    convert.set_defaults(func=cmd_agent_convert)
 
     render_cli.add_parser(sub)
     bench_cli.add_parser(sub)

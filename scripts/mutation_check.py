@@ -156,6 +156,14 @@ MUTANTS = [
     ("policy train --belief-file saves the loaded belief again (other bytes than the file given)",
      "eval/policy_cli.py", "        shutil.copyfile(args.belief_file, saved)", "        belief.save(saved)",
      ["tests/test_policies.py"]),
+    ("security: Agent.load unpickles a pickled agent file", "agents/agent_file.py",
+     "    if head[:1] == PICKLE_MAGIC:\n", "    if head[:1] == PICKLE_MAGIC:\n        __import__('pickle').loads(path.read_bytes())\n",
+     ["tests/test_agent_persistence.py"]),
+    ("security: an SB3 zip's pickled clip_range is unpickled", "agents/model_zip.py",
+     '"clip_range": _schedule(spaces, "clip_range", 0.2),', "", ["tests/test_untrusted_files.py"]),
+    ("security: a home's model path may leave its resources folder", "roomenv/scene/sh3d.py",
+     "return target if target.is_relative_to(root) and target != root else None", "return target",
+     ["tests/test_untrusted_files.py"]),
 ]
 
 

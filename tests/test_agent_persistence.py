@@ -86,26 +86,120 @@ def test_load_names_a_missing_foreign_or_broken_file(tmp_path):
     np.testing.assert_allclose(again.scores(PROBES[0]), agent.scores(PROBES[0]))
     with pytest.raises(MissingFileError, match="agent file not found: .*absent.pkl"):
         LogRegAgent.load(tmp_path / "absent.pkl")
-    (tmp_path / "text.pkl").write_text("not a pickle")
-    with pytest.raises(ConfigError, match=r"text.pkl: not an agent file written by Agent.save \(UnpicklingError"):
-        LogRegAgent.load(tmp_path / "text.pkl")
+    (tmp_path / "text.agent").write_text("not an agent")
+    with pytest.raises(ConfigError, match=r"text.agent: not an agent file written by Agent.save \(not an .npz archive\)"):
+        LogRegAgent.load(tmp_path / "text.agent")
+
+
+def _agent_document(path, document, **arrays):
+    import json
+
+    with open(path, "wb") as handle:   # np.savez would add .npz to a path
+        np.savez(handle, __roomenv_agent__=np.array(json.dumps(document)), **arrays)
+
+
+def test_agent_files_hold_json_and_arrays_and_name_what_is_wrong(tmp_path):
+    """An agent file is an .npz of a JSON document and arrays; each way a file can be wrong is named."""
+    import json
+    import zipfile
+
+    from agents.agent_file import AgentFileError
+    from agents.base import Agent
+    from agents.baselines import LogRegAgent
+
+    agent = make_agent("logreg", ROOMS, VOCAB, "nyuClass").fit(TOY)
+    agent.save(tmp_path / "logreg.agent")
+    with zipfile.ZipFile(tmp_path / "logreg.agent") as archive:
+        assert all(name.endswith(".npy") for name in archive.namelist())
+    with np.load(tmp_path / "logreg.agent", allow_pickle=False) as data:   # readable with no pickle at all
+        document = json.loads(str(data["__roomenv_agent__"][()]))
+    assert document["agent_class"] == "agents.baselines:LogRegAgent" and document["version"] == 1
+    base = {"format": "roomenv-agent", "version": 1, "agent_class": "agents.baselines:LogRegAgent"}
+    cases = {
+        "gone": ({**base, "agent_class": "agents.nowhere:GoneAgent", "state": {"__t": "dict", "v": []}},
+                 r"holds an agent of class 'agents.nowhere:GoneAgent', which this roomenv does not have"),
+        "os": ({**base, "agent_class": "os:system", "state": {"__t": "dict", "v": []}},
+               r"holds an agent of class 'os:system', which this roomenv does not have"),
+        "foreign": ({**base, "state": {"__t": "object", "class": "subprocess:Popen", "state": {"__t": "dict", "v": []}}},
+                    r"names a class 'subprocess:Popen', which is not a roomenv, scikit-learn or torch.nn class"),
+        "version": ({**base, "version": 7, "state": {}}, r"format version 7; this roomenv reads version 1"),
+        "state": ({**base, "state": 5}, r"its state is not a dict"),
+        "lacks": ({**base, "state": {"__t": "dict", "v": [["C", 1.0]]}},
+                  r"its state lacks \['room_labels', 'object_vocabulary', 'label_space'\]"),
+        "array": ({**base, "state": {"__t": "array", "ref": "a9"}}, r"refers to an array 'a9' it does not hold"),
+        "kind": ({**base, "state": {"__t": "lambda"}}, r"an entry of unknown kind 'lambda'"),
+        "generator": ({**base, "state": {"__t": "generator", "state": {"__t": "dict", "v": [["bit_generator", "X"]]}}},
+                      r"unknown random generator 'X'"),
+    }
+    for name, (doc, message) in cases.items():
+        _agent_document(tmp_path / f"{name}.agent", doc)
+        with pytest.raises(AgentFileError, match=rf"{name}.agent.*{message}"):
+            Agent.load(tmp_path / f"{name}.agent")
+    with open(tmp_path / "plain.agent", "wb") as handle:   # an .npz, but not an agent's
+        np.savez(handle, x=np.zeros(3))
+    with pytest.raises(AgentFileError, match=r"plain.agent: not an agent file written by Agent.save \(KeyError"):
+        LogRegAgent.load(tmp_path / "plain.agent")
+    _agent_document(tmp_path / "objects.agent", {**base, "state": {"__t": "array", "ref": "a0"}},
+                    a0=np.array([{"x": 1}], dtype=object))
+    with pytest.raises(AgentFileError, match=r"objects.agent.*array 'a0'.*allow_pickle"):
+        LogRegAgent.load(tmp_path / "objects.agent")
+
+
+_RAN: list = []
+
+
+def _ran(what):
+    _RAN.append(what)
+
+
+class _Payload:
+    """Unpickling this calls _ran (by reference): the stand-in for a hostile file's os.system."""
+
+    def __reduce__(self):
+        return (_ran, ("ran",))
+
+
+def test_a_pickled_agent_is_refused_before_any_of_it_runs(tmp_path, capsys):
+    """A pickle (roomenv's old agent files, or a hostile one) is never unpickled by Agent.load; the
+    refusal says how to convert a file you trust, and only the convert command unpickles, when asked."""
     import pickle
 
-    (tmp_path / "gone.pkl").write_bytes(pickle.dumps({"agent_class": "agents.nowhere:GoneAgent", "state": {}}))
-    with pytest.raises(ConfigError, match=r"gone.pkl holds an agent of class 'agents.nowhere:GoneAgent', which this"):
-        Agent.load(tmp_path / "gone.pkl")
+    from agents.agent_file import AgentFileError
+    from agents.base import Agent
+    from agents.baselines import LogRegAgent
+    from eval.cli import main
+
+    _RAN.clear()
+    (tmp_path / "hostile.pkl").write_bytes(pickle.dumps({"agent_class": "agents.baselines:LogRegAgent",
+                                                         "state": {"x": _Payload()}}))
+    with pytest.raises(AgentFileError, match=r"hostile.pkl is a pickle .*roomenv does not open them.*roomenv agent "
+                                             r"convert .*hostile.pkl NEW.agent"):
+        Agent.load(tmp_path / "hostile.pkl")
+    assert _RAN == []
+    assert main(["agent", "convert", str(tmp_path / "hostile.pkl"), str(tmp_path / "new.agent")]) == 1
+    assert "pass --trust-pickle" in capsys.readouterr().err and _RAN == []
+    # an agent file of roomenv before 0.4 (a pickle of its class name and state), trusted and converted once
+    agent = make_agent("logreg", ROOMS, VOCAB, "nyuClass").fit(TOY)
+    old = {"agent_class": "agents.baselines:LogRegAgent", "state": agent.__getstate__()}
+    (tmp_path / "old.pkl").write_bytes(pickle.dumps(old))
+    with pytest.raises(AgentFileError, match="is a pickle"):
+        LogRegAgent.load(tmp_path / "old.pkl")
+    assert main(["agent", "convert", str(tmp_path / "old.pkl"), str(tmp_path / "new.agent"), "--trust-pickle"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    np.testing.assert_allclose(LogRegAgent.load(tmp_path / "new.agent").scores(PROBES[0]), agent.scores(PROBES[0]))
     (tmp_path / "list.pkl").write_bytes(pickle.dumps([1, 2]))
-    with pytest.raises(ConfigError, match=r"list.pkl: not an agent file written by Agent.save \(it holds a list\)"):
-        LogRegAgent.load(tmp_path / "list.pkl")
-    # written before agent files named their class: its own class loads it; the base class cannot know it
-    (tmp_path / "old.pkl").write_bytes(pickle.dumps(agent.__getstate__()))
-    np.testing.assert_allclose(LogRegAgent.load(tmp_path / "old.pkl").scores(PROBES[0]), agent.scores(PROBES[0]))
-    with pytest.raises(ConfigError, match=r"old.pkl was written before agent files named their class: load it "
-                                          r"with the agent's own class"):
-        Agent.load(tmp_path / "old.pkl")
-    # a dict, or a class record, whose state is not an agent's (before: loaded as a broken agent, or a TypeError)
-    for name, saved in (("dict", {"C": 1.0}), ("state", {"agent_class": "agents.baselines:LogRegAgent", "state": 5})):
-        (tmp_path / f"{name}.pkl").write_bytes(pickle.dumps(saved))
-        with pytest.raises(ConfigError, match=rf"{name}.pkl: not an agent file written by Agent.save \(its state "
-                                              r"lacks \['room_labels', 'object_vocabulary', 'label_space'\]\)"):
-            LogRegAgent.load(tmp_path / f"{name}.pkl")
+    assert main(["agent", "convert", str(tmp_path / "list.pkl"), str(tmp_path / "x.agent"), "--trust-pickle"]) == 1
+    assert "not an agent pickle written by roomenv" in capsys.readouterr().err
+
+
+def test_saving_refuses_a_state_an_agent_file_cannot_hold(tmp_path):
+    from agents.agent_file import AgentFileError
+
+    agent = make_agent("majority", ROOMS, VOCAB, "nyuClass").fit(TOY)
+    agent.extra = open   # a builtin function: no agent file may name it
+    with pytest.raises(AgentFileError, match=r"an agent file stores only roomenv, scikit-learn and torch.nn "
+                                             r"objects, not a builtins:builtin_function_or_method"):
+        agent.save(tmp_path / "x.agent")
+    agent.extra = np.array([object()])
+    with pytest.raises(AgentFileError, match="an array of Python objects"):
+        agent.save(tmp_path / "x.agent")

@@ -153,9 +153,24 @@ class Resources:
                     return source.read(name)
                 except KeyError:
                     continue
-            elif (source / name).is_file():
-                return (source / name).read_bytes()
+            else:
+                inside = _inside_folder(source, name)
+                if inside is not None and inside.is_file():
+                    return inside.read_bytes()
         return None
+
+
+def _inside_folder(folder: Path, name: str) -> Path | None:
+    """``folder / name`` when that file lies inside ``folder`` (links resolved), else None: a home's
+    model or texture path never reads outside the folder it comes from (``../x``, ``/etc/x``)."""
+    if not name or Path(name).is_absolute():
+        return None
+    root = folder.resolve()
+    try:
+        target = (root / name).resolve()
+    except (OSError, RuntimeError, ValueError):
+        return None
+    return target if target.is_relative_to(root) and target != root else None
 
 
 # ---------------------------------------------------------------------- parsing
