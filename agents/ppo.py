@@ -198,7 +198,8 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     finally:
         vec.close()
     curve = training_curve(out, n_envs)
-    summary = {"algo": algo, "timesteps": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
+    # PPO trains whole rollouts: what was trained, which may pass what was asked for
+    summary = {"algo": algo, "timesteps": int(model.num_timesteps), "timesteps_requested": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
                "rgb_size": rgb_size, "ppo": recorded_settings(settings, lr_decay), "policy_kwargs": policy_kwargs,
                "env": env_kwargs,
                "cross_fitted": bool(held_out), "mirror": mirror, "lr_decay": lr_decay, "curve": curve}

@@ -122,12 +122,18 @@ def run(args):
         label_conversion(args.extra_train_label_space or args.train_label_space or args.label_space,
                          args.train_label_space or args.label_space)
     train_source = args.train_source or args.source
+    if args.data and "mp3d" not in (train_source, args.source):
+        raise ConfigError(f"--data {args.data} is read by source 'mp3d' only; here it would be ignored: drop it, "
+                          "or pass --source mp3d")
     train, evaluation = args.train, args.eval
     if train_source == "mp3d":
         train = train or args.data
     if args.source == "mp3d":
         evaluation = evaluation or args.data
     for flag, source, value in (("--train", train_source, train), ("--eval", args.source, evaluation)):
+        if source == "builtin" and value:
+            raise ConfigError(f"{flag} {value} would be ignored: source 'builtin' reads the built-in houses (use "
+                              f"--{'train-source' if flag == '--train' else 'source'} rooms-jsonl, mp3d or dsg to read it)")
         if source != "builtin" and not value:
             what = {"rooms-jsonl": "a room->object JSONL file", "mp3d": "a dataset directory (or --data DIR)",
                     "dsg": "one or more scene-graph files, comma-separated"}[source]

@@ -125,7 +125,7 @@ def _print_caught(caught):
 
 
 def cmd_scene_import_sh3d(args):
-    from roomenv.scene.mp3d import write_generated
+    from roomenv.scene.mp3d import publish_scene
     from roomenv.scene.sh3d import import_home, summary_lines
 
     out = prepare_dir(args.out)
@@ -133,7 +133,7 @@ def cmd_scene_import_sh3d(args):
         warnings.simplefilter("always")
         home = import_home(args.home, args.resources, embedding=not args.no_embedding)
     _print_caught(caught)
-    directory = write_generated(home, out)
+    directory = publish_scene(home, out)
     print("\n".join(summary_lines(home.summary)))
     print(f"wrote {directory}")
 

@@ -14,6 +14,7 @@ import csv
 import hashlib
 import io
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -270,6 +271,11 @@ def run_train(args):
     if args.rgb_size is not None and not 36 <= args.rgb_size <= 256:
         raise ConfigError(f"--rgb-size must be within 36..256 (SB3's CNN needs 36 pixels), got {args.rgb_size}")
     settings = env_settings(args)
+    if Path(args.out).is_dir() and any(Path(args.out).iterdir()):
+        held = sorted(p.name for p in Path(args.out).iterdir())
+        raise ConfigError(f"--out {args.out} already holds files ({', '.join(held[:4])}{', ...' if len(held) > 4 else ''}): "
+                          "a run writes into a new or empty directory, so that no run's model, record and belief "
+                          "are mixed with another's")
     out = prepare_dir(args.out)
     held_out, saved = None, out / BELIEF_FILE   # policy eval --belief-file reads it back, instead of a second fit
     if loaded is not None:
@@ -293,7 +299,9 @@ def run_train(args):
                         **houses, **settings)
     summary["belief"] = record
     last = summary["curve"][-1] if summary["curve"] else {}
-    print(f"trained {ALGOS[args.algo][1]} for {args.timesteps:,} steps: last {last.get('episodes', 0)} episodes' "
+    print(f"trained {ALGOS[args.algo][1]} for {summary['timesteps']:,} steps"
+          + (f" (PPO trains whole rollouts; asked for {args.timesteps:,})" if summary["timesteps"] != args.timesteps
+             else "") + f": last {last.get('episodes', 0)} episodes' "
           f"mean return {last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
     if args.select_on != "none":
         from eval.policy_eval import select_checkpoint
@@ -413,6 +421,11 @@ def run_compare(args):
     from eval.paired import pooled_policies
     from eval.policy_eval import episode_summary
 
+    resolved = [Path(path).resolve() for path in args.results]
+    twice = sorted({str(p) for p in resolved if resolved.count(p) > 1})
+    if twice:
+        raise ConfigError(f"{twice[0]} is given {resolved.count(Path(twice[0]))} times: pooling it again would count "
+                          "its episodes twice")
     results = [read_policy_results(Path(path)) for path in args.results]
     names = None if args.policy is None else [n.strip() for n in args.policy.split(",") if n.strip()]
     if names is not None and (not names or len(set(names)) != len(names)):
@@ -441,6 +454,8 @@ def read_policy_results(path: Path) -> dict:
         results = json.loads(path.read_text())
     except (UnicodeDecodeError, ValueError) as error:
         raise ConfigError(f"{path}: not a JSON file ({error})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not a results.json of `roomenv policy eval` (JSON nested too deeply)") from None
     policies = results.get("policies") if isinstance(results, dict) else None
     if not isinstance(policies, dict) or not policies or not all(
             isinstance(row, dict) and isinstance(row.get("episodes"), list) and row["episodes"]
@@ -453,9 +468,9 @@ def read_policy_results(path: Path) -> dict:
                                   f"{', '.join(EPISODE_KEY)} (which episode it is: policies are paired by them)")
             if not isinstance(episode["correct"], bool) or not all(
                     isinstance(episode[key], (int, float)) and not isinstance(episode[key], bool)
-                    for key in ("steps", "return")):
+                    and math.isfinite(episode[key]) for key in ("steps", "return")) or episode["steps"] < 0:
                 raise ConfigError(f"{path}: policy {name!r}, episode {number}: correct must be true or false, steps "
-                                  f"and return numbers, got {[episode[k] for k in ('correct', 'steps', 'return')]}")
+                                  f"a finite number >= 0 and return a finite number, got {[episode[k] for k in ('correct', 'steps', 'return')]}")
     return results
 
 

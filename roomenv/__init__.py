@@ -9,6 +9,9 @@ from gymnasium.envs.registration import register
 
 __version__ = "0.1.0"
 
-register(id="RoomClassify-v0", entry_point="roomenv.envs.room_classify:RoomClassifyEnv")
+# gym.make's passive env checker is off: in gymnasium 1.4 a failed first reset (a bad option) leaves it
+# unable to check the next step, so every later valid step raises its TypeError. The full
+# gymnasium.utils.env_checker.check_env runs on every id in tests/test_envs.py instead.
+register(id="RoomClassify-v0", entry_point="roomenv.envs.room_classify:RoomClassifyEnv", disable_env_checker=True)
 register(id="RoomClassifyActive-v0", entry_point="roomenv.envs.active:RoomClassifyActiveEnv",
-         max_episode_steps=None)
+         max_episode_steps=None, disable_env_checker=True)

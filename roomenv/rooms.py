@@ -147,7 +147,13 @@ def dsg_records(data_path, label_space: str, report: NameReport | None = None,
     """Every labelled room of one or more spark-dsg graphs (object positions, room sizes, no mesh)."""
     mappers = {space: NameMapper(space, embedding) for space in labels.LABEL_SPACES}
     records = []
-    for path in graph_paths(data_path):
+    paths = graph_paths(data_path)
+    resolved = [Path(path).resolve() for path in paths]
+    twice = next((path for path, key in zip(paths, resolved) if resolved.count(key) > 1), None)
+    if twice is not None:
+        raise DataSourceError(f"{data_path}: the scene graph {twice} is given more than once (its rooms would be "
+                              "scored twice)")
+    for path in paths:
         records.extend(records_from_scene(read_scene_graph(path, mappers=mappers), None))
     if report is not None:
         report.merge(mappers[label_space].report)
@@ -191,6 +197,10 @@ def jsonl_records(path: str | Path, label_space: str, object_names: str = "label
             raise DataSourceError(f"{where}: field 'objects' must be a list of labels")
         if not all(isinstance(o, str) for o in row["objects"]):
             raise DataSourceError(f"{where}: field 'objects' must be a list of label strings, got {row['objects']!r:.80}")
+        broken = next((o for o in row["objects"] if not _is_text(o)), None)
+        if broken is not None:   # a lone surrogate ("\ud800") is valid JSON but no text a model can read
+            raise DataSourceError(f"{where}: field 'objects' has {broken!r:.60}, which holds a lone UTF-16 surrogate "
+                                  "(not text)")
         if "id" in row and not isinstance(row["id"], (str, int)):
             raise DataSourceError(f"{where}: field 'id' must be a string or an integer, got {row['id']!r:.80}")
         if mapper is not None:
@@ -216,6 +226,14 @@ def jsonl_records(path: str | Path, label_space: str, object_names: str = "label
     return records
 
 
+def _is_text(value: str) -> bool:
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
 def load_records(source: str, data_path: str | Path | None = None, split: str = "train",
                  label_space: str = "nyuClass", progress: bool = True, object_names: str = "labels",
                  report: NameReport | None = None) -> list[RoomRecord]:
@@ -225,6 +243,10 @@ def load_records(source: str, data_path: str | Path | None = None, split: str = 
         raise DataSourceError(f"object_names={object_names!r} applies to source 'rooms-jsonl' (scene graphs are "
                               f"always mapped; {source!r} rooms carry Matterport labels)")
     if source == "builtin":
+        if data_path is not None:
+            raise DataSourceError(f"source 'builtin' reads the built-in houses, so data_path {str(data_path)!r} would "
+                                  "be ignored: read it with source 'mp3d' (habitat-layout scenes), 'rooms-jsonl' or "
+                                  "'dsg', or drop it")
         return builtin_records(split, progress)
     if source == "mp3d":
         if data_path is None:

@@ -237,7 +237,7 @@ def test_metadata_of_the_wrong_type_is_refused_naming_the_node_and_key(tmp_path,
         assert (scene.rooms[0].height, scene.rooms[0].level_id, scene.rooms[0].region_code) == (2.0, 0, "k")
     else:
         assert (scene.objects[0].room_id, scene.objects[0].category_index, scene.objects[0].nyu_class) == \
-            (0, 7, "refridgerator")
+            (0, 7, "refrigerator")   # Matterport's misspelling, mended as every reader mends it
 
 
 def test_cli_export_and_info(small_dataset, tmp_path, capsys):

@@ -150,3 +150,74 @@ def test_a_home_reads_no_model_outside_its_resources(tmp_path, where):
         warnings.simplefilter("ignore")
         inside = import_home(resources / "Home.xml", resources=resources, embedding=False)
     assert sum(len(mesh.faces) for name, (mesh, _) in inside.meshes.items() if "furniture" in name) == 4
+
+
+def _home(tmp_path, body: str, name: str = "Home.xml") -> Path:
+    path = tmp_path / name
+    path.write_text("<?xml version='1.0'?>\n<home version='5500' wallHeight='250.0'>\n"
+                    "<level id='L' name='Ground' elevation='0' height='250'/>\n" + body + "\n</home>\n")
+    return path
+
+
+ROOM = ("<room level='L' name='Kitchen'><point x='0' y='0'/><point x='400' y='0'/><point x='400' y='300'/>"
+        "<point x='0' y='300'/></room>")
+
+
+@pytest.mark.parametrize("body, message", [
+    (ROOM + "<pieceOfFurniture level='L' name='Odd' model='m.obj' x='100' y='100' width='60' depth='60' height='80' "
+     "modelRotation='nan 0 0 0 1 0 0 0 1'/>", r"<pieceOfFurniture> 'Odd' attribute 'modelRotation' = 'nan 0 0 0 1 0 0 "
+     r"0 1' holds a NaN"),
+    (ROOM + "<wall level='L' xStart='0' yStart='0' xEnd='400' yEnd='0' height='250' thickness='10' arcExtent='6.2832'/>",
+     r"<wall> attribute 'arcExtent' = '6.2832' is a full circle"),
+    ("<level id='L' name='Again' elevation='250' height='250'/>" + ROOM, r"<level> id 'L' is given to 2 levels"),
+    (ROOM + "<furnitureGroup name='g'>" * 1500 + "</furnitureGroup>" * 1500, r"is nested more than 64 groups deep"),
+])
+def test_a_home_that_would_write_wrong_geometry_is_refused_by_element(tmp_path, body, message):
+    from roomenv.scene.sh3d import HomeFormatError, import_home
+
+    with pytest.raises(HomeFormatError, match=message):
+        import_home(_home(tmp_path, body), resources=tmp_path, embedding=False)
+
+
+def test_a_model_with_nan_vertices_is_drawn_as_a_box(tmp_path):
+    from roomenv.scene.sh3d import import_home
+
+    (tmp_path / "m.obj").write_text("v nan 0 0\n" + TETRA)
+    body = ROOM + "<pieceOfFurniture level='L' name='Odd' model='m.obj' x='100' y='100' width='60' depth='60' height='80'/>"
+    with pytest.warns(UserWarning, match=r"model 'm.obj' has NaN or infinite vertex coordinates: drawn as a box"):
+        imported = import_home(_home(tmp_path, body), resources=tmp_path, embedding=False)
+    assert all(np.isfinite(mesh.vertices).all() for mesh, _ in imported.meshes.values())
+
+
+def test_an_import_is_written_whole_verified_and_never_over_another_home(tmp_path, monkeypatch, capsys):
+    from eval.cli import main
+    from roomenv.scene import mesh as mesh_module
+
+    out = tmp_path / "out"
+    first = _home(tmp_path, ROOM, "a b.xml")
+    assert main(["scene", "import-sh3d", str(first), "--out", str(out), "--no-embedding"]) == 0
+    assert sorted(p.name for p in (out / "sh3d_a_b").iterdir()) == [
+        "sh3d_a_b.glb", "sh3d_a_b.house", "sh3d_a_b_roomenv.json", "sh3d_a_b_semantic.ply"]
+    assert main(["scene", "import-sh3d", str(first), "--out", str(out), "--no-embedding"]) == 0   # same home again
+    second = _home(tmp_path, ROOM.replace("Kitchen", "Bedroom"), "a_b.xml")
+    capsys.readouterr()
+    assert main(["scene", "import-sh3d", str(second), "--out", str(out), "--no-embedding"]) == 1
+    assert "already holds the scene of" in capsys.readouterr().err
+    kept = json.loads((out / "sh3d_a_b" / "sh3d_a_b_roomenv.json").read_text())
+    assert kept["sweethome3d_file"] == str(first)   # the first home's scene, untouched
+    # interrupted while writing: nothing of the new scene is left, not even a staging folder
+    third = _home(tmp_path, ROOM, "c.xml")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(mesh_module, "write_semantic_ply", interrupted)
+    monkeypatch.setattr("roomenv.scene.mp3d.write_semantic_ply", interrupted)
+    assert main(["scene", "import-sh3d", str(third), "--out", str(out), "--no-embedding"]) == 130
+    assert sorted(p.name for p in out.iterdir()) == ["sh3d_a_b"]
+    monkeypatch.undo()
+    # a point 9,999.99 m away: the written .house would not read back, so nothing is written
+    far = _home(tmp_path, ROOM.replace("<point x='400' y='300'/>", "<point x='999999' y='300'/>"), "far.xml")
+    assert main(["scene", "import-sh3d", str(far), "--out", str(out), "--no-embedding"]) == 1
+    assert "far.xml: the scene written from it fails roomenv's own checks" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["sh3d_a_b"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import os
 import warnings
 import zlib
@@ -64,7 +65,11 @@ class RoomEnvBase(gym.Env):
                  hfov_deg: float = 90.0, camera_height: float = 1.5, max_objects: int = 64,
                  backend: str = "opengl", shuffle: bool = False, render_mode: str | None = None,
                  progress: bool = True, view_cache: str | None = None, visible_min_pixels: int | None = None,
-                 visible_range: float | None = None, lighting_jitter: float = 0.3, object_names: str = "labels"):
+                 visible_range: float | None = None, lighting_jitter: float = 0.3, object_names: str = "labels",
+                 **unknown):
+        if unknown:
+            raise ConfigError(f"{type(self).__name__} has no option {', '.join(map(repr, sorted(unknown)))}; its options "
+                              f"are {', '.join(env_options(type(self)))}")
         self.label_space = labels.check_label_space(label_space)
         self.source, self.split = source, split
         self.shuffle = options_.boolean("shuffle", shuffle)
@@ -412,3 +417,13 @@ class RoomEnvBase(gym.Env):
 
 
 __all__ = ["RoomEnvBase", "DataSourceError"]
+
+
+def env_options(cls) -> list[str]:
+    """The keyword options of an env class and the classes it builds on, in their order."""
+    names = []
+    for klass in cls.__mro__:
+        if "__init__" in vars(klass):
+            names += [n for n, p in inspect.signature(klass.__init__).parameters.items()
+                      if p.kind is p.POSITIONAL_OR_KEYWORD and n != "self" and n not in names]
+    return names

@@ -115,11 +115,34 @@ def _box(attributes, where: str) -> Box | None:
     return Box(center - size / 2, center + size / 2)
 
 
+#: spark-dsg's semantic labels are 32-bit; its NO_SEMANTIC_LABEL is the largest
+MAX_SEMANTIC_LABEL = 2**32 - 1
+
+
+def _check_semantic_labels(path: Path):
+    """Every node's ``semantic_label`` in a JSON graph is a whole number spark-dsg can hold: a larger
+    one would be read as another label (2**70 as 0), silently."""
+    try:
+        document = json.loads(path.read_bytes())
+    except (ValueError, RecursionError):
+        return   # spark-dsg names what is wrong with the file
+    nodes = document.get("nodes") if isinstance(document, dict) else None
+    for node in nodes if isinstance(nodes, list) else []:
+        label = node.get("attributes", {}).get("semantic_label") if isinstance(node, dict) and isinstance(
+            node.get("attributes"), dict) else None
+        if label is not None and (isinstance(label, bool) or not isinstance(label, int)
+                                  or not 0 <= label <= MAX_SEMANTIC_LABEL):
+            raise SceneGraphError(f"{path}: node {node.get('id')}: semantic_label = {str(label)[:40]} is not a label "
+                                  f"spark-dsg can hold (a whole number 0..{MAX_SEMANTIC_LABEL})")
+
+
 def load_graph(path: str | Path):
     """A spark-dsg ``DynamicSceneGraph`` from a file; one-line errors for what spark-dsg refuses."""
     path = Path(path)
     if not path.is_file():
         raise MissingFileError(f"scene graph file not found: {path}")
+    if path.suffix.lower() == ".json":
+        _check_semantic_labels(path)
     try:
         return _spark_dsg().DynamicSceneGraph.load(str(path))
     except Exception as error:   # noqa: BLE001  (spark-dsg raises RuntimeError with parser messages)
@@ -167,11 +190,14 @@ def read_scene_graph(path: str | Path, embedding: bool = True, mappers: dict | N
     return scene
 
 
-def _room_labels(attributes, labelspace: dict[int, str]) -> tuple[str, ...]:
+def _room_labels(attributes, labelspace: dict[int, str], where: str) -> tuple[str, ...]:
     """The room's labels: gt_labels, else its labelspace name, else its name, each mapped."""
     metadata = _metadata(attributes)
     if "gt_labels" in metadata:
         names = metadata["gt_labels"] if isinstance(metadata["gt_labels"], list) else [metadata["gt_labels"]]
+        if not all(isinstance(name, str) for name in names):
+            raise SceneGraphError(f"{where}: metadata.gt_labels = {json.dumps(metadata['gt_labels'])[:80]} must be a "
+                                  "room label or a list of room labels (strings)")
     elif attributes.semantic_label in labelspace:
         names = [labelspace[attributes.semantic_label]]
     else:
@@ -187,8 +213,8 @@ def _read_rooms(graph, layer, notes, path) -> tuple[list[Room], dict[int, int]]:
         attributes = node.attributes
         room_id = node.id.category_id if node.id.category_id not in used else max(used) + 1
         used.add(room_id)
-        room_labels = _room_labels(attributes, labelspace)
         metadata, where = _metadata(attributes), f"{path}: room node {_node_name(node)}"
+        room_labels = _room_labels(attributes, labelspace, where)
         label = room_labels[0] if room_labels else None
         if label is None:
             unlabelled.append(_node_name(node))
@@ -232,11 +258,16 @@ def _read_objects(graph, layers, rooms, room_of_node, mappers, notes, path) -> l
     boxes = sorted(((float(np.prod(np.maximum(r.box.size, 1e-6))), r) for r in rooms if r.box is not None),
                    key=lambda item: item[0])
     objects, outside_labelspace, by_box, homeless = [], 0, 0, []
+    known_rooms = {r.id for r in rooms}
+    vocabularies = {space: set(labels.vocabulary(space)) for space in ("nyuClass", "mpcat40")}
     for index, node in enumerate(sorted(layers["OBJECTS"].nodes, key=lambda n: n.id.value)):
         attributes, metadata = node.attributes, _metadata(node.attributes)
         where = f"{path}: object node {_node_name(node)}"
         position = _coordinates(attributes.position, where, "position")
-        room_id = _metadata_field(metadata, "room_id", int, where)   # written by roomenv
+        room_id = _metadata_field(metadata, "room_id", int, where)   # written by roomenv (-1: in no room)
+        if room_id is not None and room_id != -1 and room_id not in known_rooms:
+            raise SceneGraphError(f"{where}: metadata.room_id = {room_id} names no room of this graph (its rooms: "
+                                  f"{', '.join(map(str, sorted(known_rooms)[:12]))})")
         if room_id is None:
             room_id = _room_above(graph, node, room_of_node)
             if room_id is None:
@@ -254,6 +285,11 @@ def _read_objects(graph, layers, rooms, room_of_node, mappers, notes, path) -> l
             nyu, mpcat = (_metadata_field(metadata, key, str, where, nullable=True)   # null: unmapped
                           for key in ("nyuClass", "mpcat40"))
             name = _metadata_field(metadata, "raw_category", str, where) or name
+            nyu, mpcat = (None if label is None else labels.normalize_object_label(label, space)
+                          for space, label in (("nyuClass", nyu), ("mpcat40", mpcat)))   # known misspellings
+            for space, label in (("nyuClass", nyu), ("mpcat40", mpcat)):
+                if label is not None and label not in vocabularies[space]:
+                    raise SceneGraphError(f"{where}: metadata.{space} = {label!r} is not a {space} label")
         else:
             nyu, mpcat = mappers["nyuClass"](name), mappers["mpcat40"](name)
         category = _metadata_field(metadata, "category_index", int, where)
@@ -348,4 +384,9 @@ def write_scene_graph(scene: Scene, path: str | Path) -> Path:
     if path.suffix.lower() not in GRAPH_SUFFIXES:
         raise SceneGraphError(f"{path}: a scene graph file ends in one of {list(GRAPH_SUFFIXES)}")
     scene_to_graph(scene).save(str(path), include_mesh=False)
+    # spark-dsg does not report a failed write (a full disk): the file must be there, whole
+    if not path.is_file() or path.stat().st_size == 0:
+        raise SceneGraphError(f"{path}: the scene graph could not be written (no file, or an empty one: is the disk "
+                              "full?)")
+    load_graph(path)
     return path

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -92,6 +93,41 @@ def find_scenes(dataset: str | Path) -> list[Path]:
     if not scenes:
         raise SceneNotFoundError(f"no scenes in {dataset}: expected {dataset}/<scene>/<scene>.house")
     return scenes
+
+
+def publish_scene(house, out_dir: str | Path, origin_key: str = "sweethome3d_file") -> Path:
+    """Write ``house`` as ``out_dir/{id}/`` so that it is there whole or not at all: written into a
+    folder beside it, read back through roomenv's own readers (``load_scene``, ``load_mesh``), then
+    renamed into place. A scene folder already there from another origin (its metadata's
+    ``origin_key`` differs: two homes whose names give the same id) is refused, never overwritten."""
+    from roomenv.cache import staging_dir
+
+    scene = house.scene
+    target = Path(out_dir) / scene.id
+    if target.exists():
+        existing = scene_paths(target)["metadata"]
+        before = read_metadata(existing).get(origin_key) if existing.is_file() else None
+        if before != scene.metadata.get(origin_key):
+            raise SceneExistsError(f"{target} already holds the scene of {before or 'another source'}; "
+                                   f"{scene.metadata.get(origin_key)} would get the same id {scene.id!r}: "
+                                   "rename one of them, or write it to another --out")
+    with staging_dir(target) as staging:
+        written = write_generated(house, staging)
+        try:
+            check_scene = load_scene(written)
+            load_mesh(check_scene)
+        except RoomenvError as error:
+            raise SceneFormatError(f"{scene.metadata.get(origin_key) or scene.id}: the scene written from it fails "
+                                   f"roomenv's own checks, so it is not written: {error}") from None
+        old = staging / ".replaced"
+        if target.exists():
+            os.rename(target, old)
+        os.rename(written, target)
+    return target
+
+
+class SceneExistsError(RoomenvError, FileExistsError):
+    """A scene folder that another scene's files already occupy."""
 
 
 def write_generated(house, out_dir: str | Path) -> Path:

@@ -238,9 +238,13 @@ def _rotation(element, where: str) -> np.ndarray | None:
     if not value:
         return None
     try:
-        return np.array([float(v) for v in value.split()]).reshape(3, 3)
+        rotation = np.array([float(v) for v in value.split()]).reshape(3, 3)
     except ValueError:
         raise HomeFormatError(f"{where}: <{element.tag}> attribute 'modelRotation' = {value!r} is not 9 numbers") from None
+    if not np.isfinite(rotation).all() or np.abs(rotation).max() > 1e3:
+        raise HomeFormatError(f"{where}: <{element.tag}> {element.get('name', '')!r} attribute 'modelRotation' = "
+                              f"{value!r} holds a NaN, infinite or implausible number")
+    return rotation
 
 
 def read_home_xml(path: Path) -> tuple[ET.Element, Resources, str]:
@@ -271,11 +275,18 @@ def read_home_xml(path: Path) -> tuple[ET.Element, Resources, str]:
     return root, sources, where
 
 
-def _pieces(element, where: str, level=None) -> list[Piece]:
+#: furniture groups nested deeper than this are refused (Sweet Home 3D's own homes nest a few)
+MAX_GROUP_DEPTH = 64
+
+
+def _pieces(element, where: str, level=None, depth: int = 0) -> list[Piece]:
     out = []
     for child in element:
         if child.tag == "furnitureGroup":
-            out += _pieces(child, where, child.get("level", level))
+            if depth >= MAX_GROUP_DEPTH:
+                raise HomeFormatError(f"{where}: <furnitureGroup> {child.get('name', '')!r} is nested more than "
+                                      f"{MAX_GROUP_DEPTH} groups deep")
+            out += _pieces(child, where, child.get("level", level), depth + 1)
         elif child.tag in ("pieceOfFurniture", "doorOrWindow", "light"):
             if child.get("visible") == "false":
                 continue
@@ -619,6 +630,10 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter, w
             except Exception as error:   # noqa: BLE001  (trimesh raises many kinds on bad models)
                 notes[f"model {piece.model!r} cannot be read ({type(error).__name__}): drawn as a box"] += 1
                 loaded = None
+    if loaded is not None and not all(np.isfinite(g.vertices).all() for g in loaded.geometry.values()
+                                      if isinstance(g, trimesh.Trimesh)):
+        notes[f"model {piece.model!r} has NaN or infinite vertex coordinates: drawn as a box"] += 1
+        loaded = None
     what = f"piece {piece.name!r}"
     piece_paint = (None if piece.texture is None or piece.color is not None
                    else _texture_paint(piece.texture, resources, where, notes, f"{what}'s texture"))
@@ -745,6 +760,11 @@ class HomeLevels:
         self.where = where
         wall_height = _positive(root, "wallHeight", where, 250.0)
         self.levels, self.hidden = {}, set()
+        ids = [element.get("id") for element in root.findall("level")]
+        twice = sorted({str(i) for i in ids if ids.count(i) > 1})
+        if twice:
+            raise HomeFormatError(f"{where}: <level> id {twice[0]!r} is given to {ids.count(twice[0])} levels "
+                                  "(each level needs its own id)")
         for index, element in enumerate(root.findall("level")):
             if element.get("visible") == "false" or element.get("viewable") == "false":
                 self.hidden.add(element.get("id"))
@@ -997,6 +1017,9 @@ def _arc_segments(wall, element, where):
         return [wall]
     x0, y0, x1, y1, thickness, height, base = wall
     arc = _float(element, "arcExtent", where)
+    if abs(arc) >= 2 * math.pi - 1e-3:
+        raise HomeFormatError(f"{where}: <wall> attribute 'arcExtent' = {extent!r} is a full circle or more "
+                              "(a wall's arc lies between its two ends: |arcExtent| < 2 pi)")
     chord = math.hypot(x1 - x0, y1 - y0)
     if abs(arc) < 1e-3 or chord < 1e-6:
         return [wall]
@@ -1066,7 +1089,7 @@ def example_homes(jar: Path | None = None) -> list[tuple[str, bytes]]:
 
 def import_examples(out_dir: str | Path, embedding: bool = True) -> list[tuple[Path, dict]]:
     """Every example home of Debian's package, one habitat-layout scene each under ``out_dir``."""
-    from roomenv.scene.mp3d import write_generated
+    from roomenv.scene.mp3d import publish_scene
 
     jar = debian_jar()
     results = []
@@ -1076,5 +1099,5 @@ def import_examples(out_dir: str | Path, embedding: bool = True) -> list[tuple[P
             path.write_bytes(xml)
             home = import_home(path, jar, embedding)
             home.scene.metadata["sweethome3d_file"] = f"{jar}!{EXAMPLES}{name}.xml"
-            results.append((write_generated(home, out_dir), home.summary))
+            results.append((publish_scene(home, out_dir), home.summary))
     return results
