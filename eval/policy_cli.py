@@ -299,8 +299,9 @@ def run_train(args):
                         **houses, **settings)
     summary["belief"] = record
     last = summary["curve"][-1] if summary["curve"] else {}
-    print(f"trained {ALGOS[args.algo][1]} for {summary['timesteps']:,} steps"
-          + (f" (PPO trains whole rollouts; asked for {args.timesteps:,})" if summary["timesteps"] != args.timesteps
+    trained = summary.get("timesteps", args.timesteps)
+    print(f"trained {ALGOS[args.algo][1]} for {trained:,} steps"
+          + (f" (PPO trains whole rollouts; asked for {args.timesteps:,})" if trained != args.timesteps
              else "") + f": last {last.get('episodes', 0)} episodes' "
           f"mean return {last.get('mean_return', float('nan')):.3f}, length {last.get('mean_length', float('nan')):.1f}")
     if args.select_on != "none":

@@ -62,7 +62,7 @@ def test_policy_compare_cli_pools_files_and_names_bad_ones(tmp_path, capsys):
                           ([write(tmp_path / "anonymous.json", {"rotate": [{"correct": True, "steps": 13, "return": 0.87}]})],
                            "episode 0: needs correct, steps and return, and scene_id, room_id, seed (which episode it is"),
                           ([write(tmp_path / "odd.json", {"rotate": [{**episodes([1])[0], "steps": "13"}]})],
-                           "policy 'rotate', episode 0: correct must be true or false, steps and return numbers"),
+                           "policy 'rotate', episode 0: correct must be true or false, steps a finite number >= 0 and return a finite number"),
                           ([str(tmp_path / "none.json")], f"{tmp_path / 'none.json'}: No such file or directory"),
                           ([a, "--reference", "greedy"], "--reference 'greedy' is not among the pooled policies: rotate, ppo"),
                           ([a, "--policy", "rotate,rotate"], "--policy must name each policy once"),

@@ -731,9 +731,11 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
                  "--max-steps", "8", "--lr-decay", "linear", "--out", str(out), "--quiet"]) == 0
     assert (out / "model.zip").is_file() and (out / "training.png").is_file()
     printed = capsys.readouterr().out
-    assert "trained PPO for 128 steps" in printed
+    # PPO trains whole rollouts (1,024 env steps): what was trained is said and recorded, not the 128 asked
+    assert "trained PPO for 1,024 steps (PPO trains whole rollouts; asked for 128)" in printed
     # the model is chosen on the validation rooms among the checkpoints and the final model
     training = json.loads((out / "training.json").read_text())
+    assert (training["timesteps"], training["timesteps_requested"]) == (1024, 128)
     assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4, "options": {}, "houses": None,
                                   "file": "belief.agent", "sha256": training["belief"]["sha256"]}
     assert training["cross_fitted"]

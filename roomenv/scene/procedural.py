@@ -25,12 +25,12 @@ from roomenv.scene import materials
 from roomenv.scene.furniture import CatalogueEntry, FurnitureLibrary, primitive_mesh, primitive_size
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
-GENERATOR_VERSION = "6"
+GENERATOR_VERSION = "7"
 WALL = 0.06          # half-thickness of a wall, inside each room
 DOOR_WIDTH, DOOR_HEIGHT = 0.9, 2.1
 WINDOW_SILL, WINDOW_TOP = 0.9, 2.1
 DOOR_CLEARANCE = 1.0
-MAX_FLOOR_COVER = 0.45
+MAX_FLOOR_COVER = 0.6
 CORRIDOR = 0.8       # width kept free along a hallway
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres
@@ -78,9 +78,44 @@ ON_SURFACE = {
 SURFACES = {"table", "desk", "counter", "kitchen counter", "night stand", "dresser", "cabinet",
             "tv stand", "coffee table", "kitchen island", "chest", "shelves"}
 SOFT_SURFACES = {"bed", "sofa"}  # pillows go here
-MULTIPLE = {"picture": (1, 3), "lamp": (1, 2), "pillow": (2, 4), "plant": (1, 2),
-            "cabinet": (1, 3), "chair": (2, 6), "stool": (2, 4), "towel": (1, 2), "book": (1, 3),
-            "box": (1, 2), "shelves": (1, 2), "curtain": (2, 2)}
+MULTIPLE = {"picture": (1, 3), "lamp": (1, 3), "pillow": (2, 5), "plant": (1, 3),
+            "cabinet": (2, 5), "chair": (2, 6), "stool": (2, 4), "towel": (1, 3), "book": (2, 5),
+            "box": (1, 3), "shelves": (1, 3), "curtain": (2, 2), "bottle": (1, 3), "vase": (1, 2),
+            "clothes": (2, 4), "bowl": (1, 2), "plate": (1, 3), "cup": (1, 3), "basket": (1, 2)}
+
+
+#: label -> (the anchors it goes with, how it goes with one, its own kind where the room has none):
+#: how homes arrange their rooms (and Sweet Home 3D's example homes, and ProcTHOR's wall / floor /
+#: surface order): night stands beside the bed, kitchen pieces in a run along one wall, a coffee
+#: table before the sofa and the TV across from it, a mirror over the sink
+KITCHEN_RUN = ("counter", "kitchen counter", "cabinet", "stove", "sink", "refrigerator", "oven", "dishwasher")
+RELATIONS = {
+    "night stand": (("bed",), "beside", "wall"),
+    "stove": (KITCHEN_RUN, "beside", "wall"), "refrigerator": (KITCHEN_RUN, "beside", "wall"),
+    "dishwasher": (KITCHEN_RUN, "beside", "wall"), "oven": (KITCHEN_RUN, "beside", "wall"),
+    "kitchen counter": (KITCHEN_RUN, "beside", "wall"),
+    "toilet": (("sink", "bathtub", "counter"), "beside", "wall"),
+    "coffee table": (("sofa",), "front", "free"),
+    "tv stand": (("sofa", "bed"), "opposite", "wall"),
+    "mirror": (("sink", "dresser"), "above", "mounted"),
+}
+#: what a room gets more of once its labels are placed, while its walls are less than WALL_COVER lined
+FILLERS = {"cabinet", "shelves", "bookshelf", "dresser", "wardrobe", "chest", "plant", "lamp", "chair",
+           "picture", "counter", "kitchen counter", "desk", "table", "sofa", "towel", "mirror", "clothes",
+           "basket", "box", "bench", "stool", "pillow", "book", "bottle"}
+WALL_COVER, FILL_TRIES = 0.5, 24
+#: what the others are arranged around: placed first within their kind
+ANCHORS = {"bed", "sofa", "desk", "table", "counter", "sink", "bathtub", "wardrobe", "dresser", "cabinet"}
+
+
+def _front(yaw: float) -> tuple[float, float]:
+    """The direction a placement with this yaw faces (yaw 0 faces -y; see HouseGenerator._try_wall)."""
+    return (math.sin(yaw), -math.cos(yaw))
+
+
+def _along(yaw: float) -> tuple[float, float]:
+    """The direction along its back, to its right."""
+    return (math.cos(yaw), math.sin(yaw))
 
 
 @functools.cache
@@ -274,19 +309,23 @@ class HouseGenerator:
                 self.openings.append(Opening("window", axis, coord, start, start + width, (room.index,)))
 
     # ------------------------------------------------------------------ furnishing
-    def _choose_labels(self, room: PlanRoom) -> list[str]:
+    def _choose_labels(self, room: PlanRoom, structural: int) -> tuple[list[str], int]:
+        """(candidate furniture labels in the order they are tried, how many distinct ones the room
+        gets): the count drawn from the room type's Matterport3D distribution of distinct labels
+        per room, less the ``structural`` labels (door, window) it has already; the candidates
+        drawn without replacement, each label as likely to come early as it is present in Matterport3D
+        rooms of the type (keys u ** (1 / p), Efraimidis-Spirakis)."""
         stats = self.stats.get(room.label)
         if stats is None:
-            return []
-        chosen = []
-        for label, p in stats["presence"].items():
-            if label in STRUCTURAL or label not in labels.nyu_to_mpcat40():
-                continue
-            if not labels.has_category(label):
-                continue
-            if self.rng.random() < p:
-                chosen.append(label)
-        return chosen
+            return [], 0
+        counts = {int(n): c for n, c in stats["n_labels"].items()}
+        sizes = np.array(sorted(counts))
+        total = int(sizes[self.rng.choice(len(sizes), p=np.array([counts[n] for n in sizes]) / sum(counts.values()))])
+        names = [label for label in stats["presence"] if label not in STRUCTURAL
+                 and label in labels.nyu_to_mpcat40() and labels.has_category(label)]
+        presence = np.array([stats["presence"][label] for label in names])
+        keys = self.rng.random(len(names)) ** (1.0 / np.maximum(presence, 1e-6))
+        return [names[i] for i in np.argsort(-keys, kind="stable")], max(1, total - structural)
 
     def _model(self, label: str) -> tuple[CatalogueEntry | None, tuple[float, float, float]]:
         candidates = self.library.candidates(label) if self.library else []
@@ -316,17 +355,37 @@ class HouseGenerator:
         self._structural_objects(room, state)
         if room.label == "staircase":
             self._furnish_staircase(room, state)
-        wanted = self._choose_labels(room)
-        # Big things first so they find wall space; then what goes around and on them.
-        order = sorted(wanted, key=lambda lab: (self._kind(lab) != "wall", self._kind(lab) != "free",
-                                                self._kind(lab) == "surface"))
-        for label in order:
-            lo, hi = MULTIPLE.get(label, (1, 1))
-            count = int(self.rng.integers(lo, hi + 1))
-            for _ in range(count):
-                self._place(label, room, state)
+        structural = 1 + any(o.kind == "window" for o in state.openings)   # door, window
+        candidates, target = self._choose_labels(room, structural)
+        placed: set[str] = set()
+        # the candidates in batches until the room holds its number of distinct labels; within a batch,
+        # as homes are furnished: anchors against the walls, then pieces on the floor (those that go
+        # beside, before or around an anchor after it), then what stands on surfaces and hangs
+        while candidates and len(placed) < target:
+            batch, candidates = candidates[:target - len(placed)], candidates[target - len(placed):]
+            for label in sorted(batch, key=self._furnishing_order):
+                lo, hi = MULTIPLE.get(label, (1, 1))
+                count = int(self.rng.integers(lo, hi + 1))
+                for _ in range(count):
+                    if self._place(label, room, state):
+                        placed.add(label)
+        # homes hold several of what lines their walls and stands about: more of the room's own
+        # storage, seats, plants and lamps, until the walls are lined or no more fits
+        fillers = [label for label in sorted(placed) if label in FILLERS]
+        for _ in range(FILL_TRIES if fillers else 0):
+            if state.wall_cover() >= WALL_COVER:
+                break
+            self._place(fillers[int(self.rng.integers(len(fillers)))], room, state)
+
+    def _furnishing_order(self, label: str) -> tuple:
+        kind = self._kind(label)
+        rank = {"wall": 0, "beside": 1, "free": 2, "front": 2, "opposite": 2, "around": 3, "surface": 4,
+                "soft": 4, "mounted": 5, "above": 5, "curtain": 6, "ceiling": 6}[kind]
+        return (rank, label not in ANCHORS)
 
     def _kind(self, label: str) -> str:
+        if label in RELATIONS:
+            return RELATIONS[label][1]
         if label in ON_WALL:
             return "mounted"
         if label in ON_CEILING:
@@ -348,6 +407,16 @@ class HouseGenerator:
         entry, size = self._model(label)
         if kind == "curtain":
             size = (0.35, 0.08, WINDOW_TOP + 0.1)
+        if label in RELATIONS:   # beside, before, facing or above an anchor where the room has one
+            anchors = [p for p in state.placed if p.label in RELATIONS[label][0]]
+            for _ in range(12 if anchors else 0):
+                anchor = anchors[int(self.rng.integers(len(anchors)))]
+                center, yaw, z = getattr(self, f"_try_{kind}")(label, size, room, state, anchor)
+                placement = Placement(label, room.index, center, size, yaw, z, entry)
+                if state.accept(placement, "mounted" if kind == "above" else "free"):
+                    self.placements.append(placement)
+                    return True
+            kind = RELATIONS[label][2]
         for _ in range(40):
             candidate = getattr(self, f"_try_{kind}")(label, size, room, state)
             if candidate is None:
@@ -385,6 +454,40 @@ class HouseGenerator:
         y = float(self.rng.uniform(y0 + w / 2, y1 - w / 2))
         x = x0 + d / 2 if side == 2 else x1 - d / 2
         return (x, y), (math.pi / 2 if side == 2 else -math.pi / 2), 0.0
+
+    def _try_beside(self, label, size, room, state, anchor):
+        """Against the anchor's wall, at its left or right side, facing the same way."""
+        along, front = _along(anchor.yaw), _front(anchor.yaw)
+        side = 1.0 if self.rng.random() < 0.5 else -1.0
+        offset = anchor.size[0] / 2 + size[0] / 2 + float(self.rng.uniform(0.02, 0.12))
+        back = (size[1] - anchor.size[1]) / 2   # backs flush with the same wall
+        return (anchor.center[0] + side * offset * along[0] + back * front[0],
+                anchor.center[1] + side * offset * along[1] + back * front[1]), anchor.yaw, 0.0
+
+    def _try_front(self, label, size, room, state, anchor):
+        """Before the anchor, facing it (a coffee table before a sofa, a chair at a desk)."""
+        front = _front(anchor.yaw)
+        gap = float(self.rng.uniform(0.3, 0.6))
+        reach = anchor.size[1] / 2 + gap + size[1] / 2
+        return (anchor.center[0] + reach * front[0], anchor.center[1] + reach * front[1]), anchor.yaw + math.pi, 0.0
+
+    def _try_opposite(self, label, size, room, state, anchor):
+        """Against the wall the anchor faces, facing back at it (a TV across from the sofa)."""
+        front, along = _front(anchor.yaw), _along(anchor.yaw)
+        x0, y0, x1, y1 = state.inner
+        shift = float(self.rng.uniform(-0.3, 0.3))
+        if abs(front[0]) > 0.5:
+            x = x1 - size[1] / 2 if front[0] > 0 else x0 + size[1] / 2
+            return (x, anchor.center[1] + shift * along[1]), anchor.yaw + math.pi, 0.0
+        y = y1 - size[1] / 2 if front[1] > 0 else y0 + size[1] / 2
+        return (anchor.center[0] + shift * along[0], y), anchor.yaw + math.pi, 0.0
+
+    def _try_above(self, label, size, room, state, anchor):
+        """On the wall above the anchor (a mirror over the sink)."""
+        front = _front(anchor.yaw)
+        back = (size[1] - anchor.size[1]) / 2
+        z = max(anchor.z + anchor.size[2] + 0.15, ON_WALL.get(label, 1.5) - size[2] / 2)
+        return (anchor.center[0] + back * front[0], anchor.center[1] + back * front[1]), anchor.yaw, z
 
     def _try_mounted(self, label, size, room, state):
         (x, y), yaw, _ = self._try_wall(label, size, room, state) or ((0, 0), None, 0)
@@ -701,6 +804,14 @@ class _RoomState:
             self._record_wall(p, z0, z1)
         self.placed.append(p)
         return True
+
+    def wall_cover(self) -> float:
+        """The share of the room's wall length that furniture (not doors or windows) stands against."""
+        x0, y0, x1, y1 = self.room.rect
+        perimeter = 2 * ((x1 - x0) + (y1 - y0))
+        openings = {(o.axis, o.coord, o.s0 - 0.05, o.s1 + 0.05) for o in self.openings}
+        spans = {(a, c, s0, s1) for a, c, s0, s1, _, _ in self.wall_spans if (a, c, s0, s1) not in openings}
+        return sum(s1 - s0 for _, _, s0, s1 in spans) / perimeter
 
     def _floor_tops(self):
         """(footprint, top height) of the floor-standing things placed so far."""

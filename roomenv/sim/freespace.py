@@ -5,8 +5,8 @@ from ``band_top`` (1.5 m) above the floor finds, per cell, the highest surface b
 the cell is floor when that surface is the floor itself (an upward face within 0.1 m of the floor
 height), occupied when it is something 0.2-1.5 m above the floor. A second ray cast up from the
 floor marks cells under something lower than 1.5 m (a table top) and cells inside solids (it meets
-an upward face from within, as in a wall). Occupied cells are dilated by a 3x3 filter; free cells are floor cells
-that are neither occupied nor next to an occupied cell. Poses: up to 100 free cells sampled without
+an upward face from within, as in a wall). Occupied cells and the room's edges are dilated by the agent's radius (AGENT_RADIUS, as habitat
+erodes its navmesh); free cells are floor cells that stay. Poses: up to 100 free cells sampled without
 replacement, each with a uniformly random yaw, the camera ``camera_height`` above the floor.
 
 Vertical rays cannot see into hollow models (a fridge shell without a bottom face), so cells inside
@@ -29,6 +29,9 @@ CELL = 0.1
 MAX_CELLS = 4_000_000   # 200 m x 200 m at 0.1 m: bigger rooms are corrupt data, not rooms
 BAND = (0.2, 1.5)
 FLOOR_TOLERANCE = 0.1
+#: metres the agent keeps from every wall and piece of furniture (habitat erodes its navmesh by the
+#: agent's radius the same way): a camera never stands within the renderer's near plane of a surface
+AGENT_RADIUS = 0.25
 
 
 class FreeSpaceError(RoomenvError, ValueError):
@@ -119,9 +122,18 @@ def compute_free_space(raycaster: RayCaster, room: Room, cell: float = CELL, ban
     floor = hit & facing_up & (np.abs(height) <= FLOOR_TOLERANCE) & in_room
     occupied = (hit & (height >= band[0])) | inside_solid | _inside_objects(centers, objects, room.floor_z, band)
     floor, occupied = floor.reshape(rows, cols), occupied.reshape(rows, cols)
-    blocked = ndimage.binary_dilation(occupied | ~floor, structure=np.ones((3, 3), bool), border_value=0)
+    blocked = ndimage.binary_dilation(occupied | ~floor, structure=agent_disk(cell), border_value=0)
     free = floor & ~blocked
     return FreeSpaceGrid(np.asarray(lo, dtype=np.float64), cell, room.floor_z, floor, occupied, free)
+
+
+def agent_disk(cell: float, radius: float = AGENT_RADIUS) -> np.ndarray:
+    """The cells whose centres lie within ``radius`` of a cell's centre (at least its 3x3 block): what
+    dilating the obstacles by it keeps the agent from."""
+    reach = max(1, int(np.floor(radius / cell + 1e-9)))
+    offsets = np.arange(-reach, reach + 1)
+    distance = np.hypot(*np.meshgrid(offsets, offsets)) * cell
+    return (distance <= radius + 1e-9) | (np.abs(np.meshgrid(offsets, offsets)).max(axis=0) <= 1)
 
 
 @dataclass(frozen=True)
