@@ -1,12 +1,15 @@
 """The built-in house set: a fixed, versioned set of procedural houses, split by house.
 
-``builtin-v2`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
-Houses are generated on first use into the cache (``$ROOMENV_CACHE/builtin-v2``), not shipped.
+``builtin-v3`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
+Houses are generated (furnished, and their light baked) on first use into the cache
+(``$ROOMENV_CACHE/builtin-v3``), not shipped. A cache of an older set version is left alone and a
+line says that the set is generated anew.
 """
 
 from __future__ import annotations
 
 import json
+import sys
 import warnings
 from pathlib import Path
 
@@ -16,7 +19,7 @@ from roomenv.cache import cache_dir, publish_directory, staging_dir, write_file_
 from roomenv.scene.procedural import GENERATOR_VERSION
 from roomenv.errors import RoomenvError
 
-VERSION = "v2"
+VERSION = "v3"
 N_HOUSES = 40
 SPLITS = {"train": range(0, 24), "val": range(24, 32), "test": range(32, 40)}
 SPLIT_NAMES = (*SPLITS, "all")
@@ -69,6 +72,11 @@ def ensure_split(split: str = "all", progress: bool = True) -> list[Path]:
     """Directories of every house in a split, generating missing ones with a progress bar."""
     seeds = split_seeds(split)
     missing = [s for s in seeds if not _complete(house_dir(s))]
+    older = sorted(p.name for p in builtin_dir().parent.glob("builtin-v*") if p.name != builtin_dir().name)
+    if missing and older and progress:
+        print(f"roomenv: the built-in house set is now {VERSION} (furnished as homes are, light baked); "
+              f"generating it anew (the cache also holds {', '.join(older)}, which this roomenv no longer reads)",
+              file=sys.stderr)
     if missing:
         for seed in tqdm(missing, desc=f"generating built-in houses ({split})", disable=not progress):
             ensure_house(seed)

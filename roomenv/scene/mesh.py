@@ -15,6 +15,7 @@ import numpy as np
 import trimesh
 from PIL import Image
 from roomenv.errors import MissingFileError, RoomenvError
+from roomenv.scene.light_bake import light_path, read_light
 
 
 @dataclass
@@ -26,6 +27,7 @@ class MeshPart:
     uv: np.ndarray | None = None       # (N, 2) float32 texture coordinates
     texture: Image.Image | None = None
     name: str = ""
+    light: np.ndarray | None = None    # (N, 3) float32 baked linear irradiance (roomenv/scene/light_bake.py)
 
 
 @dataclass
@@ -207,11 +209,23 @@ def _glb_parts(scene, path: Path) -> list[MeshPart]:
     return parts
 
 
+def _attach_light(parts: list[MeshPart], path: Path):
+    """Each part's share of the baked light beside its GLB, where there is one that fits."""
+    light = read_light(path, sum(len(p.vertices) for p in parts))
+    if light is None:
+        return
+    offset = 0
+    for part in parts:
+        part.light = light[offset:offset + len(part.vertices)]
+        offset += len(part.vertices)
+
+
 def load_scene_mesh(glb_path: Path | None, ply_path: Path | None) -> SceneMesh:
     """The render mesh of a scene: GLB parts with ids from the PLY when their faces line up."""
     semantic = read_semantic_ply(ply_path) if ply_path is not None and Path(ply_path).is_file() else None
     if glb_path is not None and Path(glb_path).is_file():
         parts = read_glb(glb_path)
+        _attach_light(parts, light_path(glb_path))
         n_faces = sum(len(p.faces) for p in parts)
         if semantic is None:
             if str(glb_path) not in _WARNED_NO_SEMANTIC:

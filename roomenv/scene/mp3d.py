@@ -12,6 +12,7 @@ import trimesh
 
 from roomenv.scene import materials
 from roomenv.scene.house_file import read_house, write_house
+from roomenv.scene.light_bake import bake_parts, light_path, write_light
 from roomenv.scene.mesh import MeshPart, SceneMesh, load_scene_mesh, mean_colour, write_glb, write_semantic_ply
 from roomenv.scene.model import Scene
 from roomenv.errors import MissingFileError, RoomenvError
@@ -155,6 +156,9 @@ def write_generated(house, out_dir: str | Path) -> Path:
         parts.append(part)
     write_house(scene, directory / f"{scene.id}.house")
     write_glb(directory / f"{scene.id}.glb", parts)
+    lights = getattr(house, "lights", None)
+    if lights is not None:   # light baked once, with the house (roomenv/scene/light_bake.py)
+        write_light(light_path(directory / f"{scene.id}.glb"), bake_parts(parts, lights, scene.metadata.get("seed", 0)))
     merged = SceneMesh(parts).merged()
     colors = np.concatenate([p.colors for p in parts])
     write_semantic_ply(directory / f"{scene.id}_semantic.ply", *merged, colors)

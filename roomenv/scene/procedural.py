@@ -22,6 +22,7 @@ import trimesh
 
 from roomenv import labels
 from roomenv.scene import materials
+from roomenv.scene.light_bake import scene_lights
 from roomenv.scene.furniture import CatalogueEntry, FurnitureLibrary, primitive_mesh, primitive_size
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
@@ -32,6 +33,7 @@ WINDOW_SILL, WINDOW_TOP = 0.9, 2.1
 DOOR_CLEARANCE = 1.0
 MAX_FLOOR_COVER = 0.6
 CORRIDOR = 0.8       # width kept free along a hallway
+LIGHT_CELL = 0.4     # metres: the longest edge of a wall, floor or ceiling triangle (the bake's resolution)
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres
 ROOM_SIZES = {
@@ -184,6 +186,8 @@ class GeneratedHouse:
     scene: Scene
     #: material name -> (mesh in world frame, per-face object ids); "colour" holds furniture
     meshes: dict[str, tuple[trimesh.Trimesh, np.ndarray]] = field(default_factory=dict)
+    #: the lights baked into the house when it is written (None: drawn unlit)
+    lights: list | None = None
 
 
 def _overlap(a, b, margin=0.0) -> bool:
@@ -670,7 +674,7 @@ class HouseGenerator:
             meshes[material] = _merge(arch[material], uv_scale=materials.texture_scale(material))
         if colour_parts:
             meshes["colour"] = _merge(colour_parts)
-        return GeneratedHouse(scene, meshes)
+        return GeneratedHouse(scene, meshes, scene_lights(scene))
 
     def _object(self, index: int, room: int, label: str, mesh: trimesh.Trimesh,
                 placement: Placement | None = None) -> Object:
@@ -877,11 +881,17 @@ def _merge(parts: list[tuple[trimesh.Trimesh, int]], uv_scale: float | None = No
     vertices, faces, colours, ids = [], [], [], []
     offset = 0
     for mesh, obj_id in parts:
-        tri = np.asarray(mesh.vertices)[np.asarray(mesh.faces)].reshape(-1, 3)
+        corners, n_faces = np.asarray(mesh.vertices), len(mesh.faces)
+        if uv_scale is not None:   # walls, floors, ceilings: split into LIGHT_CELL triangles, so the baked
+            corners, split = trimesh.remesh.subdivide_to_size(corners, np.asarray(mesh.faces), LIGHT_CELL)
+            n_faces = len(split)   # light varies across them
+        else:
+            split = np.asarray(mesh.faces)
+        tri = corners[split].reshape(-1, 3)
         vertices.append(tri)
         faces.append(np.arange(len(tri)).reshape(-1, 3) + offset)
         offset += len(tri)
-        ids.append(np.full(len(mesh.faces), obj_id, dtype=np.int32))
+        ids.append(np.full(n_faces, obj_id, dtype=np.int32))
         if uv_scale is None:
             fc = np.asarray(mesh.visual.face_colors, dtype=np.uint8)
             colours.append(np.repeat(fc, 3, axis=0))

@@ -33,11 +33,13 @@ uniform mat4 mvp;
 in vec3 in_position;
 in vec2 in_uv;
 in vec4 in_color;
+in vec3 in_light;
 in float in_layer;
 in int in_id;
 out vec3 v_world;
 out vec2 v_uv;
 out vec4 v_color;
+out vec3 v_light;
 flat out float v_layer;
 flat out int v_id;
 void main() {
@@ -45,6 +47,7 @@ void main() {
     v_world = in_position;
     v_uv = in_uv;
     v_color = in_color;
+    v_light = in_light;
     v_layer = in_layer;
     v_id = in_id;
 }
@@ -52,20 +55,29 @@ void main() {
 
 FRAGMENT_SHADER = """
 #version 330
+#define EXPOSURE 1.3
 uniform sampler2DArray tex;
 uniform bool textured;  // a uniform, not a per-vertex test: llvmpipe then skips the sampling
 in vec3 v_world;
 in vec2 v_uv;
 in vec4 v_color;
+in vec3 v_light;
 flat in float v_layer;
 flat in int v_id;
 layout(location = 0) out vec4 out_color;
 layout(location = 1) out vec2 out_depth_id;
 void main() {
-    vec3 normal = normalize(cross(dFdx(v_world), dFdy(v_world)));
-    float shade = 0.6 + 0.25 * abs(normal.z) + 0.15 * abs(dot(normal, normalize(vec3(0.4, 0.7, 0.2))));
     vec3 base = textured ? texture(tex, vec3(v_uv, v_layer)).rgb : v_color.rgb;
-    out_color = vec4(base * shade, 1.0);
+    if (v_light.r >= 0.0) {
+        // baked light (linear irradiance): albedo x light in linear RGB (gamma 2 for sRGB: a square and
+        // a square root, which llvmpipe shades far faster than pow), tone-mapped, then back
+        vec3 lit = base * base * v_light * EXPOSURE;
+        out_color = vec4(sqrt(lit / (1.0 + lit)), 1.0);
+    } else {
+        vec3 normal = normalize(cross(dFdx(v_world), dFdy(v_world)));
+        float shade = 0.6 + 0.25 * abs(normal.z) + 0.15 * abs(dot(normal, normalize(vec3(0.4, 0.7, 0.2))));
+        out_color = vec4(base * shade, 1.0);
+    }
     // perspective: clip w = distance along the view axis, and gl_FragCoord.w = 1 / w
     out_depth_id = vec2(1.0 / gl_FragCoord.w, float(v_id + 1));
 }
@@ -158,12 +170,13 @@ class Renderer:
             faces = part.faces
             corners = part.vertices[faces]
             data = np.zeros(len(faces) * 3, dtype=[("p", "f4", 3), ("uv", "f4", 2), ("c", "u1", 4),
-                                                    ("layer", "f4"), ("id", "i4")])
+                                                    ("light", "f4", 3), ("layer", "f4"), ("id", "i4")])
             flat = faces.reshape(-1)
             data["p"] = part.vertices[flat]
             if part.uv is not None:
                 data["uv"] = part.uv[flat]
             data["c"] = part.colors[flat] if part.colors is not None else 180
+            data["light"] = part.light[flat] if part.light is not None else -1.0   # -1: unlit, flat shading
             data["layer"] = layer_of.get(id(part), -1)
             data["id"] = np.repeat(part.face_ids, 3)
             records.append(data.reshape(-1, 3))
@@ -190,7 +203,7 @@ class Renderer:
         ibo = self.ctx.buffer(rank[index].astype("i4").tobytes())
         self.vao = self.ctx.vertex_array(
             self.program,
-            [(vbo, "3f 2f 4f1 1f 1i", "in_position", "in_uv", "in_color", "in_layer", "in_id")],
+            [(vbo, "3f 2f 4f1 3f 1f 1i", "in_position", "in_uv", "in_color", "in_light", "in_layer", "in_id")],
             index_buffer=ibo, index_element_size=4)
         self._resources += [vbo, ibo, self.vao]
         self.textures = None

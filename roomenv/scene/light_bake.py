@@ -1,0 +1,230 @@
+"""Light baked into a scene's vertices when the scene is built: the lights homes have, with soft
+shadows and one diffuse bounce, computed once on the embree ray-caster and stored beside the mesh.
+
+Lights (:func:`scene_lights`): a ceiling lamp in every room (two in a long one), the lamps,
+chandeliers and lights among its objects, and daylight through its windows (a few sample points
+on each pane, emitting to both sides, brightest straight through the pane). For every vertex
+(:func:`bake_light`): direct light from each light within reach, through one shadow ray to a point
+jittered over the light's radius (soft shadows), times the cosine at the vertex (both sides of a
+surface: furniture models are often open or inconsistently wound) over the distance squared; then
+one diffuse bounce gathered along cosine-weighted rays over the vertex's open side, each ray
+bringing the direct light and albedo of what it meets (so corners, the floor under a table, the
+inside of a cupboard get less). Nothing else adds light: a sealed box with its lamp outside is
+black inside. The result is irradiance in linear RGB (1 ~ a well-lit surface), deterministic for a
+seed: the renderer multiplies each surface's linear albedo by it, tone-maps and writes sRGB.
+
+Matterport3D scans carry their real light in their textures and are never baked.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from roomenv.scene.model import Scene
+
+#: linear RGB colour of each kind of light
+COLOURS = {"ceiling": (1.0, 0.93, 0.82), "lamp": (1.0, 0.82, 0.62), "daylight": (0.82, 0.9, 1.0)}
+#: intensity (irradiance at 1 m, head on) of each kind of light
+POWER = {"ceiling": 2.2, "lamp": 0.7, "daylight": 1.1}
+#: labels of objects that give light
+LIGHT_LABELS = ("lamp", "chandelier", "light")
+#: metres beyond which a light is left out of a vertex's sum (walls stop it long before)
+REACH = 9.0
+BOUNCE_RAYS = 32
+SHADOW_RAYS = 4
+#: metres a ray starts off its surface
+OFFSET = 2e-3
+#: a light's distance is never taken below this (no singular hot spots at a lamp's shade)
+MIN_DISTANCE = 0.3
+#: file beside a scene's mesh that holds its baked light (float16, one RGB per vertex of the glb)
+SUFFIX = "_light.npy"
+
+
+@dataclass(frozen=True)
+class Light:
+    position: tuple[float, float, float]
+    colour: tuple[float, float, float]
+    power: float
+    radius: float                             # metres over which its shadow rays spread (soft shadows)
+    facing: tuple[float, float, float] | None = None   # a window's pane normal (emits along +-facing)
+
+
+def scene_lights(scene: Scene) -> list[Light]:
+    """The lights of a scene: ceiling lamps per room, lamp objects, daylight through windows."""
+    lights = []
+    for room in scene.rooms:
+        lo, hi = room.box.lo, room.box.hi
+        size = hi - lo
+        z = lo[2] + room.height - 0.25
+        long_axis = int(np.argmax(size[:2]))
+        count = 2 if size[long_axis] > 1.9 * max(size[1 - long_axis], 1.0) and size[long_axis] > 4.0 else 1
+        for k in range(count):
+            point = (lo + hi) / 2
+            if count == 2:
+                point[long_axis] = lo[long_axis] + size[long_axis] * (k + 0.5) / 2
+            lights.append(Light((float(point[0]), float(point[1]), float(z)), COLOURS["ceiling"],
+                                POWER["ceiling"], 0.25))
+    for obj in scene.objects:
+        if obj.nyu_class in LIGHT_LABELS:
+            top = obj.obb.center + np.array([0, 0, 0.8 * obj.obb.radii[2]])
+            lights.append(Light(tuple(map(float, top)), COLOURS["lamp"], POWER["lamp"], 0.1))
+        elif obj.nyu_class == "window":
+            axes = np.stack([obj.obb.axis0, obj.obb.axis1, np.cross(obj.obb.axis0, obj.obb.axis1)])
+            thin = int(np.argmin(obj.obb.radii))
+            along = int(np.argmax(np.where(np.arange(3) == 2, -1, obj.obb.radii)))   # its horizontal extent
+            width = 2 * obj.obb.radii[along]
+            n = max(1, min(4, int(round(width / 0.6))))
+            for k in range(n):
+                point = obj.obb.center + axes[along] * obj.obb.radii[along] * ((k + 0.5) / n * 2 - 1)
+                lights.append(Light(tuple(map(float, point)), COLOURS["daylight"], POWER["daylight"] * width / n,
+                                    0.3, tuple(map(float, axes[thin]))))
+    return lights
+
+
+def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    normals = np.zeros_like(vertices)
+    np.add.at(normals, faces.reshape(-1), np.repeat(mesh.face_normals, 3, axis=0))
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    return np.where(length > 1e-9, normals / np.maximum(length, 1e-9), [0.0, 0.0, 1.0])
+
+
+def _cosine_directions(normals: np.ndarray, rng: np.random.Generator, count: int) -> np.ndarray:
+    """(V, count, 3) cosine-weighted directions about each normal: one stratified pattern of
+    ``count`` directions for every vertex (neighbours sample alike, so the result is smooth, not
+    speckled)."""
+    strata = int(np.ceil(np.sqrt(count)))
+    cells = np.arange(count)
+    u1 = ((cells % strata) + rng.random(count)) / strata
+    u2 = ((cells // strata) + rng.random(count)) / int(np.ceil(count / strata))
+    u1, u2 = np.broadcast_to(u1, (len(normals), count)), np.broadcast_to(u2, (len(normals), count))
+    r, phi = np.sqrt(u1), 2 * np.pi * u2
+    local = np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1 - u1)], axis=-1)
+    helper = np.where(np.abs(normals[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    tangent = np.cross(helper, normals)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    bitangent = np.cross(normals, tangent)
+    return (local[..., :1] * tangent[:, None] + local[..., 1:2] * bitangent[:, None]
+            + local[..., 2:] * normals[:, None])
+
+
+def bake_light(vertices: np.ndarray, faces: np.ndarray, albedo: np.ndarray, lights: list[Light],
+               seed: int = 0, bounce_rays: int = BOUNCE_RAYS) -> np.ndarray:
+    """(V, 3) float32 linear irradiance at each vertex of the triangle mesh (``albedo``: (V, 3)
+    linear reflectance, for the bounce)."""
+    from trimesh.ray.ray_pyembree import RayMeshIntersector
+
+    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    rng = np.random.default_rng([int(seed), 7])
+    intersector = RayMeshIntersector(trimesh.Trimesh(vertices, faces, process=False))
+    corner_normals = _vertex_normals(vertices, faces)
+    # the corners of neighbouring faces that coincide and face the same way share one result, so the
+    # light varies smoothly across a surface instead of by the triangle
+    key = np.concatenate([np.round(vertices, 4), np.round(corner_normals, 2)], axis=1)
+    _, first, shared = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    shared = shared.ravel()
+    points, normals = vertices[first], corner_normals[first]
+    direct = _direct_and_bounce(intersector, points, normals, faces, shared, albedo, lights, rng, bounce_rays)
+    return direct[shared].astype(np.float32)
+
+
+def _direct_and_bounce(intersector, vertices, normals, faces, shared, albedo, lights, rng, bounce_rays):
+    """Irradiance at ``vertices`` (unique points with their ``normals``); ``faces`` index the
+    corners, ``shared`` maps each corner to its point, ``albedo`` is per corner."""
+    # the vertex's open side: the side its surface faces, unless rays from there are soon stopped
+    # (the inside of a model whose winding is the wrong way round)
+    probe = _cosine_directions(normals, rng, 4)
+    openness = []
+    for sign in (1.0, -1.0):
+        hit, distance = _cast(intersector, np.repeat(vertices + sign * OFFSET * normals, 4, axis=0),
+                              (sign * probe).reshape(-1, 3))
+        openness.append(np.where(hit < 0, 1.0, np.minimum(distance, 1.0)).reshape(-1, 4).mean(axis=1))
+    side = np.where(openness[0] >= openness[1], 1.0, -1.0)[:, None] * normals
+    origins = vertices + OFFSET * side
+    direct = np.zeros((len(vertices), 3))
+    for light in lights:
+        position = np.asarray(light.position)
+        near = np.flatnonzero(np.linalg.norm(vertices - position, axis=1) < REACH)
+        if not len(near):
+            continue
+        for _ in range(SHADOW_RAYS):   # points spread over the light: soft shadows
+            target = position + rng.normal(size=3) * light.radius / 2   # the same point for all vertices
+            offset = target - origins[near]
+            distance = np.linalg.norm(offset, axis=1)
+            direction = offset / np.maximum(distance, 1e-9)[:, None]
+            cosine = np.abs(np.einsum("ij,ij->i", direction, side[near]))
+            if light.facing is not None:   # a window shines through its pane, little along it
+                cosine *= np.abs(direction @ np.asarray(light.facing))
+            hit, along = _cast(intersector, origins[near], direction)
+            visible = (hit < 0) | (along > distance - 0.05)
+            amount = light.power * cosine * visible / np.maximum(distance, MIN_DISTANCE) ** 2 / SHADOW_RAYS
+            direct[near] += amount[:, None] * np.asarray(light.colour)
+    # one bounce: what the cosine-weighted rays meet gives back its albedo times its direct light
+    rays = _cosine_directions(side, rng, bounce_rays).reshape(-1, 3)
+    hit, _ = _cast(intersector, np.repeat(origins, bounce_rays, axis=0), rays)
+    face_light = (direct[shared][faces] * albedo[faces]).mean(axis=1)   # outgoing (x pi) of each face
+    face_side = side[shared][faces].sum(axis=1)   # the side of each face its light is on
+    # a ray meeting a face from its unlit side (the inside of a wall) brings nothing back
+    front = np.einsum("ij,ij->i", rays, face_side[np.maximum(hit, 0)]) < 0
+    gathered = np.where(((hit >= 0) & front)[:, None], face_light[np.maximum(hit, 0)], 0.0)
+    bounce = gathered.reshape(len(vertices), bounce_rays, 3).mean(axis=1)
+    return direct + bounce
+
+
+def _cast(intersector, origins, directions):
+    tri, ray, locations = intersector.intersects_id(np.ascontiguousarray(origins), np.ascontiguousarray(directions),
+                                                    multiple_hits=False, return_locations=True)
+    triangles = np.full(len(origins), -1, dtype=np.int64)
+    distance = np.full(len(origins), np.inf)
+    triangles[ray] = tri
+    distance[ray] = np.linalg.norm(locations - origins[ray], axis=1)
+    return triangles, distance
+
+
+def write_light(path: Path, light: np.ndarray):
+    np.save(path, np.asarray(light, dtype=np.float16), allow_pickle=False)
+
+
+def light_path(glb_path: Path) -> Path:
+    glb_path = Path(glb_path)
+    return glb_path.with_name(glb_path.stem + SUFFIX)
+
+
+def read_light(path: Path, n_vertices: int) -> np.ndarray | None:
+    """The baked light beside a mesh (None where there is none); a file that is not one light per
+    vertex of the mesh is warned about and left unused (the mesh is drawn with flat shading)."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        light = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as error:
+        warnings.warn(f"{path}: baked light cannot be read ({type(error).__name__}): drawn unlit", stacklevel=2)
+        return None
+    if light.shape != (n_vertices, 3) or not np.isfinite(light).all() or (light < 0).any():
+        warnings.warn(f"{path}: baked light of shape {light.shape} does not fit the mesh's {n_vertices} vertices "
+                      "(or holds negative or non-finite values): drawn unlit", stacklevel=2)
+        return None
+    return light.astype(np.float32)
+
+
+def bake_parts(parts, lights: list[Light], seed: int) -> np.ndarray:
+    """The baked light of a scene's mesh parts (MeshPart with vertices, faces, sRGB colours), in
+    their order: what :func:`write_light` stores."""
+    vertices, faces, albedo, offset = [], [], [], 0
+    for part in parts:
+        vertices.append(part.vertices)
+        faces.append(part.faces + offset)
+        offset += len(part.vertices)
+        albedo.append(srgb_to_linear(np.asarray(part.colors[:, :3], dtype=np.float64) / 255.0))
+    return bake_light(np.concatenate(vertices), np.concatenate(faces), np.concatenate(albedo), lights, seed)
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)

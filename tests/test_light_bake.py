@@ -1,0 +1,131 @@
+"""The light bake (roomenv/scene/light_bake.py) is deterministic and physically sane, on tiny
+hand-built scenes whose answers are known: shadow under a table, a darker room with its lamp
+off, no light through a closed box, the inverse-square fall-off."""
+
+import warnings
+
+import numpy as np
+import pytest
+import trimesh
+
+from roomenv.scene.light_bake import Light, bake_light, read_light, write_light
+
+pytest.importorskip("embreex")
+
+
+def _mesh(*parts: trimesh.Trimesh, cell: float = 0.25):
+    """Unshared corners (as generated houses are written), faces split to ``cell``."""
+    vertices, faces, offset = [], [], 0
+    for part in parts:
+        v, f = trimesh.remesh.subdivide_to_size(part.vertices, part.faces, cell)
+        corners = v[f].reshape(-1, 3)
+        vertices.append(corners)
+        faces.append(np.arange(len(corners)).reshape(-1, 3) + offset)
+        offset += len(corners)
+    vertices = np.concatenate(vertices)
+    return vertices, np.concatenate(faces), np.full((len(vertices), 3), 0.5)
+
+
+def _box(lo, hi):
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    box = trimesh.creation.box(extents=hi - lo)
+    box.apply_translation((lo + hi) / 2)
+    return box
+
+
+def _near(vertices, point, up=True):
+    """The index of the vertex nearest ``point`` on an upward (or any) face."""
+    return int(np.argmin(np.linalg.norm(vertices - np.asarray(point), axis=1)))
+
+
+LAMP = Light((0.0, 0.0, 2.5), (1.0, 1.0, 1.0), 2.0, 0.05)
+
+
+def test_the_floor_under_a_table_is_darker_than_the_open_floor_beside_it():
+    floor = _box([-3, -3, -0.02], [3, 3, 0.0])
+    top = _box([-0.5, -0.5, 0.72], [0.5, 0.5, 0.75])
+    vertices, faces, albedo = _mesh(floor, top)
+    light = bake_light(vertices, faces, albedo, [LAMP], seed=0).sum(axis=1)
+    under = light[_near(vertices, (0.0, 0.0, 0.0))]
+    beside = light[_near(vertices, (1.2, 0.0, 0.0))]
+    assert beside > 0.2 and under < 0.35 * beside
+    # the table top itself, nearer the lamp, is brighter than the floor beside
+    assert light[_near(vertices, (0.0, 0.0, 0.75))] > beside
+
+
+def test_light_falls_off_with_the_square_of_the_distance():
+    floor = _box([-6, -1, -0.02], [6, 1, 0.0])
+    vertices, faces, albedo = _mesh(floor)
+    lamp = Light((0.0, 0.0, 1.0), (1.0, 1.0, 1.0), 1.0, 0.0)
+    light = bake_light(vertices, faces, albedo, [lamp], seed=0, bounce_rays=1)[:, 0]
+    for x in (1.0, 2.0, 3.0):
+        index = _near(vertices, (x, 0.0, 0.0))
+        offset = np.array([0.0, 0.0, 1.0]) - vertices[index]
+        d2 = float(offset @ offset)
+        expected = (offset[2] / np.sqrt(d2)) / d2   # cos at the floor / distance squared
+        assert light[index] == pytest.approx(expected, rel=0.02)
+
+
+def test_a_room_with_its_lamp_off_is_darker():
+    room = _box([-2, -2, 0], [2, 2, 2.6])
+    room.invert()   # seen from inside
+    vertices, faces, albedo = _mesh(room, cell=0.4)
+    lamp = Light((1.0, 1.0, 1.0), (1.0, 0.8, 0.6), 0.7, 0.05)
+    both = bake_light(vertices, faces, albedo, [LAMP, lamp], seed=0)
+    one = bake_light(vertices, faces, albedo, [LAMP], seed=0)
+    assert one.mean() < 0.9 * both.mean()
+    near_lamp = np.linalg.norm(vertices - [1.0, 1.0, 1.0], axis=1) < 1.2   # the corner by the lamp
+    assert one[near_lamp].mean() < 0.7 * both[near_lamp].mean()
+
+
+def test_no_light_leaks_into_a_sealed_box():
+    shell = _box([-1, -1, 0], [1, 1, 2])
+    inner = _box([-0.3, -0.3, 0.5], [0.3, 0.3, 1.1])   # a piece inside the sealed box
+    vertices, faces, albedo = _mesh(shell, inner)
+    outside = Light((3.0, 0.0, 1.0), (1.0, 1.0, 1.0), 5.0, 0.2)
+    light = bake_light(vertices, faces, albedo, [outside], seed=0).sum(axis=1)
+    n_shell = len(_mesh(shell)[0])
+    assert (light[n_shell:] == 0).all()   # black inside
+    assert light[:n_shell].max() > 0.1    # while the box's outside is lit
+
+
+def test_the_bake_is_deterministic_and_its_file_checked(tmp_path):
+    vertices, faces, albedo = _mesh(_box([-2, -2, -0.02], [2, 2, 0]), _box([-0.4, -0.4, 0.7], [0.4, 0.4, 0.75]))
+    first = bake_light(vertices, faces, albedo, [LAMP], seed=3)
+    write_light(tmp_path / "a_light.npy", first)
+    write_light(tmp_path / "b_light.npy", bake_light(vertices, faces, albedo, [LAMP], seed=3))
+    assert (tmp_path / "a_light.npy").read_bytes() == (tmp_path / "b_light.npy").read_bytes()
+    assert read_light(tmp_path / "a_light.npy", len(vertices)).shape == (len(vertices), 3)
+    assert read_light(tmp_path / "absent.npy", len(vertices)) is None
+    with pytest.warns(UserWarning, match=r"a_light.npy: baked light of shape .* does not fit the mesh's 5 vertices"):
+        assert read_light(tmp_path / "a_light.npy", 5) is None
+
+
+def test_a_generated_house_is_baked_and_renders_lit_with_exact_ids(tmp_path):
+    from roomenv.scene.mp3d import load_mesh, load_scene, write_generated
+    from roomenv.scene.procedural import generate_house
+    from roomenv.sim.camera import Camera
+    from roomenv.sim.raycast import RayCaster
+    from roomenv.sim.renderer import Renderer
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        house = generate_house(5)
+    directory = write_generated(house, tmp_path)
+    assert (directory / f"{house.scene.id}_light.npy").is_file()
+    scene = load_scene(directory)
+    mesh = load_mesh(scene)
+    assert all(part.light is not None for part in mesh.parts)
+    room = scene.labelled_rooms()[0]
+    camera = Camera(tuple(room.box.center[:2]) + (room.box.lo[2] + 1.5,), 0.5, 0.0, 90.0, 64, 64)
+    renderer = Renderer(mesh, 64, 64, cull_textured=True)
+    lit = renderer.render(camera)
+    for part in mesh.parts:
+        part.light = None
+    unlit_renderer = Renderer(mesh, 64, 64, cull_textured=True)
+    unlit = unlit_renderer.render(camera)
+    renderer.close(), unlit_renderer.close()
+    assert not np.array_equal(lit["rgb"], unlit["rgb"])   # the bake is what it draws
+    assert np.array_equal(lit["semantic"], unlit["semantic"]) and np.array_equal(lit["depth"], unlit["depth"])
+    reference = RayCaster(mesh).render(camera)
+    assert np.mean(lit["semantic"] == reference["semantic"]) > 0.98
