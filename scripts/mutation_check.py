@@ -25,8 +25,10 @@ REPO = Path(__file__).resolve().parents[1]
 MUTANTS = [
     ("per-class accuracy over classes with no true room", "eval/metrics.py",
      "if totals[i] > 0}", "if totals[i] >= 0}", ["tests/test_bench.py"]),
-    ("free-space dilation 5x5 instead of 3x3", "roomenv/sim/freespace.py",
-     "structure=np.ones((3, 3), bool)", "structure=np.ones((5, 5), bool)", ["tests/test_sim.py"]),
+    ("free space keeps 0.1 m from surfaces, not the agent's 0.25 m", "roomenv/sim/freespace.py",
+     "AGENT_RADIUS = 0.25", "AGENT_RADIUS = 0.1", ["tests/test_sim.py"]),
+    ("free space keeps 0.4 m from surfaces", "roomenv/sim/freespace.py",
+     "AGENT_RADIUS = 0.25", "AGENT_RADIUS = 0.4", ["tests/test_sim.py"]),
     ("statistical ignores k", "agents/statistical.py",
      "select(self.object_names(obs), self.k)", "select(self.object_names(obs), None)", ["tests/test_agents.py"]),
     ("zero-shot-lm ignores calibrate", "agents/zero_shot_lm.py",

@@ -336,3 +336,19 @@ def test_more_textured_parts_than_texture_layers_is_a_clear_error(monkeypatch):
     with pytest.raises(RendererError, match="the mesh has 3 textured parts, but this OpenGL holds at most 2 texture"):
         Renderer(SceneMesh(parts), 32, 32, ctx=context)
     context.release()
+
+
+def test_free_cells_keep_the_agent_radius_from_every_obstacle(scene, simulator):
+    """Worked out apart from the code: a free cell's centre lies more than 0.25 m (the agent's
+    radius, as habitat erodes its navmesh) from every cell that is occupied or not floor, and every
+    floor cell farther than 0.3 m from all of them is free."""
+    from scipy import ndimage
+
+    for room in scene.labelled_rooms():
+        grid = simulator.free_space(room.id)
+        blocked = grid.occupied | ~grid.floor
+        if not blocked.any() or not grid.free.any():
+            continue
+        metres = ndimage.distance_transform_edt(~blocked) * grid.cell
+        assert metres[grid.free].min() > 0.25
+        assert grid.free[grid.floor & (metres > 0.3)].all()

@@ -35,8 +35,10 @@ POWER = {"ceiling": 2.2, "lamp": 0.7, "daylight": 1.1}
 LIGHT_LABELS = ("lamp", "chandelier", "light")
 #: metres beyond which a light is left out of a vertex's sum (walls stop it long before)
 REACH = 9.0
-BOUNCE_RAYS = 32
-SHADOW_RAYS = 4
+BOUNCE_RAYS = 16
+SHADOW_RAYS = 2
+#: metres beyond its room's box that a room's lights reach (through the wall's thickness, a doorway)
+MARGIN = 0.5
 #: metres a ray starts off its surface
 OFFSET = 2e-3
 #: a light's distance is never taken below this (no singular hot spots at a lamp's shade)
@@ -52,11 +54,15 @@ class Light:
     power: float
     radius: float                             # metres over which its shadow rays spread (soft shadows)
     facing: tuple[float, float, float] | None = None   # a window's pane normal (emits along +-facing)
+    #: (lo, hi) corners of the box it lights (its room, a little beyond its walls): walls stop the rest
+    reach: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
 def scene_lights(scene: Scene) -> list[Light]:
     """The lights of a scene: ceiling lamps per room, lamp objects, daylight through windows."""
     lights = []
+    boxes = {room.id: (tuple(map(float, room.box.lo - MARGIN)), tuple(map(float, room.box.hi + MARGIN)))
+             for room in scene.rooms}
     for room in scene.rooms:
         lo, hi = room.box.lo, room.box.hi
         size = hi - lo
@@ -68,11 +74,12 @@ def scene_lights(scene: Scene) -> list[Light]:
             if count == 2:
                 point[long_axis] = lo[long_axis] + size[long_axis] * (k + 0.5) / 2
             lights.append(Light((float(point[0]), float(point[1]), float(z)), COLOURS["ceiling"],
-                                POWER["ceiling"], 0.25))
+                                POWER["ceiling"], 0.25, reach=boxes[room.id]))
     for obj in scene.objects:
         if obj.nyu_class in LIGHT_LABELS:
             top = obj.obb.center + np.array([0, 0, 0.8 * obj.obb.radii[2]])
-            lights.append(Light(tuple(map(float, top)), COLOURS["lamp"], POWER["lamp"], 0.1))
+            lights.append(Light(tuple(map(float, top)), COLOURS["lamp"], POWER["lamp"], 0.1,
+                                reach=boxes.get(obj.room_id)))
         elif obj.nyu_class == "window":
             axes = np.stack([obj.obb.axis0, obj.obb.axis1, np.cross(obj.obb.axis0, obj.obb.axis1)])
             thin = int(np.argmin(obj.obb.radii))
@@ -82,7 +89,7 @@ def scene_lights(scene: Scene) -> list[Light]:
             for k in range(n):
                 point = obj.obb.center + axes[along] * obj.obb.radii[along] * ((k + 0.5) / n * 2 - 1)
                 lights.append(Light(tuple(map(float, point)), COLOURS["daylight"], POWER["daylight"] * width / n,
-                                    0.3, tuple(map(float, axes[thin]))))
+                                    0.3, tuple(map(float, axes[thin])), boxes.get(obj.room_id)))
     return lights
 
 
@@ -117,12 +124,13 @@ def bake_light(vertices: np.ndarray, faces: np.ndarray, albedo: np.ndarray, ligh
                seed: int = 0, bounce_rays: int = BOUNCE_RAYS) -> np.ndarray:
     """(V, 3) float32 linear irradiance at each vertex of the triangle mesh (``albedo``: (V, 3)
     linear reflectance, for the bounce)."""
-    from trimesh.ray.ray_pyembree import RayMeshIntersector
+    from embreex import mesh_construction, rtcore_scene
 
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     faces = np.ascontiguousarray(faces, dtype=np.int64)
     rng = np.random.default_rng([int(seed), 7])
-    intersector = RayMeshIntersector(trimesh.Trimesh(vertices, faces, process=False))
+    intersector = rtcore_scene.EmbreeScene()
+    mesh_construction.TriangleMesh(intersector, vertices.astype(np.float32), faces.astype(np.int32))
     corner_normals = _vertex_normals(vertices, faces)
     # the corners of neighbouring faces that coincide and face the same way share one result, so the
     # light varies smoothly across a surface instead of by the triangle
@@ -150,7 +158,10 @@ def _direct_and_bounce(intersector, vertices, normals, faces, shared, albedo, li
     direct = np.zeros((len(vertices), 3))
     for light in lights:
         position = np.asarray(light.position)
-        near = np.flatnonzero(np.linalg.norm(vertices - position, axis=1) < REACH)
+        within = np.linalg.norm(vertices - position, axis=1) < REACH
+        if light.reach is not None:
+            within &= np.all((vertices >= light.reach[0]) & (vertices <= light.reach[1]), axis=1)
+        near = np.flatnonzero(within)
         if not len(near):
             continue
         for _ in range(SHADOW_RAYS):   # points spread over the light: soft shadows
@@ -161,8 +172,7 @@ def _direct_and_bounce(intersector, vertices, normals, faces, shared, albedo, li
             cosine = np.abs(np.einsum("ij,ij->i", direction, side[near]))
             if light.facing is not None:   # a window shines through its pane, little along it
                 cosine *= np.abs(direction @ np.asarray(light.facing))
-            hit, along = _cast(intersector, origins[near], direction)
-            visible = (hit < 0) | (along > distance - 0.05)
+            visible = ~_occluded(intersector, origins[near], direction, distance - 0.05)
             amount = light.power * cosine * visible / np.maximum(distance, MIN_DISTANCE) ** 2 / SHADOW_RAYS
             direct[near] += amount[:, None] * np.asarray(light.colour)
     # one bounce: what the cosine-weighted rays meet gives back its albedo times its direct light
@@ -177,14 +187,18 @@ def _direct_and_bounce(intersector, vertices, normals, faces, shared, albedo, li
     return direct + bounce
 
 
-def _cast(intersector, origins, directions):
-    tri, ray, locations = intersector.intersects_id(np.ascontiguousarray(origins), np.ascontiguousarray(directions),
-                                                    multiple_hits=False, return_locations=True)
-    triangles = np.full(len(origins), -1, dtype=np.int64)
-    distance = np.full(len(origins), np.inf)
-    triangles[ray] = tri
-    distance[ray] = np.linalg.norm(locations - origins[ray], axis=1)
-    return triangles, distance
+def _cast(scene, origins, directions):
+    """(first triangle hit or -1, distance) of unit-direction rays, on embree directly."""
+    result = scene.run(np.ascontiguousarray(origins, dtype=np.float32),
+                       np.ascontiguousarray(directions, dtype=np.float32), output=1)
+    triangles = result["primID"].astype(np.int64)
+    return triangles, np.where(triangles >= 0, result["tfar"].astype(np.float64), np.inf)
+
+
+def _occluded(scene, origins, directions, distance) -> np.ndarray:
+    """Whether anything lies along each unit-direction ray within ``distance``."""
+    return scene.run(np.ascontiguousarray(origins, dtype=np.float32), np.ascontiguousarray(directions, dtype=np.float32),
+                     dists=np.ascontiguousarray(np.maximum(distance, 1e-4), dtype=np.float32), query="OCCLUDED") >= 0
 
 
 def write_light(path: Path, light: np.ndarray):
