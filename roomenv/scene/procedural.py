@@ -31,7 +31,8 @@ WALL = 0.06          # half-thickness of a wall, inside each room
 DOOR_WIDTH, DOOR_HEIGHT = 0.9, 2.1
 WINDOW_SILL, WINDOW_TOP = 0.9, 2.1
 DOOR_CLEARANCE = 1.0
-MAX_FLOOR_COVER = 0.6
+MAX_FLOOR_COVER = 0.5
+FILL_FLOOR_COVER = 0.4   # more of a room's furniture stops once this share of its floor is covered
 CORRIDOR = 0.8       # width kept free along a hallway
 LIGHT_CELL = 0.4     # metres: the longest edge of a wall, floor or ceiling triangle (the bake's resolution)
 
@@ -317,8 +318,7 @@ class HouseGenerator:
         """(candidate furniture labels in the order they are tried, how many distinct ones the room
         gets): the count drawn from the room type's Matterport3D distribution of distinct labels
         per room, less the ``structural`` labels (door, window) it has already; the candidates
-        drawn without replacement, each label as likely to come early as it is present in Matterport3D
-        rooms of the type (keys u ** (1 / p), Efraimidis-Spirakis)."""
+        those drawn present (each with its presence in Matterport3D rooms of the type) first."""
         stats = self.stats.get(room.label)
         if stats is None:
             return [], 0
@@ -328,7 +328,11 @@ class HouseGenerator:
         names = [label for label in stats["presence"] if label not in STRUCTURAL
                  and label in labels.nyu_to_mpcat40() and labels.has_category(label)]
         presence = np.array([stats["presence"][label] for label in names])
-        keys = self.rng.random(len(names)) ** (1.0 / np.maximum(presence, 1e-6))
+        # each label drawn present with its Matterport3D presence; those first, the others after, each
+        # group in weighted random order (keys u ** (1 / p)): cut to the drawn count, a label is kept
+        # about as often as it is present in real rooms of the type
+        present = self.rng.random(len(names)) < presence
+        keys = self.rng.random(len(names)) ** (1.0 / np.maximum(presence, 1e-6)) + present
         return [names[i] for i in np.argsort(-keys, kind="stable")], max(1, total - structural)
 
     def _model(self, label: str) -> tuple[CatalogueEntry | None, tuple[float, float, float]]:
@@ -377,7 +381,7 @@ class HouseGenerator:
         # storage, seats, plants and lamps, until the walls are lined or no more fits
         fillers = [label for label in sorted(placed) if label in FILLERS]
         for _ in range(FILL_TRIES if fillers else 0):
-            if state.wall_cover() >= WALL_COVER:
+            if state.wall_cover() >= WALL_COVER or state.floor_cover() >= FILL_FLOOR_COVER:
                 break
             self._place(fillers[int(self.rng.integers(len(fillers)))], room, state)
 
@@ -808,6 +812,10 @@ class _RoomState:
             self._record_wall(p, z0, z1)
         self.placed.append(p)
         return True
+
+    def floor_cover(self) -> float:
+        """The share of the room's inner floor that floor-standing things cover."""
+        return sum(_area(f) for f in self.floor) / max(_area(self.inner), 1e-9)
 
     def wall_cover(self) -> float:
         """The share of the room's wall length that furniture (not doors or windows) stands against."""
