@@ -124,7 +124,7 @@ MUTANTS = [
      "    except (OSError, UnicodeDecodeError, ValueError) as error:\n",
      "    except (OSError, UnicodeDecodeError, ValueError) as error:\n        return\n", ["tests/test_policies.py"]),
     ("--train-houses is ignored: PPO trains in the built-in split", "eval/policy_cli.py",
-     'return {"source": "mp3d", "data_path": str(Path(args.train_houses).resolve())}', "return {}",
+     '    return check_houses("--train-houses", args.train_houses, "a policy trained in them")', "    return {}",
      ["tests/test_policies.py"]),
     ("--train-houses reads its houses only in the training processes", "eval/policy_cli.py",
      '    gym.make(ENV_ID, split="all", progress=False, **houses).close()', "    pass", ["tests/test_policies.py"]),

@@ -203,3 +203,17 @@ def test_saving_refuses_a_state_an_agent_file_cannot_hold(tmp_path):
     agent.extra = np.array([object()])
     with pytest.raises(AgentFileError, match="an array of Python objects"):
         agent.save(tmp_path / "x.agent")
+
+
+def test_a_model_zip_given_as_an_agent_file_is_one_line(tmp_path):
+    import zipfile
+
+    from agents.agent_file import AgentFileError
+    from agents.base import Agent
+
+    with zipfile.ZipFile(tmp_path / "model.zip", "w") as archive:   # what --belief-file model.zip hands it
+        archive.writestr("data", "{}")
+        archive.writestr("policy.pth", b"weights")
+    with pytest.raises(AgentFileError, match=r"model.zip: not an agent file written by Agent.save \(KeyError") as caught:
+        Agent.load(tmp_path / "model.zip")
+    assert "\n" not in str(caught.value)

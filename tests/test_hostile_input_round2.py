@@ -134,3 +134,17 @@ def test_policy_train_refuses_a_run_directory_that_holds_files(tmp_path, capsys)
     assert main(["policy", "train", "--timesteps", "64", "--out", str(out), "--quiet"]) == 1
     assert f"--out {out} already holds files (belief.agent)" in capsys.readouterr().err
     assert (out / "belief.agent").read_bytes() == b"an older run's"
+
+
+def test_a_semantic_mesh_cut_short_is_refused(tmp_path):
+    from roomenv.scene.mesh import MeshFormatError, read_semantic_ply, write_semantic_ply
+
+    rng = np.random.default_rng(0)
+    write_semantic_ply(tmp_path / "whole.ply", rng.random((30, 3)).astype(np.float32), rng.integers(0, 30, (20, 3)),
+                       np.arange(20), np.full((30, 4), 100, np.uint8))
+    assert len(read_semantic_ply(tmp_path / "whole.ply").faces) == 20
+    data = (tmp_path / "whole.ply").read_bytes()
+    (tmp_path / "cut.ply").write_bytes(data[:len(data) // 3])
+    with pytest.raises(MeshFormatError, match=r"cut.ply: the PLY file is cut short: its header's elements "
+                                              r"\(vertex 30, face 20\) take at least 1044 bytes"):
+        read_semantic_ply(tmp_path / "cut.ply")

@@ -105,6 +105,12 @@ def check_geometry(path: Path, vertices: np.ndarray, faces: np.ndarray, what: st
                               f"(found {int(faces.min())}..{int(faces.max())})")
 
 
+#: bytes of each PLY scalar type
+_PLY_SIZES = {name: size for size, names in ((1, "char uchar int8 uint8"), (2, "short ushort int16 uint16"),
+                                             (4, "int uint int32 uint32 float float32"), (8, "double float64"))
+              for name in names.split()}
+
+
 def _check_ply_header(path: Path):
     """Element counts that the file could hold, before trimesh allocates arrays for them."""
     size = path.stat().st_size
@@ -115,8 +121,11 @@ def _check_ply_header(path: Path):
     end = head.find(b"end_header")
     if end < 0:
         raise MeshFormatError(f"{path}: PLY header has no 'end_header' within 64 KiB")
+    body, binary, counts = 0, False, []   # the least number of bytes the elements take (binary files)
     for line in head[:end].decode("ascii", "replace").splitlines():
         parts = line.split()
+        if len(parts) >= 2 and parts[0] == "format":
+            binary = parts[1].startswith("binary")
         if len(parts) == 3 and parts[0] == "element":
             try:
                 count = int(parts[2])
@@ -125,6 +134,17 @@ def _check_ply_header(path: Path):
             if not 0 <= count <= size:
                 raise MeshFormatError(f"{path}: PLY header: element {parts[1]!r} count {count} cannot fit "
                                       f"in a {size}-byte file (truncated or corrupt)")
+            counts.append([parts[1], count, 0])
+        elif len(parts) >= 3 and parts[0] == "property" and counts:
+            if parts[1] == "list" and len(parts) >= 5:   # a face: its count, then at least 3 indices
+                counts[-1][2] += _PLY_SIZES.get(parts[2], 1) + 3 * _PLY_SIZES.get(parts[3], 4)
+            else:
+                counts[-1][2] += _PLY_SIZES.get(parts[1], 4)
+    body = sum(count * width for _, count, width in counts)
+    header = end + len(b"end_header\n")
+    if binary and size < header + body:
+        raise MeshFormatError(f"{path}: the PLY file is cut short: its header's elements ({', '.join(f'{n} {c}' for n, c, _ in counts)}) "
+                              f"take at least {header + body} bytes, the file has {size} (truncated)")
 
 
 def read_semantic_ply(path: Path) -> MeshPart:
