@@ -7,6 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export ROOMENV_CACHE="${ROOMENV_CACHE:-$PWD/.cache/roomenv}"
+# the suite's houses are drawn unlit (generated 3x faster); tests/test_light_bake.py bakes and renders one
+export ROOMENV_BAKE_LIGHT="${ROOMENV_BAKE_LIGHT:-0}"
 workers="${ROOMENV_TEST_WORKERS:-$(.venv/bin/python -c 'import os; print(min(4, len(os.sched_getaffinity(0))))')}"
 case "$workers" in
   ''|*[!0-9]*) echo "scripts/test.sh: ROOMENV_TEST_WORKERS must be a whole number, got '$workers'" >&2; exit 2 ;;

@@ -276,8 +276,11 @@ def test_bench_scores_every_view_of_rendered_rooms(tmp_path, monkeypatch):
                  "--agents", "stub-image", "--views", "3", "--resolution", "32", "--out", str(out), "--quiet"]) == 0
     row = json.loads((out / "results.json").read_text())["agents"]["stub-image"]
     views = [np.stack(v) for v in StubImageAgent.rooms]
-    assert len(views) == row["n_rooms"] and all(len(v) == 3 for v in views)
-    assert row["n_images"] == 3 * row["n_rooms"]
+    # 3 views a room, but a room with fewer free cells than 3 x the pose stride (4) has fewer (a
+    # furnished closet of the test split has 7 free cells: 2 views)
+    assert len(views) == row["n_rooms"] and all(1 <= len(v) <= 3 for v in views)
+    assert sum(len(v) == 3 for v in views) >= row["n_rooms"] - 2
+    assert row["n_images"] == sum(len(v) for v in views)
     assert any(not np.allclose(v[0], v[1]) for v in views)          # the views of a room differ
     predicted = np.bincount([int(np.argmax(v.sum(axis=0))) for v in views], minlength=23)
     np.testing.assert_array_equal(np.sum(row["confusion"], axis=0), predicted)

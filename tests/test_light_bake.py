@@ -101,17 +101,20 @@ def test_the_bake_is_deterministic_and_its_file_checked(tmp_path):
         assert read_light(tmp_path / "a_light.npy", 5) is None
 
 
-def test_a_generated_house_is_baked_and_renders_lit_with_exact_ids(tmp_path):
+def test_a_generated_house_is_baked_and_renders_lit_with_exact_ids(tmp_path, monkeypatch):
     from roomenv.scene.mp3d import load_mesh, load_scene, write_generated
     from roomenv.scene.procedural import generate_house
     from roomenv.sim.camera import Camera
     from roomenv.sim.raycast import RayCaster
     from roomenv.sim.renderer import Renderer
 
+    monkeypatch.setenv("ROOMENV_BAKE_LIGHT", "1")   # (scripts/test.sh turns it off for the other tests' houses)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         house = generate_house(5)
     directory = write_generated(house, tmp_path)
+    monkeypatch.setenv("ROOMENV_BAKE_LIGHT", "0")
+    assert generate_house(5).lights is None   # off: the house is drawn unlit
     assert (directory / f"{house.scene.id}_light.npy").is_file()
     scene = load_scene(directory)
     mesh = load_mesh(scene)

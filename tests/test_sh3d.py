@@ -70,7 +70,9 @@ def test_studio_renders_agree_with_the_raycaster_and_poses_fall_in_the_right_roo
             for pose in poses[:2]:
                 camera = simulator.camera(pose)
                 raster, rays = simulator.renderer.render(camera), simulator.raycaster.render(camera)
-                assert raster["rgb"].std() > 10 and (raster["depth"] > 0).mean() > 0.99   # non-blank, closed room
+                # non-blank (or one plain surface filling the view), a closed room
+                assert raster["rgb"].std() > 10 or len(np.unique(raster["semantic"])) == 1
+                assert (raster["depth"] > 0).mean() > 0.99
                 # (surfaces nearer than the renderer's 1 cm near plane are clipped: a camera in a doorway)
                 both = (raster["semantic"] == rays["semantic"]) & (rays["depth"] > 0.02)
                 assert (raster["semantic"] == rays["semantic"]).mean() > 0.95

@@ -248,16 +248,22 @@ def test_free_space_of_a_hand_built_room():
     np.testing.assert_array_equal(grid.floor, ~expected_occupied)   # seen from above: the block's top
     np.testing.assert_array_equal(grid.occupied, expected_occupied)
     expected_free = np.ones((40, 40), bool)
-    expected_free[9:16, 9:16] = False               # the block dilated by one cell (3x3)
+    # the block (cells 10..14) grown by the agent's 0.25 m: every cell whose centre is within 0.25 m
+    # (2.5 cells) of a block cell's centre, so two cells out along the sides, the corners cut
+    expected_free[8:17, 8:17] = False
+    for row, col in ((8, 8), (8, 16), (16, 8), (16, 16)):   # 2 cells out both ways: 0.28 m away
+        expected_free[row, col] = True
     np.testing.assert_array_equal(grid.free, expected_free)
 
 
-def test_free_space_is_floor_minus_the_3x3_dilation_in_real_rooms(scene, simulator):
+def test_free_space_is_floor_minus_the_agent_radius_in_real_rooms(scene, simulator):
     from scipy import ndimage
 
+    offsets = np.arange(-2, 3)
+    disk = np.hypot(*np.meshgrid(offsets, offsets)) <= 2.5   # cells within 0.25 m, at 0.1 m cells
     for room in scene.rooms:
         grid = simulator.free_space(room.id)
-        blocked = ndimage.binary_dilation(grid.occupied | ~grid.floor, np.ones((3, 3), bool))
+        blocked = ndimage.binary_dilation(grid.occupied | ~grid.floor, disk)
         np.testing.assert_array_equal(grid.free, grid.floor & ~blocked)
 
 

@@ -9,6 +9,7 @@ line says that the set is generated anew.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -16,6 +17,7 @@ from pathlib import Path
 from tqdm.auto import tqdm
 
 from roomenv.cache import cache_dir, publish_directory, staging_dir, write_file_atomically
+from roomenv.scene.light_bake import bake_enabled
 from roomenv.scene.procedural import GENERATOR_VERSION
 from roomenv.errors import RoomenvError
 
@@ -38,7 +40,9 @@ def split_seeds(split: str) -> list[int]:
 
 
 def builtin_dir() -> Path:
-    return cache_dir(f"builtin-{VERSION}")
+    """The set's cache folder; houses generated without baked light (``ROOMENV_BAKE_LIGHT=0``) live
+    apart, so that a run with light never reads them."""
+    return cache_dir(f"builtin-{VERSION}" + ("" if bake_enabled() else "-unlit"))
 
 
 def house_dir(seed: int, root: Path | None = None) -> Path:
@@ -72,7 +76,11 @@ def ensure_split(split: str = "all", progress: bool = True) -> list[Path]:
     """Directories of every house in a split, generating missing ones with a progress bar."""
     seeds = split_seeds(split)
     missing = [s for s in seeds if not _complete(house_dir(s))]
-    older = sorted(p.name for p in builtin_dir().parent.glob("builtin-v*") if p.name != builtin_dir().name)
+    if missing:   # processes generating at once (test workers) start at different houses
+        start = os.getpid() % len(missing)
+        missing = missing[start:] + missing[:start]
+    older = sorted(p.name for p in builtin_dir().parent.glob("builtin-v*")
+                   if p.name != builtin_dir().name and not p.name.startswith(f"builtin-{VERSION}"))
     if missing and older and progress:
         print(f"roomenv: the built-in house set is now {VERSION} (furnished as homes are, light baked); "
               f"generating it anew (the cache also holds {', '.join(older)}, which this roomenv no longer reads)",

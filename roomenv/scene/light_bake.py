@@ -18,6 +18,7 @@ Matterport3D scans carry their real light in their textures and are never baked.
 
 from __future__ import annotations
 
+import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,12 @@ OFFSET = 2e-3
 MIN_DISTANCE = 0.3
 #: file beside a scene's mesh that holds its baked light (float16, one RGB per vertex of the glb)
 SUFFIX = "_light.npy"
+
+
+def bake_enabled() -> bool:
+    """Whether generated houses get their light baked: on unless ``ROOMENV_BAKE_LIGHT=0`` (the test
+    suite's houses, which are drawn with flat shading and generated in a third of the time)."""
+    return os.environ.get("ROOMENV_BAKE_LIGHT", "1") != "0"
 
 
 @dataclass(frozen=True)

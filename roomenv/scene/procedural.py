@@ -22,7 +22,7 @@ import trimesh
 
 from roomenv import labels
 from roomenv.scene import materials
-from roomenv.scene.light_bake import scene_lights
+from roomenv.scene.light_bake import bake_enabled, scene_lights
 from roomenv.scene.furniture import CatalogueEntry, FurnitureLibrary, primitive_mesh, primitive_size
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
@@ -678,7 +678,7 @@ class HouseGenerator:
             meshes[material] = _merge(arch[material], uv_scale=materials.texture_scale(material))
         if colour_parts:
             meshes["colour"] = _merge(colour_parts)
-        return GeneratedHouse(scene, meshes, scene_lights(scene))
+        return GeneratedHouse(scene, meshes, scene_lights(scene) if bake_enabled() else None)
 
     def _object(self, index: int, room: int, label: str, mesh: trimesh.Trimesh,
                 placement: Placement | None = None) -> Object:
