@@ -82,9 +82,13 @@ def _inside_objects(centers: np.ndarray, objects, floor_z: float, band) -> np.nd
             continue
         obb = obj.obb
         axes = np.stack([obb.axis0, obb.axis1, np.cross(obb.axis0, obb.axis1)])
+        reach = np.abs(axes[:, :2]).T @ obb.radii   # half the box's extent in x and y
+        near = np.flatnonzero(np.all(np.abs(centers - obb.center[:2]) <= reach + 1e-9, axis=1))
+        if not len(near):   # only cells under the box's footprint can be inside it
+            continue
         for z in heights:
-            local = (np.column_stack([centers, np.full(len(centers), z)]) - obb.center) @ axes.T
-            inside |= np.all(np.abs(local) <= obb.radii, axis=1)
+            local = (np.column_stack([centers[near], np.full(len(near), z)]) - obb.center) @ axes.T
+            inside[near] |= np.all(np.abs(local) <= obb.radii, axis=1)
     return inside
 
 
