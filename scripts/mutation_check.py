@@ -166,6 +166,11 @@ MUTANTS = [
     ("security: a home's model path may leave its resources folder", "roomenv/scene/sh3d.py",
      "return target if target.is_relative_to(root) and target != root else None", "return target",
      ["tests/test_untrusted_files.py"]),
+    ("paired: one pair's standard error taken as 1", "eval/paired.py",
+     "/ (n - 1) if n > 1 else 0.0", "/ (n - 1) if n > 1 else 1.0", ["tests/test_paired.py"]),
+    ("metrics: a view's other right answers not credited", "eval/metrics.py",
+     'return predicted if predicted in room.get("labels", ()) else room["label"]', 'return room["label"]',
+     ["tests/test_metrics.py"]),
 ]
 
 

@@ -69,3 +69,14 @@ def test_policy_compare_cli_pools_files_and_names_bad_ones(tmp_path, capsys):
                           ([a, "--policy", "greedy"], "results file 1 has no policy 'greedy'")]:
         assert main(["policy", "compare", *args]) == 1
         assert message in capsys.readouterr().err
+
+
+def test_a_single_pair_and_two_pairs_have_their_exact_standard_errors():
+    """Worked by hand: one pair has no spread to estimate, so its standard error is 0 (not an error,
+    and not NaN, which JSON cannot carry); two pairs differing by 1 and 0 have mean 0.5, sample
+    variance ((0.5)^2 + (0.5)^2) / 1 = 0.5 and standard error sqrt(0.5 / 2) = 0.5."""
+    one = paired_comparison(episodes([1]), episodes([0]))
+    assert (one["difference"], one["standard_error"], one["n_episodes"]) == (1.0, 0.0, 1)
+    assert (one["right_alone"], one["reference_right_alone"]) == (1, 0)
+    two = paired_comparison(episodes([1, 0]), episodes([0, 0]))
+    assert two["difference"] == 0.5 and two["standard_error"] == pytest.approx(0.5)

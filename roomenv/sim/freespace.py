@@ -31,7 +31,7 @@ BAND = (0.2, 1.5)
 FLOOR_TOLERANCE = 0.1
 #: metres the agent keeps from every wall and piece of furniture (habitat erodes its navmesh by the
 #: agent's radius the same way): a camera never stands within the renderer's near plane of a surface
-AGENT_RADIUS = 0.1
+AGENT_RADIUS = 0.25
 
 
 class FreeSpaceError(RoomenvError, ValueError):
