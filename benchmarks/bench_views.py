@@ -61,7 +61,6 @@ def render_speed(env, poses, passes: int = 2) -> float:
     by_scene: dict[str, list] = {}
     for scene_id, pose in poses:
         by_scene.setdefault(scene_id, []).append(pose)
-    best = 0.0
     frames, seconds = 0, 0.0
     for scene_id, scene_poses in by_scene.items():
         record = next(r for r in base.records if r.scene_id == scene_id)
@@ -75,8 +74,7 @@ def render_speed(env, poses, passes: int = 2) -> float:
                 sim.renderer.render(camera)
             seconds += time.perf_counter() - start
             frames += len(cameras)
-    best = frames / seconds if seconds else float("nan")
-    return best
+    return frames / seconds if seconds else float("nan")
 
 
 def main(argv=None) -> int:

@@ -33,8 +33,8 @@ def _box(lo, hi):
     return box
 
 
-def _near(vertices, point, up=True):
-    """The index of the vertex nearest ``point`` on an upward (or any) face."""
+def _near(vertices, point):
+    """The index of the vertex nearest ``point``."""
     return int(np.argmin(np.linalg.norm(vertices - np.asarray(point), axis=1)))
 
 

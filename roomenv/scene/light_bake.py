@@ -4,11 +4,13 @@ shadows and one diffuse bounce, computed once on the embree ray-caster and store
 Lights (:func:`scene_lights`): a ceiling lamp in every room (two in a long one), the lamps,
 chandeliers and lights among its objects, and daylight through its windows (a few sample points
 on each pane, emitting to both sides, brightest straight through the pane). For every vertex
-(:func:`bake_light`): direct light from each light within reach, through one shadow ray to a point
-jittered over the light's radius (soft shadows), times the cosine at the vertex (both sides of a
+(:func:`bake_light`): direct light from each light of the vertex's room (``reach``), through
+SHADOW_RAYS shadow rays to points spread over the light's radius (the same points for every vertex:
+soft shadows without speckle), times the cosine at the vertex (both sides of a
 surface: furniture models are often open or inconsistently wound) over the distance squared; then
-one diffuse bounce gathered along cosine-weighted rays over the vertex's open side, each ray
-bringing the direct light and albedo of what it meets (so corners, the floor under a table, the
+one diffuse bounce gathered along BOUNCE_RAYS stratified cosine-weighted rays over the vertex's
+open side, each ray bringing the direct light and albedo of the face it meets (nothing from a face's
+unlit side) (so corners, the floor under a table, the
 inside of a cupboard get less). Nothing else adds light: a sealed box with its lamp outside is
 black inside. The result is irradiance in linear RGB (1 ~ a well-lit surface), deterministic for a
 seed: the renderer multiplies each surface's linear albedo by it, tone-maps and writes sRGB.
