@@ -16,10 +16,9 @@ policies answer with the argmax of the observation's ``belief`` (see ``roomenv.w
 
 from __future__ import annotations
 
+import importlib
 import math
-import warnings
 
-import gymnasium as gym
 import numpy as np
 
 from roomenv.errors import ConfigError
@@ -141,101 +140,6 @@ class GreedyPolicy(Policy):
         return self.answer(obs)
 
 
-def belief_name(env) -> str | None:
-    """The name of the agent behind the env's :class:`~roomenv.wrappers.RoomBelief` (None without one)."""
-    from roomenv.wrappers import RoomBelief
-
-    while isinstance(env, gym.Wrapper):
-        if isinstance(env, RoomBelief):
-            return getattr(env.agent, "name", None)
-        env = env.env
-    return None
-
-
-class PPOPolicy(Policy):
-    """A trained stable-baselines3 PPO or RecurrentPPO model (the zip ``roomenv policy train``
-    writes); it acts deterministically on :func:`roomenv.wrappers.policy_features` of the
-    observation, carrying a recurrent model's LSTM state from step to step within an episode."""
-
-    name = "ppo"
-
-    def __init__(self, env, path: str, loaded: tuple | None = None, answer_threshold: float | None = None):
-        """``loaded``: ``agents.ppo.load_model(path)``'s (model, space), where the caller has read it.
-        ``answer_threshold`` (PPO models only): answer when the model's probability of its answer
-        action is at least this, else take its most probable move, instead of its most probable
-        action (None, the default); above 1 it never answers (``eval.answer_thresholds`` plays so)."""
-        super().__init__(env)
-        from agents.ppo import load_model, trained_env_settings
-
-        self.model, self.space = loaded if loaded is not None else load_model(path)
-        if answer_threshold is not None:
-            if isinstance(answer_threshold, bool) or not isinstance(answer_threshold, (int, float)) \
-                    or not answer_threshold > 0:
-                raise ConfigError(f"answer_threshold must be a positive number, got {answer_threshold!r}")
-            if type(self.model).__name__ != "PPO":
-                raise ConfigError(f"answer_threshold reads a PPO model's action probabilities; {path} is a "
-                                  f"{type(self.model).__name__} model: evaluate it without one")
-        self.answer_threshold = answer_threshold
-        #: the model's probability of each action (moves, then answer) at the last step, where it has
-        #: an ``answer_threshold``
-        self.probabilities: np.ndarray | None = None
-        trained, base = trained_env_settings(path), env.unwrapped
-        here = {"resolution": (base.width, base.height), "max_steps": base.max_steps,
-                "visible_range": base.visible_range, "belief": belief_name(env)}
-        differ = [key for key in here if trained is not None and trained[key] != here[key]
-                  and not (key == "belief" and None in (trained[key], here[key]))]
-        if differ:
-            warnings.warn(f"{path} was trained with " + ", ".join(f"{k}={trained[k]}" for k in differ) + " (its "
-                          "training.json) but acts in an env with " + ", ".join(f"{k}={here[k]}" for k in differ),
-                          stacklevel=2)
-        self.max_steps = float(base.max_steps)
-        from roomenv.wrappers import MIRROR_MODES, MirrorFrame, Motion, Novelty
-
-        self.novelty, self.motion = Novelty(), Motion(base.turn)
-        #: a model trained with mirror "deeper-left" acts in that frame (MirrorEpisodes); "random" was
-        #: only a training augmentation
-        mirror = getattr(self.model, "roomenv_mirror", None)
-        if mirror not in (None, *MIRROR_MODES):
-            raise ConfigError(f"the PPO model {path} was trained in mirror mode {mirror!r}, which this roomenv does "
-                              f"not know (it knows {', '.join(MIRROR_MODES)})")
-        self.frame = MirrorFrame(mirror) if mirror == "deeper-left" else None
-        self.state, self.episode_start = None, np.ones((1,), dtype=bool)
-        missing = [k for k in ("depth", "rgb") if k in self.space.spaces and k not in env.observation_space.spaces]
-        if missing:
-            raise ConfigError(f"the PPO model {path} reads {missing}: add them to the env's obs_keys")
-
-    def reset(self):
-        self.state, self.episode_start = None, np.ones((1,), dtype=bool)
-
-    def act(self, obs) -> int:
-        from roomenv.wrappers import policy_features
-
-        features = policy_features(obs, self.max_steps, self.space, self.novelty, self.motion)
-        if self.frame is not None:
-            if self.episode_start[0]:
-                self.frame.start(features)
-            features = self.frame.features(features)
-        if self.answer_threshold is None:
-            action, self.state = self.model.predict(features, state=self.state, episode_start=self.episode_start,
-                                                    deterministic=True)
-        else:
-            self.probabilities = self.action_probabilities(features)
-            action = self.n_moves if self.probabilities[self.n_moves] >= self.answer_threshold else \
-                int(np.argmax(self.probabilities[:self.n_moves]))
-        self.episode_start = np.zeros((1,), dtype=bool)
-        action = int(action) if self.frame is None else self.frame.action(action)
-        self.motion.moved(action)
-        return action if action < self.n_moves else self.answer(obs)
-
-    def action_probabilities(self, features) -> np.ndarray:
-        """The model's probability of each of its actions (moves, then answer) given ``features``."""
-        import torch
-
-        with torch.no_grad():
-            tensor, _ = self.model.policy.obs_to_tensor(features)
-            return self.model.policy.get_distribution(tensor).distribution.probs[0].cpu().numpy()
-
-
 POLICIES = {"answer-now": AnswerNowPolicy, "rotate": RotatePolicy, "random-walk": RandomWalkPolicy,
             "greedy": GreedyPolicy}
 
@@ -247,8 +151,13 @@ def check_policy_name(name: str) -> str:
     return name
 
 
+#: the class that plays a PPO model's zip (imported when one is asked for: it needs stable-baselines3)
+ZIP_POLICY = "agents.ppo:PPOPolicy"
+
+
 def make_policy(name: str, env, **options) -> Policy:
     """A scripted policy by name, or a PPO model by the path of its zip."""
     if check_policy_name(name).endswith(".zip"):
-        return PPOPolicy(env, name, **options)
+        module, cls = ZIP_POLICY.split(":")
+        return getattr(importlib.import_module(module), cls)(env, name, **options)
     return POLICIES[name](env, **options)

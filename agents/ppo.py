@@ -2,9 +2,9 @@
 RecurrentPPO (MultiInputLstmPolicy: an LSTM carries what the episode has shown, as habitat-lab's
 recurrent baselines do), on
 ``RoomClassifyActive-v0`` wrapped in :class:`~roomenv.wrappers.RoomBelief` (a frozen classifier's
-belief over room labels), :class:`~roomenv.wrappers.AnswerFromBelief` (motions plus one "answer
+belief over room labels), :class:`~agents.ppo_features.AnswerFromBelief` (motions plus one "answer
 now" action: the policy learns where to look and when to answer) and
-:class:`~roomenv.wrappers.PolicyFeatures` (belief, confidence, seen-object count, step count, depth
+:class:`~agents.ppo_features.PolicyFeatures` (belief, confidence, seen-object count, step count, depth
 strips, optionally a downscaled rgb). Trained on the built-in train houses with vectorised envs
 (one process each: every process creates its own EGL context), each episode a random room and a
 random start pose drawn from the run's seed (a house's rooms for a while, then the next house).
@@ -13,13 +13,24 @@ random start pose drawn from the run's seed (a house's rooms for a while, then t
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import torch
+from stable_baselines3.common.callbacks import CheckpointCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import LinearSchedule
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from agents.model_zip import ALGOS, algorithm, load_model, record_spaces  # noqa: F401  (load_model: re-exported)
+from agents.policies import POLICY_ENV, Policy
+from agents.ppo_features import (MIRROR_MODES, AnswerFromBelief, MirrorFrame, Motion, Novelty, PolicyFeatures,
+                                 policy_features)
 from roomenv.errors import ConfigError
+from roomenv.options import resolution
+from roomenv.wrappers import RoomBelief, belief_seen_keys
 
 #: defaults chosen to train within 30 minutes on 2 CPU cores (see docs/results.md)
 DEFAULT_TIMESTEPS = 150_000
@@ -52,8 +63,6 @@ def ppo_settings(n_envs: int, rollout_steps: int = ROLLOUT_STEPS) -> dict:
 
 def check_mirror(mirror: str | None, depth: bool) -> None:
     """Refuse a mirror mode the training env could not use, before anything is written or started."""
-    from roomenv.wrappers import MIRROR_MODES
-
     if mirror is not None and mirror not in MIRROR_MODES:
         raise ConfigError(f"mirror mode must be one of {', '.join(MIRROR_MODES)}, got {mirror!r}")
     if mirror == "deeper-left" and not depth:
@@ -110,17 +119,15 @@ class BeliefShaping(gym.Wrapper):
 
 
 class MirrorEpisodes(gym.Wrapper):
-    """Episodes in a :class:`~roomenv.wrappers.MirrorFrame`: ``mode`` "random" mirrors half the
+    """Episodes in a :class:`~agents.ppo_features.MirrorFrame`: ``mode`` "random" mirrors half the
     episodes (drawn from each reset's seed; training augmentation: a policy that learns alike on a
     room and its mirror image cannot prefer a turn direction for its own sake) and "deeper-left"
     those whose first view is deeper on the right (the policy then acts in the same frame in
-    evaluation: :class:`agents.policies.PPOPolicy` reads the mode from the model). Without either,
+    evaluation: :class:`PPOPolicy` reads the mode from the model). Without either,
     PPO always turns left, though turning toward the deeper half of the first view shows more of
     the room sooner."""
 
     def __init__(self, env: gym.Env, seed: int = 0, mode: str = "random"):
-        from roomenv.wrappers import MirrorFrame, PolicyFeatures
-
         super().__init__(env)
         if not isinstance(env, PolicyFeatures):
             raise ConfigError(f"MirrorEpisodes wraps PolicyFeatures (it mirrors the policy's inputs), got "
@@ -143,10 +150,7 @@ def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_si
                  shaping: float = 1.0, held_out: dict | None = None, mirror: str | None = None, **env_kwargs):
     """One training env: the active env, its belief (``held_out``: per-house cross-fitted agents, see
     :func:`eval.policy_eval.cross_fit_beliefs`), the answer action, the policy features and, with
-    ``mirror`` (a mode of :data:`roomenv.wrappers.MIRROR_MODES`), :class:`MirrorEpisodes`."""
-    from agents.policies import POLICY_ENV
-    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures, RoomBelief, belief_seen_keys
-
+    ``mirror`` (a mode of :data:`agents.ppo_features.MIRROR_MODES`), :class:`MirrorEpisodes`."""
     belief_reads = set(getattr(belief_agent, "needs", ()))
     keys = ["visible_objects", "seen_objects", "steps"] + (["depth"] if depth else []) + \
         (["rgb"] if rgb_size or "rgb" in belief_reads else []) + list(belief_seen_keys(belief_agent))
@@ -168,9 +172,6 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
     checkpoint), ``checkpoint_<steps>.zip`` along the way and ``training.json`` (settings, the curve
     of mean episode return and length; ``eval.policy_eval.plot_training`` draws it). ``lr_decay``:
     see :data:`LR_DECAYS`."""
-    from stable_baselines3.common.callbacks import CheckpointCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
     if timesteps < 1 or n_envs < 1:
         raise ConfigError(f"timesteps and n_envs must be positive, got {timesteps} and {n_envs}")
     settings = ppo_settings(n_envs, rollout_steps)
@@ -210,8 +211,6 @@ def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS,
 def decay_schedules(lr_decay: str, learning_rate: float) -> dict:
     """PPO's ``learning_rate`` and ``clip_range`` for ``lr_decay`` (:data:`LR_DECAYS`): none to add for
     "constant"; for "linear", SB3 schedules of the progress remaining, from their start to 0."""
-    from stable_baselines3.common.utils import LinearSchedule
-
     if lr_decay not in LR_DECAYS:
         raise ConfigError(f"lr_decay must be one of {', '.join(LR_DECAYS)}, got {lr_decay!r}")
     if lr_decay == "constant":
@@ -230,8 +229,6 @@ def recorded_settings(settings: dict, lr_decay: str) -> dict:
 
 def _factory(split, belief_agent, seed, depth, rgb_size, monitor, env_kwargs):
     def make():
-        from stable_baselines3.common.monitor import Monitor
-
         return Monitor(training_env(split, belief_agent, seed, depth, rgb_size, **env_kwargs), str(monitor))
     return make
 
@@ -259,9 +256,6 @@ def trained_env_settings(path: str | Path) -> dict | None:
     """The env settings a model was trained with (resolution as (width, height), max_steps,
     visible_range) and its belief's agent (None where training.json does not say), from the
     ``training.json`` beside it; None where there is none to read."""
-    from agents.policies import POLICY_ENV
-    from roomenv.options import resolution
-
     summary = Path(path).parent / "training.json"
     try:
         written = json.loads(summary.read_text())
@@ -271,3 +265,88 @@ def trained_env_settings(path: str | Path) -> dict | None:
                 "belief": (written.get("belief") or {}).get("agent")}
     except (OSError, ValueError, AttributeError, ConfigError):   # none, or not one train_ppo wrote
         return None
+
+
+def belief_name(env) -> str | None:
+    """The name of the agent behind the env's :class:`~roomenv.wrappers.RoomBelief` (None without one)."""
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, RoomBelief):
+            return getattr(env.agent, "name", None)
+        env = env.env
+    return None
+
+
+class PPOPolicy(Policy):
+    """A trained stable-baselines3 PPO or RecurrentPPO model (the zip ``roomenv policy train``
+    writes); it acts deterministically on :func:`agents.ppo_features.policy_features` of the
+    observation, carrying a recurrent model's LSTM state from step to step within an episode."""
+
+    name = "ppo"
+
+    def __init__(self, env, path: str, loaded: tuple | None = None, answer_threshold: float | None = None):
+        """``loaded``: ``agents.ppo.load_model(path)``'s (model, space), where the caller has read it.
+        ``answer_threshold`` (PPO models only): answer when the model's probability of its answer
+        action is at least this, else take its most probable move, instead of its most probable
+        action (None, the default); above 1 it never answers (``eval.answer_thresholds`` plays so)."""
+        super().__init__(env)
+        self.model, self.space = loaded if loaded is not None else load_model(path)
+        if answer_threshold is not None:
+            if isinstance(answer_threshold, bool) or not isinstance(answer_threshold, (int, float)) \
+                    or not answer_threshold > 0:
+                raise ConfigError(f"answer_threshold must be a positive number, got {answer_threshold!r}")
+            if type(self.model).__name__ != "PPO":
+                raise ConfigError(f"answer_threshold reads a PPO model's action probabilities; {path} is a "
+                                  f"{type(self.model).__name__} model: evaluate it without one")
+        self.answer_threshold = answer_threshold
+        #: the model's probability of each action (moves, then answer) at the last step, where it has
+        #: an ``answer_threshold``
+        self.probabilities: np.ndarray | None = None
+        trained, base = trained_env_settings(path), env.unwrapped
+        here = {"resolution": (base.width, base.height), "max_steps": base.max_steps,
+                "visible_range": base.visible_range, "belief": belief_name(env)}
+        differ = [key for key in here if trained is not None and trained[key] != here[key]
+                  and not (key == "belief" and None in (trained[key], here[key]))]
+        if differ:
+            warnings.warn(f"{path} was trained with " + ", ".join(f"{k}={trained[k]}" for k in differ) + " (its "
+                          "training.json) but acts in an env with " + ", ".join(f"{k}={here[k]}" for k in differ),
+                          stacklevel=2)
+        self.max_steps = float(base.max_steps)
+        self.novelty, self.motion = Novelty(), Motion(base.turn)
+        #: a model trained with mirror "deeper-left" acts in that frame (MirrorEpisodes); "random" was
+        #: only a training augmentation
+        mirror = getattr(self.model, "roomenv_mirror", None)
+        if mirror not in (None, *MIRROR_MODES):
+            raise ConfigError(f"the PPO model {path} was trained in mirror mode {mirror!r}, which this roomenv does "
+                              f"not know (it knows {', '.join(MIRROR_MODES)})")
+        self.frame = MirrorFrame(mirror) if mirror == "deeper-left" else None
+        self.state, self.episode_start = None, np.ones((1,), dtype=bool)
+        missing = [k for k in ("depth", "rgb") if k in self.space.spaces and k not in env.observation_space.spaces]
+        if missing:
+            raise ConfigError(f"the PPO model {path} reads {missing}: add them to the env's obs_keys")
+
+    def reset(self):
+        self.state, self.episode_start = None, np.ones((1,), dtype=bool)
+
+    def act(self, obs) -> int:
+        features = policy_features(obs, self.max_steps, self.space, self.novelty, self.motion)
+        if self.frame is not None:
+            if self.episode_start[0]:
+                self.frame.start(features)
+            features = self.frame.features(features)
+        if self.answer_threshold is None:
+            action, self.state = self.model.predict(features, state=self.state, episode_start=self.episode_start,
+                                                    deterministic=True)
+        else:
+            self.probabilities = self.action_probabilities(features)
+            action = self.n_moves if self.probabilities[self.n_moves] >= self.answer_threshold else \
+                int(np.argmax(self.probabilities[:self.n_moves]))
+        self.episode_start = np.zeros((1,), dtype=bool)
+        action = int(action) if self.frame is None else self.frame.action(action)
+        self.motion.moved(action)
+        return action if action < self.n_moves else self.answer(obs)
+
+    def action_probabilities(self, features) -> np.ndarray:
+        """The model's probability of each of its actions (moves, then answer) given ``features``."""
+        with torch.no_grad():
+            tensor, _ = self.model.policy.obs_to_tensor(features)
+            return self.model.policy.get_distribution(tensor).distribution.probs[0].cpu().numpy()

@@ -30,7 +30,7 @@ def answer_probability_episodes(env, model: str, plan, loaded: tuple | None = No
     per step t, ``answer_probability[t]`` (the model's, before its t-th action) and
     ``belief_correct[t]``; ``own_answer_step``: the first step where answering is its most probable
     action (None if none)."""
-    from agents.policies import PPOPolicy
+    from agents.ppo import PPOPolicy
 
     never = PPOPolicy(env, model, loaded=loaded, answer_threshold=math.inf)   # its most probable move, always
     episodes = []

@@ -28,7 +28,7 @@ def add_parser(sub):
         dest="action", required=True)
     train = policy.add_parser("train", help="train a PPO policy on the built-in train houses (or those of --train-houses)")
     from agents.ppo import ALGOS, DEFAULT_TIMESTEPS, LR_DECAYS, TRAIN_STEP_COST
-    from roomenv.wrappers import MIRROR_MODES
+    from agents.ppo_features import MIRROR_MODES
 
     train.add_argument("--algo", default="ppo", choices=list(ALGOS),
                        help="ppo (SB3's PPO, an MLP policy) or recurrent-ppo (sb3-contrib's RecurrentPPO, "

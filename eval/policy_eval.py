@@ -408,7 +408,7 @@ def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int =
     ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting."""
     import shutil
 
-    from agents.policies import PPOPolicy
+    from agents.ppo import PPOPolicy
 
     out = Path(out)
     final = out / "final_model.zip"

@@ -4,7 +4,7 @@ turn in place, the way a policy in ``RoomClassifyActive-v0`` sees a room when it
 From each start pose the camera turns left through a full turn, and each heading's
 ``visible_objects`` is recorded once (:func:`record_turns`). Any turn direction's episode is then a
 union of headings: turning left visits headings 0, 1, 2, ...; turning toward the deeper half of the
-first view (as :class:`roomenv.wrappers.MirrorFrame`'s "deeper-left" frame does) visits 0, -1, -2,
+first view (as :class:`agents.ppo_features.MirrorFrame`'s "deeper-left" frame does) visits 0, -1, -2,
 ... when the first view is deeper on the right. :func:`belief_steps` scores what has been seen
 after each turn with the belief's agent and describes each step by what a policy could know then
 (:data:`FEATURES`).
@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.ppo_features import deeper_on_right, depth_strips
 from roomenv.errors import ConfigError
 
 #: what describes step t of an episode (all known to a policy at that step)
@@ -50,8 +51,6 @@ def record_turns(env, plan, progress: bool = True) -> TurnRecord:
     from tqdm.auto import tqdm
 
     from agents.policies import RotatePolicy
-    from roomenv.wrappers import depth_strips
-
     missing = [k for k in ("visible_objects", "depth") if k not in env.observation_space.spaces]
     if missing:
         raise ConfigError(f"record_turns reads {missing}: add them to the env's obs_keys")
@@ -72,8 +71,6 @@ def record_turns(env, plan, progress: bool = True) -> TurnRecord:
 def heading_order(strips: np.ndarray, turns: int, direction: str) -> list[int]:
     """The headings an episode visits, turn by turn: ``left``, or toward the ``deeper`` half of the
     first view (the right when its four right strips are deeper on average, as MirrorFrame decides)."""
-    from roomenv.wrappers import deeper_on_right
-
     if direction not in DIRECTIONS:
         raise ConfigError(f"direction must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
     right = direction == "deeper" and deeper_on_right(strips)

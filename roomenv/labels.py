@@ -239,18 +239,3 @@ def normalize_object_label(label: str, label_space: str) -> str:
     if label_space == "mpcat40":
         label = MPCAT40_DISPLAY.get(label.replace(" ", "_"), label)
     return label
-
-
-def map_object_names(names, label_space: str, **options) -> tuple[list[str | None], list[str]]:
-    """Names from other label sets -> vocabulary labels or None, and the names left unplaced
-    (see :func:`roomenv.name_mapping.map_object_names`)."""
-    from roomenv import name_mapping
-
-    return name_mapping.map_object_names(names, label_space, **options)
-
-
-def map_room_name(name: str | None) -> str | None:
-    """A free-text room name -> a room label or None (see :func:`roomenv.name_mapping.map_room_name`)."""
-    from roomenv import name_mapping
-
-    return name_mapping.map_room_name(name)

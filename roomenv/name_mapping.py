@@ -1,6 +1,6 @@
 """Object and room names from other label sets (a robot's detector, Hydra, AI2-THOR, COCO, a home-
 design program) mapped onto roomenv's vocabularies. Every importer uses these two functions
-(re-exported by :mod:`roomenv.labels`):
+(the label spaces themselves are in :mod:`roomenv.labels`):
 
 * :func:`map_object_names` ``(names, label_space)`` -> one vocabulary label or None per name, and
   the names it could not place. For each name, in order: the label itself; after normalisation

@@ -6,7 +6,7 @@ import gymnasium as gym
 import pytest
 
 import roomenv  # noqa: F401
-from roomenv import labels
+from roomenv import labels, name_mapping
 from roomenv.name_mapping import (NameMapper, candidates, normalise_name, place_object_name, place_room_name,
                                   singular)
 from roomenv.rooms import DataSourceError
@@ -50,12 +50,12 @@ def test_normalisation_and_candidates():
 
 
 def test_map_object_names_returns_a_label_or_none_per_name_and_the_unplaced():
-    mapped, unplaced = labels.map_object_names(["shelf", "xyzzy", "chair", "xyzzy", "wall"], "nyuClass",
+    mapped, unplaced = name_mapping.map_object_names(["shelf", "xyzzy", "chair", "xyzzy", "wall"], "nyuClass",
                                                embedding=False)
     assert mapped == ["shelves", None, "chair", None, None]
     assert unplaced == ["xyzzy", "wall"]
     with pytest.raises(labels.UnknownLabelError, match="unknown label space 'coco'"):
-        labels.map_object_names(["chair"], "coco")
+        name_mapping.map_object_names(["chair"], "coco")
 
 
 def test_embedding_places_what_no_table_knows_above_the_threshold_only():
@@ -79,7 +79,7 @@ def test_embedding_places_what_no_table_knows_above_the_threshold_only():
 ])
 def test_room_names(name, label, why):
     assert place_room_name(name) == (label, why)
-    assert labels.map_room_name(name) == label
+    assert name_mapping.map_room_name(name) == label
 
 
 def test_name_mapper_reports_what_names_became():

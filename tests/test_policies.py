@@ -14,6 +14,7 @@ from gymnasium.utils.env_checker import check_env
 import roomenv  # noqa: F401
 from agents.baselines import LogRegAgent
 from agents.policies import make_policy
+from agents.ppo_features import AnswerFromBelief, PolicyFeatures
 from roomenv.errors import ConfigError
 from roomenv.wrappers import RoomBelief, SB3Observation
 
@@ -360,8 +361,6 @@ def test_greedy_looks_around_then_walks_toward_the_deepest_heading(belief_agent)
 
 
 def test_answer_from_belief_and_policy_features(belief_agent):
-    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures
-
     env = PolicyFeatures(AnswerFromBelief(make_env(belief_agent, obs_keys=("visible_objects", "seen_objects",
                                                                            "steps", "depth"))))
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -399,8 +398,6 @@ def test_answer_from_belief_and_policy_features(belief_agent):
 
 def test_mirrored_episodes_mirror_the_policys_inputs_and_turns(belief_agent):
     from agents.ppo import MirrorEpisodes
-    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures
-
     def features_env():
         keys = ("visible_objects", "seen_objects", "steps", "depth")
         return PolicyFeatures(AnswerFromBelief(make_env(belief_agent, obs_keys=keys)))
@@ -429,8 +426,6 @@ def test_mirrored_episodes_mirror_the_policys_inputs_and_turns(belief_agent):
 
 def test_a_deeper_left_model_acts_in_evaluation_as_in_training(belief_agent, tmp_path):
     from agents.ppo import MirrorEpisodes, train_ppo
-    from roomenv.wrappers import AnswerFromBelief, PolicyFeatures
-
     with pytest.raises(ValueError, match="mirror mode must be one of random, deeper-left, got 'sideways'"):
         train_ppo(belief_agent, tmp_path / "bad", timesteps=256, n_envs=1, split="test", mirror="sideways")
     with pytest.raises(ValueError, match="drop --no-depth"):
@@ -523,7 +518,7 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
 def test_answer_thresholds_replay_what_the_model_does_with_them(belief_agent, tmp_path, capsys):
     """One never-answering pass gives, for every threshold, the very episodes the model plays when it
     answers at that threshold (and its own rule's): same rightness and steps, episode by episode."""
-    from agents.policies import PPOPolicy
+    from agents.ppo import PPOPolicy
     from agents.ppo import train_ppo
     from eval.answer_thresholds import answer_probability_episodes, answered, choose_threshold, point
     from eval.policy_eval import episode_plan, evaluate_policy

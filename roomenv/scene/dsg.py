@@ -10,7 +10,7 @@ Reading (:func:`read_scene_graph`), with spark-dsg's own loader (JSON, or its bi
   :mod:`roomenv.name_mapping` (graphs roomenv wrote carry both labels in node metadata);
 * room ground truth: the node's ``metadata["gt_labels"]`` list where present (several labels: any
   of them is a right answer; an empty list: unlabelled), else its labelspace name, else its name,
-  each through :func:`roomenv.labels.map_room_name` (unknown or outdoor names: unlabelled);
+  each through :func:`roomenv.name_mapping.map_room_name` (unknown or outdoor names: unlabelled);
 * a room's box: its bounding box, else the box of its objects' positions.
 
 Writing (:func:`write_scene_graph`): a building node, rooms with boxes and labels, objects with
@@ -27,7 +27,7 @@ import numpy as np
 
 from roomenv import labels
 from roomenv.errors import MissingFileError, RoomenvError
-from roomenv.name_mapping import NameMapper
+from roomenv.name_mapping import NameMapper, map_room_name
 from roomenv.scene.house_file import MAX_COORDINATE, MAX_ROOM_EXTENT
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 
@@ -202,7 +202,7 @@ def _room_labels(attributes, labelspace: dict[int, str], where: str) -> tuple[st
         names = [labelspace[attributes.semantic_label]]
     else:
         names = [attributes.name]
-    mapped = [labels.map_room_name(str(n)) for n in names]
+    mapped = [map_room_name(str(n)) for n in names]
     return tuple(dict.fromkeys(m for m in mapped if m is not None))
 
 
