@@ -41,13 +41,6 @@ class Informativeness:
     def from_examples(cls, examples_objects, vocabulary, n_rooms: int):
         return cls(vocabulary, entropy(cooccurrence(examples_objects, vocabulary, n_rooms)), "ground-truth")
 
-    @classmethod
-    def from_proxy(cls, proxy_scores: np.ndarray, vocabulary):
-        """From LM scores (vocabulary, rooms) of "A room containing o is called a(n) r."."""
-        z = proxy_scores - proxy_scores.max(axis=1, keepdims=True)
-        p = np.exp(z) / np.exp(z).sum(axis=1, keepdims=True)
-        return cls(vocabulary, entropy(p), "proxy")
-
     def select(self, names: list[str], k: int | None = 3) -> list[str]:
         """The k lowest-entropy objects among ``names``, ascending entropy (ties: alphabetical)."""
         known = sorted(set(n for n in names if n in self._index),

@@ -1,18 +1,19 @@
 """A learned active-view-selection policy: stable-baselines3 PPO (MultiInputPolicy), or sb3-contrib's
 RecurrentPPO (MultiInputLstmPolicy: an LSTM carries what the episode has shown, as habitat-lab's
-recurrent baselines do), on
-``RoomClassifyActive-v0`` wrapped in :class:`~roomenv.wrappers.RoomBelief` (a frozen classifier's
-belief over room labels), :class:`~agents.ppo_features.AnswerFromBelief` (motions plus one "answer
-now" action: the policy learns where to look and when to answer) and
-:class:`~agents.ppo_features.PolicyFeatures` (belief, confidence, seen-object count, step count, depth
-strips, optionally a downscaled rgb). Trained on the built-in train houses with vectorised envs
-(one process each: every process creates its own EGL context), each episode a random room and a
-random start pose drawn from the run's seed (a house's rooms for a while, then the next house).
+recurrent baselines do), on ``RoomClassifyActive-v0`` wrapped in
+:class:`~roomenv.wrappers.RoomBelief` (a frozen classifier's belief over room labels),
+:class:`~agents.ppo_features.AnswerFromBelief` (motions plus one "answer now" action: the policy
+learns where to look and when to answer) and :class:`~agents.ppo_features.PolicyFeatures` (belief,
+confidence, seen-label count, step count, novelty, motion, depth strips; optionally a downscaled
+rgb), in the mirror frame of :data:`DEFAULT_MIRROR`. Trained on the built-in train houses with
+vectorised envs (one process each: every process creates its own EGL context), each episode a
+random room and a random start pose drawn from the run's seed (a house's rooms for a while, then
+the next house); the run's files are :class:`~agents.policy_run.PolicyRun`'s. :class:`PPOPolicy`
+plays a trained model.
 """
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 
@@ -21,33 +22,30 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from agents.model_zip import ALGOS, algorithm, load_model, record_spaces  # noqa: F401  (load_model: re-exported)
 from agents.policies import POLICY_ENV, Policy
+from agents.policy_run import CHECKPOINT_PREFIX, PolicyRun
 from agents.ppo_features import (MIRROR_MODES, AnswerFromBelief, MirrorFrame, Motion, Novelty, PolicyFeatures,
                                  policy_features)
 from roomenv.errors import ConfigError
-from roomenv.options import resolution
 from roomenv.wrappers import RoomBelief, belief_seen_keys
 
 #: defaults chosen to train within 30 minutes on 2 CPU cores (see docs/results.md)
 DEFAULT_TIMESTEPS = 150_000
-#: the step cost while training (evaluation keeps the env's 0.01): it teaches the policy to stop
-#: once the belief stops improving. 0.02 had the best val return with the partial-view belief (0.517 against
-#: 0.501 for 0.015); test rooms, 150,000 steps: 56.7% at 5.6 steps (0.015: 58.0% at 6.8; docs/results.md)
-TRAIN_STEP_COST = 0.02
-PPO_SETTINGS = dict(batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01)
+#: vectorised training envs, one process each: they share each update's ROLLOUT_STEPS, so more envs see
+#: more houses per update (8 trained in half the time of 2 on 2 cores, and did no worse; docs/results.md)
+DEFAULT_N_ENVS = 8
+#: the step cost while training (evaluation keeps the env's 0.01): it teaches the policy to stop once the
+#: belief stops improving; 0.005 had the best val return with the in-room x depth belief (docs/results.md)
+TRAIN_STEP_COST = 0.005
+PPO_SETTINGS = dict(batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99, ent_coef=0.01, clip_range=0.2)
 #: env steps per PPO update, whatever the number of envs: each env collects ROLLOUT_STEPS // n_envs
 ROLLOUT_STEPS = 1024
-#: ``roomenv policy train --lr-decay``: constant learning rate and clip range (SB3's default), or both
-#: decayed linearly to 0 over the run (habitat-lab's PPO: ``use_linear_lr_decay``, ``use_linear_clip_decay``),
-#: so the final model is where the updates settled rather than one noisy update's result
-LR_DECAYS = ("constant", "linear")
-#: PPO's clip range (SB3's default), the start of its decay with ``lr_decay="linear"``
-CLIP_RANGE = 0.2
-
+#: the mirror frame a policy is trained in by default: episodes whose first view is deeper on the right
+#: are seen mirrored, so the policy's "left" turns toward the deeper half (PPO otherwise always turns left)
+DEFAULT_MIRROR = "deeper-left"
 
 
 def ppo_settings(n_envs: int, rollout_steps: int = ROLLOUT_STEPS) -> dict:
@@ -61,12 +59,10 @@ def ppo_settings(n_envs: int, rollout_steps: int = ROLLOUT_STEPS) -> dict:
             "batch_size": min(PPO_SETTINGS["batch_size"], rollout_steps)}
 
 
-def check_mirror(mirror: str | None, depth: bool) -> None:
+def check_mirror(mirror: str | None) -> None:
     """Refuse a mirror mode the training env could not use, before anything is written or started."""
     if mirror is not None and mirror not in MIRROR_MODES:
         raise ConfigError(f"mirror mode must be one of {', '.join(MIRROR_MODES)}, got {mirror!r}")
-    if mirror == "deeper-left" and not depth:
-        raise ConfigError("mirror 'deeper-left' compares the depth strips of the first view: drop --no-depth")
 
 
 class RandomStarts(gym.Wrapper):
@@ -146,101 +142,72 @@ class MirrorEpisodes(gym.Wrapper):
         return self.frame.features(obs), reward, terminated, truncated, {**info, "mirrored": self.frame.mirrored}
 
 
-def training_env(split: str, belief_agent, seed: int, depth: bool = True, rgb_size: int | None = None,
-                 shaping: float = 1.0, held_out: dict | None = None, mirror: str | None = None, **env_kwargs):
-    """One training env: the active env, its belief (``held_out``: per-house cross-fitted agents, see
-    :func:`eval.policy_eval.cross_fit_beliefs`), the answer action, the policy features and, with
-    ``mirror`` (a mode of :data:`agents.ppo_features.MIRROR_MODES`), :class:`MirrorEpisodes`."""
+def training_env(split: str, belief_agent, seed: int, rgb_size: int | None = None, shaping: float = 1.0,
+                 mirror: str | None = None, **env_kwargs):
+    """One training env: the active env (depth always: the policy reads its strips), its belief, the
+    answer action, the policy features and, with ``mirror`` (a mode of
+    :data:`agents.ppo_features.MIRROR_MODES`), :class:`MirrorEpisodes`."""
     belief_reads = set(getattr(belief_agent, "needs", ()))
-    keys = ["visible_objects", "seen_objects", "steps"] + (["depth"] if depth else []) + \
+    keys = ["visible_objects", "seen_objects", "steps", "depth"] + \
         (["rgb"] if rgb_size or "rgb" in belief_reads else []) + list(belief_seen_keys(belief_agent))
     env = gym.make("RoomClassifyActive-v0", split=split, obs_keys=tuple(keys),
                    **{**POLICY_ENV, "step_cost": TRAIN_STEP_COST, "progress": False, **env_kwargs})
-    env = PolicyFeatures(AnswerFromBelief(RoomBelief(env, belief_agent, held_out=held_out)), rgb_size=rgb_size)
+    env = PolicyFeatures(AnswerFromBelief(RoomBelief(env, belief_agent)), rgb_size=rgb_size)
     if mirror:
         env = MirrorEpisodes(env, seed, mode=mirror)
     return RandomStarts(BeliefShaping(env, shaping) if shaping else env, seed)
 
 
-def train_ppo(belief_agent, out: str | Path, timesteps: int = DEFAULT_TIMESTEPS, n_envs: int = 2, seed: int = 0,
-              split: str = "train", depth: bool = True, rgb_size: int | None = None, progress: bool = True,
-              checkpoints: int = 4, held_out: dict | None = None, algo: str = "ppo",
-              rollout_steps: int = ROLLOUT_STEPS, mirror: str | None = None, lr_decay: str = "constant",
-              **env_kwargs) -> dict:
-    """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`; ``held_out``: cross-fitted beliefs per
-    training house, which take the place of ``belief_agent`` there); write ``model.zip`` (SB3's
-    checkpoint), ``checkpoint_<steps>.zip`` along the way and ``training.json`` (settings, the curve
-    of mean episode return and length; ``eval.policy_eval.plot_training`` draws it). ``lr_decay``:
-    see :data:`LR_DECAYS`."""
+def train_ppo(belief_agent, out: str | Path | PolicyRun, timesteps: int = DEFAULT_TIMESTEPS,
+              n_envs: int = DEFAULT_N_ENVS, seed: int = 0, split: str = "train", rgb_size: int | None = None,
+              progress: bool = True, checkpoints: int = 4, algo: str = "ppo", rollout_steps: int = ROLLOUT_STEPS,
+              mirror: str | None = DEFAULT_MIRROR, **env_kwargs) -> dict:
+    """Train PPO or RecurrentPPO (``algo``, see :data:`ALGOS`) in the run ``out`` (a
+    :class:`~agents.policy_run.PolicyRun` or its directory): its ``model.zip``, checkpoints along the
+    way and ``training.json`` (settings, the curve of mean episode return and length;
+    ``eval.policy_eval.plot_training`` draws it). The record is returned."""
     if timesteps < 1 or n_envs < 1:
         raise ConfigError(f"timesteps and n_envs must be positive, got {timesteps} and {n_envs}")
     settings = ppo_settings(n_envs, rollout_steps)
     cls, policy, policy_kwargs = algorithm(algo)
-    if not depth and "depth" in getattr(belief_agent, "needs", ()):
-        raise ConfigError("the belief reads depth, so the training env renders it and the policy would see it: "
-                          "drop --no-depth or use a belief that reads no depth")
-    check_mirror(mirror, depth)
-    schedules = decay_schedules(lr_decay, settings["learning_rate"])
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    factories = [_factory(split, belief_agent, seed + 1000 * i, depth, rgb_size, out / f"monitor_{i}",
-                          {**env_kwargs, "held_out": held_out, "mirror": mirror}) for i in range(n_envs)]
+    check_mirror(mirror)
+    run = out if isinstance(out, PolicyRun) else PolicyRun(out)
+    run.directory.mkdir(parents=True, exist_ok=True)
+    factories = [_factory(split, belief_agent, seed + 1000 * i, rgb_size, run.monitor(i),
+                          {**env_kwargs, "mirror": mirror}) for i in range(n_envs)]
     # processes are started fresh (forkserver), never forked from a process that has rendered
     vec = SubprocVecEnv(factories, start_method="forkserver") if n_envs > 1 else DummyVecEnv(factories)
     try:
-        model = cls(policy, vec, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs or None,
-                    **{**settings, **schedules})
+        model = cls(policy, vec, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs or None, **settings)
         model.roomenv_mirror = mirror   # saved in the zip: PPOPolicy acts in the same frame
-        record_spaces(model, {name: [schedule.start, schedule.end] for name, schedule in schedules.items()})
+        record_spaces(model)
         every = max(settings["n_steps"], timesteps // max(1, checkpoints) // n_envs)
         model.learn(total_timesteps=timesteps, progress_bar=progress,
-                    callback=CheckpointCallback(every, str(out), name_prefix="checkpoint"))
-        model.save(out / "model.zip")
+                    callback=CheckpointCallback(every, str(run.directory), name_prefix=CHECKPOINT_PREFIX))
+        model.save(run.model)
     finally:
         vec.close()
-    curve = training_curve(out, n_envs)
     # PPO trains whole rollouts: what was trained, which may pass what was asked for
-    summary = {"algo": algo, "timesteps": int(model.num_timesteps), "timesteps_requested": timesteps, "n_envs": n_envs, "seed": seed, "split": split, "depth": depth,
-               "rgb_size": rgb_size, "ppo": recorded_settings(settings, lr_decay), "policy_kwargs": policy_kwargs,
-               "env": env_kwargs,
-               "cross_fitted": bool(held_out), "mirror": mirror, "lr_decay": lr_decay, "curve": curve}
-    (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
+    summary = {"algo": algo, "timesteps": int(model.num_timesteps), "timesteps_requested": timesteps,
+               "n_envs": n_envs, "seed": seed, "split": split, "rgb_size": rgb_size, "ppo": settings,
+               "policy_kwargs": policy_kwargs, "env": env_kwargs, "mirror": mirror,
+               "curve": training_curve(run, n_envs)}
+    run.write_record(summary)
     return summary
 
 
-def decay_schedules(lr_decay: str, learning_rate: float) -> dict:
-    """PPO's ``learning_rate`` and ``clip_range`` for ``lr_decay`` (:data:`LR_DECAYS`): none to add for
-    "constant"; for "linear", SB3 schedules of the progress remaining, from their start to 0."""
-    if lr_decay not in LR_DECAYS:
-        raise ConfigError(f"lr_decay must be one of {', '.join(LR_DECAYS)}, got {lr_decay!r}")
-    if lr_decay == "constant":
-        return {}
-    return {"learning_rate": LinearSchedule(learning_rate, 0.0, 1.0), "clip_range": LinearSchedule(CLIP_RANGE, 0.0, 1.0)}
-
-
-def recorded_settings(settings: dict, lr_decay: str) -> dict:
-    """PPO's settings as training.json records them: the learning rate and clip range at the start
-    and, as ``final_learning_rate`` / ``final_clip_range``, at the end of the run (0 when decayed)."""
-    decayed = lr_decay != "constant"
-    return {**settings, "clip_range": CLIP_RANGE,
-            "final_learning_rate": 0.0 if decayed else settings["learning_rate"],
-            "final_clip_range": 0.0 if decayed else CLIP_RANGE}
-
-
-def _factory(split, belief_agent, seed, depth, rgb_size, monitor, env_kwargs):
+def _factory(split, belief_agent, seed, rgb_size, monitor, env_kwargs):
     def make():
-        return Monitor(training_env(split, belief_agent, seed, depth, rgb_size, **env_kwargs), str(monitor))
+        return Monitor(training_env(split, belief_agent, seed, rgb_size, **env_kwargs), str(monitor))
     return make
 
 
-def training_curve(out: Path, n_envs: int, window: int = 200) -> list[dict]:
+def training_curve(run: PolicyRun, n_envs: int, window: int = 200) -> list[dict]:
     """Mean return and length over windows of ``window`` episodes, in the order they ended."""
     rows = []
-    for i in range(n_envs):
-        path = Path(f"{out / f'monitor_{i}'}.monitor.csv")
-        if path.is_file():
-            lines = path.read_text().splitlines()[2:]
-            rows += [tuple(map(float, line.split(",")[:3])) for line in lines if line]
+    for path in run.monitor_files(n_envs):
+        lines = path.read_text().splitlines()[2:]
+        rows += [tuple(map(float, line.split(",")[:3])) for line in lines if line]
     rows.sort(key=lambda r: r[2])   # (return, length, time)
     curve, steps = [], 0
     for start in range(0, len(rows), window):
@@ -250,21 +217,6 @@ def training_curve(out: Path, n_envs: int, window: int = 200) -> list[dict]:
                       "mean_return": float(np.mean([r[0] for r in chunk])),
                       "mean_length": float(np.mean([r[1] for r in chunk]))})
     return curve
-
-
-def trained_env_settings(path: str | Path) -> dict | None:
-    """The env settings a model was trained with (resolution as (width, height), max_steps,
-    visible_range) and its belief's agent (None where training.json does not say), from the
-    ``training.json`` beside it; None where there is none to read."""
-    summary = Path(path).parent / "training.json"
-    try:
-        written = json.loads(summary.read_text())
-        env = written.get("env", {})
-        return {"resolution": resolution(env.get("resolution", POLICY_ENV["resolution"])),
-                "max_steps": env.get("max_steps", POLICY_ENV["max_steps"]), "visible_range": env.get("visible_range"),
-                "belief": (written.get("belief") or {}).get("agent")}
-    except (OSError, ValueError, AttributeError, ConfigError):   # none, or not one train_ppo wrote
-        return None
 
 
 def belief_name(env) -> str | None:
@@ -301,7 +253,7 @@ class PPOPolicy(Policy):
         #: the model's probability of each action (moves, then answer) at the last step, where it has
         #: an ``answer_threshold``
         self.probabilities: np.ndarray | None = None
-        trained, base = trained_env_settings(path), env.unwrapped
+        trained, base = PolicyRun.of_model(path).env_settings(), env.unwrapped
         here = {"resolution": (base.width, base.height), "max_steps": base.max_steps,
                 "visible_range": base.visible_range, "belief": belief_name(env)}
         differ = [key for key in here if trained is not None and trained[key] != here[key]

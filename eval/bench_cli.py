@@ -69,11 +69,39 @@ def add_parser(sub):
 
 
 def run(args):
-    from agents import make_agent
     from eval.benchmark import BenchConfig, run_benchmark
     from eval.environment import software_environment
     from eval.output import prepare_dir
     from eval.reports import markdown_table, write_all
+
+    names, options = agents_and_options(args)
+    holdout = held_out_objects(args)
+    check_numbers(args)
+    train, evaluation = data_paths(args)
+    config = BenchConfig(
+        source=args.source, train=train, eval=evaluation, train_split=args.train_split,
+        train_source=args.train_source, object_names=args.object_names,
+        train_object_names=args.train_object_names,
+        eval_split=args.eval_split, label_space=args.label_space,
+        train_label_space=args.train_label_space, agents=names, views=args.views,
+        eval_stride=args.eval_stride, train_views=args.train_views,
+        resolution=args.resolution, seed=args.seed,
+        holdout_objects=holdout,
+        few_objects=args.few_objects, extra_train=args.extra_train,
+        extra_train_label_space=args.extra_train_label_space,
+        agent_options=options, progress=not args.quiet, workers=args.workers, ray_address=args.ray_address)
+    prepare_dir(args.out)   # an unwritable --out fails now, not after hours of work
+    results = {**run_benchmark(config), "environment": software_environment()}
+    paths = write_all(results, args.out)
+    print(markdown_table(results))
+    print("wrote " + ", ".join(str(p) for p in paths))
+
+
+def agents_and_options(args) -> tuple[tuple[str, ...], dict]:
+    """--agents and --agent-options, each agent built once so that unknown names, options and option
+    values fail before any work."""
+    from agents import make_agent
+    from roomenv import labels
 
     names = tuple(a.strip() for a in args.agents.split(",") if a.strip())
     if not names:
@@ -87,24 +115,33 @@ def run(args):
         raise ConfigError(f"--agent-options is not valid JSON: {error.msg}") from None
     if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
         raise ConfigError('--agent-options must be a JSON object of objects, e.g. \'{"logreg": {"C": 0.5}}\'')
-    from roomenv import labels
-
-    for name in names:   # unknown names, options and option values fail before any work
+    for name in names:
         make_agent(name, labels.ROOM_LABELS, labels.vocabulary(args.label_space), args.label_space,
                    **options.get(name, {}))
     stray = sorted(set(options) - set(names))
     if stray:
         raise ConfigError(f"--agent-options names agent(s) {stray} that are not in --agents {list(names)}")
+    return names, options
+
+
+def held_out_objects(args) -> tuple[str, ...]:
+    """--holdout-objects, each a label of the label spaces."""
+    from roomenv.labels import vocabulary
+
     holdout = tuple(o.strip() for o in args.holdout_objects.split(",") if o.strip())
     if args.holdout_objects and not holdout:
         raise ConfigError(f"--holdout-objects names no object label: {args.holdout_objects!r}")
-    if holdout:
-        from roomenv.labels import vocabulary
+    known = set(vocabulary(args.train_label_space or args.label_space)) | set(vocabulary(args.label_space))
+    unknown = [o for o in holdout if o not in known]
+    if unknown:
+        raise ConfigError(f"--holdout-objects: {unknown} not in the {args.label_space} object vocabulary")
+    return holdout
 
-        known = set(vocabulary(args.train_label_space or args.label_space)) | set(vocabulary(args.label_space))
-        unknown = [o for o in holdout if o not in known]
-        if unknown:
-            raise ConfigError(f"--holdout-objects: {unknown} not in the {args.label_space} object vocabulary")
+
+def check_numbers(args) -> None:
+    """The numeric flags within their ranges, and --extra-train's label conversion possible."""
+    from roomenv.labels import label_conversion
+
     for flag, value in (("--views", args.views), ("--eval-stride", args.eval_stride), ("--train-views", args.train_views)):
         if value is not None and not 1 <= value <= 100:
             raise ConfigError(f"{flag} must be within 1..100, got {value}")
@@ -117,10 +154,13 @@ def run(args):
     if args.few_objects < 0:
         raise ConfigError(f"--few-objects must be 0 (off) or positive, got {args.few_objects}")
     if args.extra_train:
-        from roomenv.labels import label_conversion
-
         label_conversion(args.extra_train_label_space or args.train_label_space or args.label_space,
                          args.train_label_space or args.label_space)
+
+
+def data_paths(args) -> tuple[str | None, str | None]:
+    """(the training data, the evaluation data) the sources read: each source that reads files has
+    them, and no path is given that its source would ignore."""
     train_source = args.train_source or args.source
     if args.data and "mp3d" not in (train_source, args.source):
         raise ConfigError(f"--data {args.data} is read by source 'mp3d' only; here it would be ignored: drop it, "
@@ -142,20 +182,4 @@ def run(args):
                                 ("--object-names", args.source, args.object_names)):
         if value != "labels" and source != "rooms-jsonl":
             raise ConfigError(f"{flag} {value} applies to rooms-jsonl files (source here: {source!r})")
-    config = BenchConfig(
-        source=args.source, train=train, eval=evaluation, train_split=args.train_split,
-        train_source=args.train_source, object_names=args.object_names,
-        train_object_names=args.train_object_names,
-        eval_split=args.eval_split, label_space=args.label_space,
-        train_label_space=args.train_label_space, agents=names, views=args.views,
-        eval_stride=args.eval_stride, train_views=args.train_views,
-        resolution=args.resolution, seed=args.seed,
-        holdout_objects=holdout,
-        few_objects=args.few_objects, extra_train=args.extra_train,
-        extra_train_label_space=args.extra_train_label_space,
-        agent_options=options, progress=not args.quiet, workers=args.workers, ray_address=args.ray_address)
-    prepare_dir(args.out)   # an unwritable --out fails now, not after hours of work
-    results = {**run_benchmark(config), "environment": software_environment()}
-    paths = write_all(results, args.out)
-    print(markdown_table(results))
-    print("wrote " + ", ".join(str(p) for p in paths))
+    return train, evaluation

@@ -9,8 +9,10 @@
     roomenv houses import-sh3d-examples --out DIR
     roomenv render SCENE --room ID --views N --out DIR
     roomenv bench ...
-    roomenv policy train --algo ppo --timesteps N --out DIR
-    roomenv policy eval --policy rotate,greedy,DIR/model.zip --split test --out DIR
+    roomenv policy train --out RUN
+    roomenv policy eval --policy rotate,random-walk,answer-now,RUN/model.zip --split test --out DIR
+    roomenv policy thresholds --policy RUN/model.zip --split val --out DIR
+    roomenv policy compare A/results.json B/results.json
     roomenv agent convert OLD.pkl NEW.agent --trust-pickle   (an agent pickle from roomenv < 0.4)
 
 Exit codes: 0 success, 1 bad input or failure (message on stderr), 2 usage error.

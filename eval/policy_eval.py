@@ -5,6 +5,7 @@ curve), a plot of accuracy against steps, and top-down trajectory pictures."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import gymnasium as gym
@@ -12,8 +13,12 @@ import numpy as np
 from tqdm.auto import tqdm
 
 import roomenv  # noqa: F401  (registers the envs)
-from agents.policies import POLICY_ENV
+from agents import agent_options, check_options, make_agent
+from agents.policies import POLICY_ENV, RotatePolicy
+from agents.policy_run import PolicyRun
+from agents.ppo import PPOPolicy, load_model
 from eval.output import atomic_path
+from roomenv.envs.base import IMAGE_KEYS
 from roomenv.errors import ConfigError
 from roomenv.wrappers import SEEN_KEYS, RoomBelief, belief_seen_keys
 
@@ -33,13 +38,14 @@ def make_active_env(split: str, belief_agent, rgb: bool = False, **kwargs):
 #: what the belief's classifier is trained on: "views" (what one turn in place shows from a few start
 #: poses in each training room, step by step: the partial views a policy sees) or "rooms" (whole rooms)
 BELIEF_DATA = ("views", "rooms")
-#: the default belief: a logistic regression on partial views; C = 0.1 chosen on the val rooms (rotate's
-#: accuracy after t = 0..12 turns averaged: C = 0.03 / 0.1 / 0.3 / 1 gave 49.8 / 50.1 / 49.2 / 47.0%)
-DEFAULT_BELIEF = ("logreg", {"C": 0.1})
-#: folds of the cross-fitted belief a policy trains on (:func:`cross_fit_beliefs`); 1 = none, the
-#: default: on the val rooms, PPO trained with 4 folds had a lower mean return (0.479 at training step
-#: cost 0.02, 0.468 at 0.01) than trained on the in-sample belief (0.517; docs/results.md)
-BELIEF_FOLDS = 1
+#: the belief ``roomenv policy train`` and ``policy eval`` train unless --belief names another: the
+#: in-room objects x depth (``fused`` over ``logreg-in-room``'s labels, C = 0.1, depth weight 1), the
+#: best belief that trains within the 30-minute budget (docs/results.md, "Active view selection")
+DEFAULT_BELIEF = ("fused", {"objects": "logreg-in-room", "object_C": 0.1, "depth_weight": 1})
+#: options an agent gets as a belief on partial views unless given: logreg's C = 0.1 chosen on the val
+#: rooms (rotate's accuracy after t = 0..12 turns averaged: C = 0.03 / 0.1 / 0.3 / 1 gave 49.8 / 50.1 /
+#: 49.2 / 47.0%)
+BELIEF_OPTIONS = {"logreg": {"C": 0.1}}
 #: start poses per training room for the "views" data, and the first reset seed (evaluation uses 0, 1, ...)
 VIEW_STARTS, VIEW_SEED = 3, 100
 #: start poses per room of the belief's extra houses (``houses``): 400 generated houses hold 18 times
@@ -47,49 +53,20 @@ VIEW_STARTS, VIEW_SEED = 3, 100
 HOUSE_VIEW_STARTS = 2
 
 
-def fit_belief_agent(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", progress: bool = True,
+def fit_belief_agent(name: str | None = None, split: str = "train", data: str = "views", progress: bool = True,
                      view_env: dict | None = None, houses: str | Path | None = None, **options):
     """The frozen classifier of the belief: an agent of ``agents/`` that reads ``objects``, trained on
     ``split``'s partial views (``data="views"``, see :func:`partial_view_examples`, rendered with the
     active env's ``view_env`` settings) or on its whole rooms' objects (``data="rooms"``), and on those
     of every room in ``houses`` too where given (a directory of houses in Matterport3D's layout, such
-    as ``roomenv houses generate`` writes). The default agent gets the default options."""
+    as ``roomenv houses generate`` writes). Without a name, :data:`DEFAULT_BELIEF` with its options."""
+    if name is None:
+        name, options = DEFAULT_BELIEF[0], {**DEFAULT_BELIEF[1], **options}
     new_agent, examples = _belief_setup(name, split, data, progress, view_env, options, houses)
     agent = new_agent()
     if agent.trainable:
         agent.fit(examples if isinstance(examples, PartialViews) else [example for _, example in examples])
     return agent
-
-
-def cross_fit_beliefs(name: str = DEFAULT_BELIEF[0], split: str = "train", data: str = "views", folds: int = 4,
-                      progress: bool = True, view_env: dict | None = None, **options) -> tuple:
-    """The belief trained on all of ``split`` (as :func:`fit_belief_agent`), and cross-fitted beliefs
-    for training a policy there: ``split``'s houses dealt round-robin (sorted by scene id) into
-    ``folds`` folds, each fold's agent trained on the other folds' examples, as {scene id: the agent
-    that never saw that house} (for :class:`RoomBelief`'s ``held_out``). A belief trained on the
-    policy's own training rooms is right far more often there than in new houses (built-in train
-    rooms, partial views: 81% in-sample against 51% on val), so a policy trained on it learns to
-    trust it too early; held out, it is right 49-53% of the time there, as on val."""
-    if not isinstance(folds, int) or folds < 2:
-        raise ConfigError(f"cross-fitting needs at least 2 folds, got {folds!r}")
-    new_agent, examples = _belief_setup(name, split, data, progress, view_env, options)
-    everything = new_agent()
-    if isinstance(examples, PartialViews):
-        raise ConfigError(f"cross-fitting holds houses out of beliefs that read only objects; {name!r} reads views")
-    if not everything.trainable:
-        raise ConfigError(f"cross-fitting holds houses out of a trained belief; {name!r} learns nothing from the "
-                          f"training rooms, so there is nothing to hold out: use 1 fold")
-    houses = sorted({scene for scene, _ in examples})
-    if len(houses) < folds:
-        raise ConfigError(f"cannot cross-fit {folds} folds over the {len(houses)} houses of split {split!r}")
-    fold_of = {house: n % folds for n, house in enumerate(houses)}
-    everything.fit([example for _, example in examples])
-    held_out = {}
-    for fold in range(folds):
-        agent = new_agent()
-        agent.fit([example for scene, example in examples if fold_of[scene] != fold])
-        held_out.update({house: agent for house in houses if fold_of[house] == fold})
-    return everything, held_out
 
 
 def house_source(houses: str | Path) -> dict:
@@ -101,13 +78,11 @@ def _belief_setup(name: str, split: str, data: str, progress: bool, view_env: di
                   houses: str | Path | None = None):
     """(a maker of fresh belief agents, the training examples as (scene id, example) pairs): of
     ``split``'s rooms, and of every room in ``houses`` where given."""
-    from agents import agent_options, check_options, make_agent
-
     if data not in BELIEF_DATA:
         raise ConfigError(f"belief data must be one of {', '.join(BELIEF_DATA)}, got {data!r}")
     check_options(name, options)   # an unknown agent or option fails here, before the houses are generated
-    if name == DEFAULT_BELIEF[0] and data == "views":
-        options = {**DEFAULT_BELIEF[1], **options}
+    if data == "views":
+        options = {**BELIEF_OPTIONS.get(name, {}), **options}
     rooms = gym.make("RoomClassify-v0", split=split, obs_keys=("objects",), progress=progress)
     base = rooms.unwrapped
     label_spaces = (base.room_labels, base.object_vocabulary, base.label_space)
@@ -175,8 +150,6 @@ def belief_view_keys(agent, name: str) -> tuple[str, ...]:
     """The per-view keys a belief's agent reads besides what has been seen (``objects``, optionally
     :data:`SEEN_KEYS`); an agent that reads anything else (object positions, whole-room lists)
     cannot be a belief."""
-    from roomenv.envs.base import IMAGE_KEYS
-
     other = sorted(set(agent.needs) - {"objects", *SEEN_KEYS, *IMAGE_KEYS})
     if "objects" not in agent.needs or other:
         raise ConfigError(f"the belief's agent reads what has been seen ('objects', optionally "
@@ -235,8 +208,6 @@ def _turning_env(split: str, view_keys, env_kwargs: dict):
 
 
 def _full_turn(env) -> int:
-    from agents.policies import RotatePolicy
-
     return RotatePolicy(env).budget
 
 
@@ -395,25 +366,17 @@ def plot_trajectories(env, results: dict, path: Path, n_episodes: int = 4) -> Pa
 def load_models(paths) -> tuple[dict, bool]:
     """Each PPO zip read once: ({path: (model, observation space)}, whether any reads ``rgb``, so
     that the env renders the view for it)."""
-    from agents.ppo import load_model
-
     models = {str(path): load_model(path) for path in paths}
     return models, any("rgb" in space.spaces for _, space in models.values())
 
 
-def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int = 2, seed: int = 0,
+def select_checkpoint(run: PolicyRun, belief_agent, split: str = "val", starts: int = 2, seed: int = 0,
                       progress: bool = True, **env_kwargs) -> dict:
     """Evaluate every checkpoint of a PPO run (and its final model) on ``split`` and make the best
     one ``model.zip`` (the highest mean return; fewer steps on a tie); the final model is kept as
     ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting."""
-    import shutil
-
-    from agents.ppo import PPOPolicy
-
-    out = Path(out)
-    final = out / "final_model.zip"
-    shutil.copyfile(out / "model.zip", final)
-    candidates = sorted(out.glob("checkpoint_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])) + [final]
+    shutil.copyfile(run.model, run.final_model)
+    candidates = run.checkpoints() + [run.final_model]
     models, wants_rgb = load_models(candidates)
     env = make_active_env(split, belief_agent, rgb=wants_rgb, progress=progress, **env_kwargs)
     plan = episode_plan(env, starts, seed)
@@ -425,7 +388,7 @@ def select_checkpoint(out: Path, belief_agent, split: str = "val", starts: int =
                      "mean_return": row["mean_return"]})
     env.close()
     best = max(rows, key=lambda r: (round(r["mean_return"], 6), -r["mean_steps"]))
-    shutil.copyfile(out / best["model"], out / "model.zip")
+    shutil.copyfile(run.directory / best["model"], run.model)
     return {"split": split, "starts": starts, "seed": seed, "env": env_kwargs, "chosen": best["model"],
             "candidates": rows}
 
@@ -440,7 +403,7 @@ def plot_training(curve: list[dict], path: Path) -> Path:
     x = [c["timesteps"] for c in curve]
     ax.plot(x, [c["mean_return"] for c in curve], "-o", markersize=3, label="mean episode return")
     ax.set_xlabel("timesteps")
-    ax.set_ylabel("training return (right answer 1, -0.01/step,\n+ the change of p(right label))", fontsize=8)
+    ax.set_ylabel("training return (right answer 1, minus the step cost,\n+ the change of p(right label))", fontsize=8)
     twin = ax.twinx()
     twin.plot(x, [c["mean_length"] for c in curve], "--", color="C1", label="mean episode length")
     twin.set_ylabel("steps")

@@ -66,9 +66,6 @@ class RoomRecord:
         """Object positions and the room's size are known (``.house`` scenes, not object lists)."""
         return self.object_positions is not None and self.room_size is not None
 
-    def distinct_objects(self, label_space: str) -> list[str]:
-        return sorted(set(self.object_labels[label_space]))
-
 
 def records_from_scene(scene: Scene, scene_path: Path | None) -> list[RoomRecord]:
     """One record per room with one of the paper's labels; positions relative to the room centre.
@@ -162,6 +159,30 @@ def dsg_records(data_path, label_space: str, report: NameReport | None = None,
     return records
 
 
+def _room_row(line: str, where: str) -> dict:
+    """One line of a rooms-jsonl file as its JSON object, every field checked (``where``: file:line)."""
+    try:
+        row = json.loads(line)
+    except (json.JSONDecodeError, RecursionError) as error:
+        raise DataSourceError(f"{where}: not valid JSON ({getattr(error, 'msg', 'nested too deeply')})") from None
+    if not isinstance(row, dict) or "room" not in row or "objects" not in row:
+        raise DataSourceError(f"{where}: expected an object with 'room' and 'objects' fields")
+    room = row["room"]
+    if room not in labels.ROOM_LABELS:
+        raise DataSourceError(f"{where}: field 'room' has unknown room label {room!r}")
+    if not isinstance(row["objects"], list):
+        raise DataSourceError(f"{where}: field 'objects' must be a list of labels")
+    if not all(isinstance(o, str) for o in row["objects"]):
+        raise DataSourceError(f"{where}: field 'objects' must be a list of label strings, got {row['objects']!r:.80}")
+    broken = next((o for o in row["objects"] if not _is_text(o)), None)
+    if broken is not None:   # a lone surrogate ("\ud800") is valid JSON but no text a model can read
+        raise DataSourceError(f"{where}: field 'objects' has {broken!r:.60}, which holds a lone UTF-16 surrogate "
+                              "(not text)")
+    if "id" in row and not isinstance(row["id"], (str, int)):
+        raise DataSourceError(f"{where}: field 'id' must be a string or an integer, got {row['id']!r:.80}")
+    return row
+
+
 def jsonl_records(path: str | Path, label_space: str, object_names: str = "labels",
                   report: NameReport | None = None) -> list[RoomRecord]:
     """``{"id": ..., "room": <room label>, "objects": [<labels>]}`` per line, in ``label_space``;
@@ -184,25 +205,7 @@ def jsonl_records(path: str | Path, label_space: str, object_names: str = "label
             raise DataSourceError(f"{where}: not UTF-8 text (byte {error.start + 1}: {raw[error.start:error.start + 1]!r})") from None
         if not line.strip():
             continue
-        try:
-            row = json.loads(line)
-        except (json.JSONDecodeError, RecursionError) as error:
-            raise DataSourceError(f"{where}: not valid JSON ({getattr(error, 'msg', 'nested too deeply')})") from None
-        if not isinstance(row, dict) or "room" not in row or "objects" not in row:
-            raise DataSourceError(f"{where}: expected an object with 'room' and 'objects' fields")
-        room = row["room"]
-        if room not in labels.ROOM_LABELS:
-            raise DataSourceError(f"{where}: field 'room' has unknown room label {room!r}")
-        if not isinstance(row["objects"], list):
-            raise DataSourceError(f"{where}: field 'objects' must be a list of labels")
-        if not all(isinstance(o, str) for o in row["objects"]):
-            raise DataSourceError(f"{where}: field 'objects' must be a list of label strings, got {row['objects']!r:.80}")
-        broken = next((o for o in row["objects"] if not _is_text(o)), None)
-        if broken is not None:   # a lone surrogate ("\ud800") is valid JSON but no text a model can read
-            raise DataSourceError(f"{where}: field 'objects' has {broken!r:.60}, which holds a lone UTF-16 surrogate "
-                                  "(not text)")
-        if "id" in row and not isinstance(row["id"], (str, int)):
-            raise DataSourceError(f"{where}: field 'id' must be a string or an integer, got {row['id']!r:.80}")
+        row = _room_row(line, where)
         if mapper is not None:
             objects = [m for m in map(mapper, row["objects"]) if m is not None]
         else:
@@ -213,7 +216,7 @@ def jsonl_records(path: str | Path, label_space: str, object_names: str = "label
                                           "(free-text object names: object_names='free' / --object-names free)")
         room_id = str(row.get("id", f"{path.stem}-{number}"))
         ids.setdefault(room_id, []).append(number)
-        records.append(RoomRecord(room_id, number - 1, room, {label_space: sorted(objects)}))
+        records.append(RoomRecord(room_id, number - 1, row["room"], {label_space: sorted(objects)}))
     if not records:
         raise DataSourceError(f"{path}: no rooms")
     repeated = {i: lines for i, lines in ids.items() if len(lines) > 1}

@@ -4,7 +4,6 @@ import csv
 import hashlib
 import json
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -29,6 +28,14 @@ def belief_agent():
     base = rooms.unwrapped
     examples = [(base.language_observation(i), base.room_labels.index(r.label)) for i, r in enumerate(base.records)]
     return LogRegAgent.for_env(rooms).fit(examples)
+
+
+@pytest.fixture(scope="module")
+def belief_file(belief_agent, tmp_path_factory):
+    """``belief_agent`` saved as an agent file, for the CLI's --belief-file (no partial views to render)."""
+    path = tmp_path_factory.mktemp("belief") / "rooms.agent"
+    belief_agent.save(path)
+    return path
 
 
 def make_env(belief_agent, **kwargs):
@@ -250,52 +257,6 @@ def test_a_view_belief_scores_each_view_once_until_something_new_is_seen():
     env.close()
 
 
-def test_cross_fitted_beliefs_never_saw_their_house(belief_agent):
-    from eval.policy_eval import cross_fit_beliefs
-
-    everything, beliefs = cross_fit_beliefs(split="test", data="rooms", folds=2, progress=False)
-    rooms = gym.make("RoomClassify-v0", split="test", obs_keys=("objects",)).unwrapped
-    houses = sorted({r.scene_id for r in rooms.records})
-    assert sorted(beliefs) == houses and len({id(a) for a in [everything, *beliefs.values()]}) == 3
-    all_rooms = [(rooms.language_observation(i), rooms.room_labels.index(r.label)) for i, r in enumerate(rooms.records)]
-    np.testing.assert_allclose(everything.scores(all_rooms[0][0]),
-                               LogRegAgent.for_env(rooms).fit(all_rooms).scores(all_rooms[0][0]), atol=1e-9)
-    # the belief of fold 0's houses is a logreg fitted on fold 1's rooms only (houses dealt round-robin)
-    held = houses[0]
-    others = [(rooms.language_observation(i), rooms.room_labels.index(r.label))
-              for i, r in enumerate(rooms.records) if houses.index(r.scene_id) % 2 == 1]
-    expected = LogRegAgent.for_env(rooms).fit(others)
-    probe = [rooms.language_observation(i) for i, r in enumerate(rooms.records) if r.scene_id == held]
-    for obs in probe:
-        np.testing.assert_allclose(beliefs[held].scores(obs), expected.scores(obs), atol=1e-9)
-    # RoomBelief uses a house's own held-out belief there, the default agent in houses not listed
-    env = make_env(belief_agent, max_steps=3)
-    env_held = RoomBelief(env.env, belief_agent, held_out={held: beliefs[held]})
-    used = set()
-    records = env.unwrapped.records
-    for index in [n for n, r in enumerate(records) if r.scene_id in houses[:2]][::3]:
-        record = records[index]
-        obs, _ = env_held.reset(seed=0, options={"episode_index": index})
-        agent = beliefs[held] if record.scene_id == held else belief_agent
-        used.add(record.scene_id == held)
-        np.testing.assert_allclose(obs["belief"], np.clip(agent.scores({"objects": obs["seen_objects"]}), -30, 0),
-                                   atol=1e-5)
-    assert used == {True, False}
-    with pytest.raises(ValueError, match=r"held_out names scenes this env does not have: \['nowhere'\]"):
-        RoomBelief(env.env, belief_agent, held_out={"nowhere": belief_agent})
-    with pytest.raises(ValueError, match="cross-fitting needs at least 2 folds, got 1"):
-        cross_fit_beliefs(split="test", data="rooms", folds=1, progress=False)
-    env.close()
-
-
-def test_cross_fitting_refuses_a_belief_that_learns_nothing(monkeypatch):
-    from eval.policy_eval import cross_fit_beliefs
-
-    monkeypatch.setattr(LogRegAgent, "trainable", False)   # no registered objects agent is untrained
-    with pytest.raises(ValueError, match="'logreg' learns nothing from the training rooms, so there is nothing to hold out"):
-        cross_fit_beliefs("logreg", split="test", data="rooms", folds=2, progress=False)
-
-
 def run(env, policy, seed):
     obs, start = env.reset(seed=seed)
     run.start_yaw = start["pose"][3]
@@ -428,9 +389,6 @@ def test_a_deeper_left_model_acts_in_evaluation_as_in_training(belief_agent, tmp
     from agents.ppo import MirrorEpisodes, train_ppo
     with pytest.raises(ValueError, match="mirror mode must be one of random, deeper-left, got 'sideways'"):
         train_ppo(belief_agent, tmp_path / "bad", timesteps=256, n_envs=1, split="test", mirror="sideways")
-    with pytest.raises(ValueError, match="drop --no-depth"):
-        train_ppo(belief_agent, tmp_path / "bad", timesteps=256, n_envs=1, split="test", mirror="deeper-left",
-                  depth=False)
     assert not (tmp_path / "bad").exists()
     train_ppo(belief_agent, tmp_path / "ppo", timesteps=256, n_envs=1, seed=0, split="test", progress=False,
               checkpoints=1, resolution=32, rollout_steps=256, mirror="deeper-left")
@@ -476,7 +434,8 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
                         progress=False, checkpoints=1, resolution=32, rollout_steps=256)
     assert (tmp_path / "ppo" / "model.zip").is_file() and (tmp_path / "ppo" / "training.json").is_file()
     assert summary["curve"] and summary["curve"][-1]["timesteps"] >= 1 and summary["ppo"]["n_steps"] == 256
-    assert summary["ppo"]["final_learning_rate"] == summary["ppo"]["learning_rate"] == 3e-4   # constant
+    assert summary["ppo"]["learning_rate"] == 3e-4 and summary["ppo"]["clip_range"] == 0.2   # constant
+    assert summary["mirror"] == "deeper-left"   # the default frame
     assert json.loads((tmp_path / "ppo" / "training.json").read_text())["timesteps"] == 256
     env = make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth"))
     first = [run(env, make_policy(str(tmp_path / "ppo" / "model.zip"), env), seed=s)[0] for s in (0, 1)]
@@ -505,11 +464,16 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
     import agents.ppo
     from eval.cli import main
 
+    import eval.policy_eval
+
     loads, load = [], agents.ppo.load_model
-    monkeypatch.setattr(agents.ppo, "load_model", lambda path: loads.append(path) or load(path))
+    for module in (agents.ppo, eval.policy_eval):
+        monkeypatch.setattr(module, "load_model", lambda path: loads.append(path) or load(path))
     model = str(tmp_path / "ppo" / "model.zip")
-    assert main(["policy", "eval", "--policy", model, "--split", "test", "--starts", "1", "--belief-data", "rooms",
-                 "--resolution", "32", "--out", str(tmp_path / "eval"), "--quiet"]) == 0
+    (tmp_path / "ppo" / "training.json").write_text(json.dumps(training))   # train_ppo's record: no belief named
+    belief_agent.save(tmp_path / "rooms.agent")
+    assert main(["policy", "eval", "--policy", model, "--split", "test", "--starts", "1", "--belief-file",
+                 str(tmp_path / "rooms.agent"), "--out", str(tmp_path / "eval"), "--quiet"]) == 0
     assert loads == [model]
     row = json.loads((tmp_path / "eval" / "results.json").read_text())["policies"][model]
     assert row["n_episodes"] == 75 and 1 <= row["mean_steps"] <= 20
@@ -551,8 +515,9 @@ def test_answer_thresholds_replay_what_the_model_does_with_them(belief_agent, tm
     # the CLI: the sweep, then eval at its chosen threshold gives the sweep's point for it
     from eval.cli import main
 
-    common = ["--policy", model, "--split", "test", "--rooms", "3", "--starts", "1", "--belief-data", "rooms",
-              "--resolution", "32", "--max-steps", "8", "--quiet"]
+    belief_agent.save(tmp_path / "rooms.agent")
+    common = ["--policy", model, "--split", "test", "--rooms", "3", "--starts", "1", "--belief-file",
+              str(tmp_path / "rooms.agent"), "--resolution", "32", "--max-steps", "8", "--quiet"]
     assert main(["policy", "thresholds", *common, "--max-mean-steps", "5", "--out", str(tmp_path / "t")]) == 0
     swept = json.loads((tmp_path / "t" / "thresholds.json").read_text())
     assert [row["threshold"] for row in swept["curve"]] == [round(0.05 * k, 2) for k in range(1, 20)]
@@ -577,28 +542,6 @@ def test_answer_thresholds_replay_what_the_model_does_with_them(belief_agent, tm
     assert not (tmp_path / "no").exists()
 
 
-def test_linear_lr_decay_anneals_the_learning_rate_and_clip_range_to_zero(belief_agent, tmp_path):
-    from agents.ppo import load_model, train_ppo
-
-    with pytest.raises(ValueError, match="lr_decay must be one of constant, linear, got 'cosine'"):
-        train_ppo(belief_agent, tmp_path / "bad", timesteps=8, n_envs=1, lr_decay="cosine")
-    assert not (tmp_path / "bad").exists()   # refused before anything is written
-    summary = train_ppo(belief_agent, tmp_path / "ppo", timesteps=512, n_envs=1, seed=0, split="test",
-                        progress=False, checkpoints=1, resolution=32, rollout_steps=256, lr_decay="linear")
-    assert summary["lr_decay"] == "linear"
-    recorded = json.loads((tmp_path / "ppo" / "training.json").read_text())
-    assert recorded["lr_decay"] == "linear"
-    assert {k: recorded["ppo"][k] for k in ("learning_rate", "final_learning_rate", "clip_range",
-                                            "final_clip_range")} == {"learning_rate": 3e-4, "final_learning_rate": 0.0,
-                                                                     "clip_range": 0.2, "final_clip_range": 0.0}
-    model, _ = load_model(tmp_path / "ppo" / "model.zip")
-    # progress remaining 1 at the start, 0 at the end: 3e-4 -> 0 and 0.2 -> 0, linearly
-    assert [model.lr_schedule(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0])
-    assert [model.clip_range(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([0.2, 0.1, 0.0])
-    # SB3 sets the rate before each update from the progress after its rollout: 0 for the last of the 2
-    assert model.policy.optimizer.param_groups[0]["lr"] == 0.0
-
-
 def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(belief_agent, tmp_path, capsys):
     from agents.ppo import train_ppo
 
@@ -610,12 +553,7 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     with pytest.raises(Exception, match="unknown algorithm 'a2c'; available: ppo, recurrent-ppo"):
         train_ppo(belief_agent, tmp_path / "a2c", timesteps=8, n_envs=1, algo="a2c")
     assert not (tmp_path / "a2c").exists()   # refused before anything is written
-    from agents import make_agent
 
-    depth_belief = make_agent("fused", belief_agent.room_labels, belief_agent.object_vocabulary, "nyuClass")
-    with pytest.raises(ValueError, match="the belief reads depth, so the training env renders it"):
-        train_ppo(depth_belief, tmp_path / "no_depth", timesteps=8, n_envs=1, depth=False)
-    assert not (tmp_path / "no_depth").exists()
     model = str(tmp_path / "lstm" / "model.zip")
     with pytest.raises(ValueError, match=r"reads \['rgb'\]: add them to the env's obs_keys"):
         make_policy(model, make_env(belief_agent, obs_keys=("visible_objects", "seen_objects", "steps", "depth")))
@@ -647,18 +585,19 @@ def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(b
     assert selection["chosen"] in [c["model"] for c in selection["candidates"]] and len(selection["candidates"]) == 2
 
 
-def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypatch):
+def test_policy_eval_cli_is_reproducible_from_a_seed(belief_file, tmp_path, capsys, monkeypatch):
+    import eval.policy_belief as policy_belief
     import eval.policy_eval as policy_eval
     from eval.cli import main
 
     args = ["policy", "eval", "--policy", "answer-now,rotate,greedy", "--split", "test", "--starts", "2",
-            "--rooms", "12", "--belief-data", "rooms", "--resolution", "64", "--visible-range", "4", "--quiet"]
+            "--rooms", "12", "--belief-file", str(belief_file), "--resolution", "64", "--visible-range", "4", "--quiet"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     a = json.loads((tmp_path / "a" / "results.json").read_text())
     b = json.loads((tmp_path / "b" / "results.json").read_text())
     assert a == b
-    assert a["config"]["belief"] == "logreg" and a["config"]["belief_data"] == "rooms"
+    assert a["config"]["belief_file"] == str(belief_file) and "belief" not in a["config"]
     assert a["environment"]["packages"]["stable-baselines3"] and a["environment"]["packages"]["torch"]
     assert a["config"]["resolution"] == 64 and a["config"]["max_steps"] == 20 and a["config"]["visible_range"] == 4
     rows = a["policies"]
@@ -695,19 +634,22 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
     assert pooled["greedy"]["paired"]["reference"] == "rotate" and pooled["greedy"]["paired"]["right_alone"] == 2 * greedy_alone
     assert (tmp_path / "a" / "accuracy_vs_steps.png").is_file() and (tmp_path / "a" / "trajectories.png").is_file()
     with monkeypatch.context() as patch:   # a bad name fails at once, before the belief's views are rendered
-        patch.setattr(policy_eval, "fit_belief_agent", lambda *a, **k: pytest.fail("belief trained before the check"))
+        patch.setattr(policy_belief, "fit_belief_agent", lambda *a, **k: pytest.fail("belief trained before the check"))
         assert main(["policy", "eval", "--policy", "rotate,spin", "--out", str(tmp_path / "c"), "--quiet"]) == 1
     assert "unknown policy 'spin'" in capsys.readouterr().err and not (tmp_path / "c").exists()
-    assert main(["policy", "eval", "--policy", "rotate", "--belief-options", '{"Cee": 1}', "--belief-data", "rooms",
+    assert main(["policy", "eval", "--policy", "rotate", "--belief", "logreg", "--belief-options", '{"Cee": 1}',
                  "--out", str(tmp_path / "d"), "--quiet"]) == 1
     assert "agent 'logreg' has no option(s) ['Cee']" in capsys.readouterr().err
+    assert main(["policy", "eval", "--policy", "rotate", "--belief-options", '{"Cee": 1}',
+                 "--out", str(tmp_path / "d"), "--quiet"]) == 1   # the default belief's options and these
+    assert "agent 'fused' has no option(s) ['Cee']" in capsys.readouterr().err
     with monkeypatch.context() as patch:   # an unknown belief fails before the houses are loaded
         patch.setattr(policy_eval.gym, "make", lambda *a, **k: pytest.fail("houses loaded before the check"))
         assert main(["policy", "eval", "--policy", "rotate", "--belief", "oracle", "--out", str(tmp_path / "g"),
                      "--quiet"]) == 1
         assert "unknown agent 'oracle'" in capsys.readouterr().err
-        assert main(["policy", "eval", "--policy", "rotate", "--belief-options", '{"C": 0}', "--out",
-                     str(tmp_path / "h"), "--quiet"]) == 1
+        assert main(["policy", "eval", "--policy", "rotate", "--belief", "logreg", "--belief-options", '{"C": 0}',
+                     "--out", str(tmp_path / "h"), "--quiet"]) == 1
         assert "agent 'logreg' option 'C' must be positive" in capsys.readouterr().err
     with pytest.raises(SystemExit) as usage:
         main(["policy", "eval", "--policy", "rotate", "--belief-options", "[1]", "--out", str(tmp_path / "e")])
@@ -716,14 +658,14 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(tmp_path, capsys, monkeypat
     assert "--rooms must be at least 1, got 0" in capsys.readouterr().err
 
 
-def test_policy_train_cli_with_two_processes(tmp_path, capsys):
+def test_policy_train_cli_with_two_processes(belief_file, tmp_path, capsys):
     from eval.cli import main
     from eval.policy_eval import fit_belief_agent
 
     out = tmp_path / "run"
-    assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--split", "train",
-                 "--select-on", "val", "--belief-data", "rooms", "--belief-folds", "4", "--resolution", "32",
-                 "--max-steps", "8", "--lr-decay", "linear", "--out", str(out), "--quiet"]) == 0
+    assert main(["policy", "train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--select-on", "val",
+                 "--belief-file", str(belief_file), "--resolution", "32", "--max-steps", "8", "--out", str(out),
+                 "--quiet"]) == 0
     assert (out / "model.zip").is_file() and (out / "training.png").is_file()
     printed = capsys.readouterr().out
     # PPO trains whole rollouts (1,024 env steps): what was trained is said and recorded, not the 128 asked
@@ -731,11 +673,12 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     # the model is chosen on the validation rooms among the checkpoints and the final model
     training = json.loads((out / "training.json").read_text())
     assert (training["timesteps"], training["timesteps_requested"]) == (1024, 128)
-    assert training["belief"] == {"agent": "logreg", "data": "rooms", "folds": 4, "options": {}, "houses": None,
-                                  "file": "belief.agent", "sha256": training["belief"]["sha256"]}
-    assert training["cross_fitted"]
-    assert training["env"] == {"step_cost": 0.02, "resolution": 32, "max_steps": 8}
-    assert training["lr_decay"] == "linear"
+    saved = out / "belief.agent"
+    assert training["belief"] == {"loaded_from": str(belief_file), "file": "belief.agent",
+                                  "sha256": hashlib.sha256(saved.read_bytes()).hexdigest()}
+    assert saved.read_bytes() == belief_file.read_bytes()   # the very bytes given
+    assert training["env"] == {"step_cost": 0.005, "resolution": 32, "max_steps": 8}   # the default step cost
+    assert training["mirror"] == "deeper-left" and training["n_envs"] == 2
     selection = training["selection"]
     names = [c["model"] for c in selection["candidates"]]
     assert selection["split"] == "val" and names[-1] == "final_model.zip" and selection["chosen"] in names
@@ -745,37 +688,36 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
     assert selection["chosen"] == best["model"]
     assert (out / selection["chosen"]).read_bytes() == (out / "model.zip").read_bytes()
     assert f"model.zip = {selection['chosen']} (best mean return on the val rooms" in printed
-    # evaluated with another belief than it was trained with, the model is refused unless asked for
-    model, quick = str(out / "model.zip"), ["--rooms", "1", "--starts", "1", "--resolution", "32", "--max-steps", "8"]
-    assert main(["policy", "eval", "--policy", f"rotate,{model}", "--out", str(tmp_path / "e1"), "--quiet"]) == 1
-    error = capsys.readouterr().err
-    assert f"--policy {model} was trained with the belief 'logreg' on rooms with options {{}}" in error
-    assert f"--belief logreg --belief-data rooms --belief-options '{{}}', or --belief-file {out / 'belief.agent'} " \
-        "(no fit), or pass --any-belief" in error
-    assert not (tmp_path / "e1").exists()
-    assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", *quick,
-                 "--out", str(tmp_path / "e2"), "--quiet"]) == 0
-    assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", "--belief-options", '{"C": 0.5}',
-                 "--any-belief", *quick, "--out", str(tmp_path / "e3"), "--quiet"]) == 0
-    assert json.loads((tmp_path / "e3" / "results.json").read_text())["policies"][model]["n_episodes"] == 1
-    # the run saved its belief: evaluated from that file, without a fit, the model does what it does with
-    # the belief trained again (the fit is deterministic), and the file is checked against the run's record
-    saved = out / "belief.agent"
-    assert training["belief"]["sha256"] == hashlib.sha256(saved.read_bytes()).hexdigest()
-    assert main(["policy", "eval", "--policy", model, "--belief-file", str(saved), *quick,
+    # with no flag, eval uses the run's own belief (checked by its SHA-256) and its env settings
+    model, quick = str(out / "model.zip"), ["--rooms", "1", "--starts", "1"]
+    assert main(["policy", "eval", "--policy", f"rotate,{model}", *quick, "--out", str(tmp_path / "e1"),
+                 "--quiet"]) == 0
+    own = json.loads((tmp_path / "e1" / "results.json").read_text())
+    assert own["config"]["belief_file"] == str(saved.resolve()) and own["config"]["belief_sha256"] == \
+        training["belief"]["sha256"]
+    assert (own["config"]["resolution"], own["config"]["max_steps"]) == (32, 8)
+    assert own["policies"][model]["n_episodes"] == 1
+    # the same belief given as a file: the same episodes
+    assert main(["policy", "eval", "--policy", f"rotate,{model}", "--belief-file", str(saved), *quick,
                  "--out", str(tmp_path / "e5"), "--quiet"]) == 0
     from_file = json.loads((tmp_path / "e5" / "results.json").read_text())
-    refitted = json.loads((tmp_path / "e2" / "results.json").read_text())
-    assert from_file["policies"] == refitted["policies"]
-    assert from_file["config"]["belief_file"] == str(saved) and "belief" not in from_file["config"]
+    assert from_file["policies"] == own["policies"]
     assert f"belief from `{saved}`" in capsys.readouterr().out
+    # a belief the flags ask for is refused for a model trained with a saved one, unless asked for
+    assert main(["policy", "eval", "--policy", model, "--belief", "logreg", *quick, "--out", str(tmp_path / "e2"),
+                 "--quiet"]) == 1
+    assert f"--policy {model} was trained with a belief read from a file ({out / 'training.json'}): evaluate it " \
+        "without belief flags (its run's own), or pass --any-belief" in capsys.readouterr().err
+    assert not (tmp_path / "e2").exists()
     other = tmp_path / "other.agent"
     fit_belief_agent("logreg", data="rooms", progress=False, C=0.5).save(other)
     assert main(["policy", "eval", "--policy", model, "--belief-file", str(other), *quick,
                  "--out", str(tmp_path / "e6"), "--quiet"]) == 1
     assert f"--belief-file {other} is not the belief --policy {model} was trained with" in capsys.readouterr().err
-    for flags, said in ((["--belief-file", str(saved), "--belief-data", "rooms", "--belief-options", '{"C": 1}'],
-                         f"--belief-file {saved} is a belief already trained; --belief-data, --belief-options say "
+    assert main(["policy", "eval", "--policy", model, "--belief-file", str(other), "--any-belief", *quick,
+                 "--out", str(tmp_path / "e3"), "--quiet"]) == 0
+    for flags, said in ((["--belief-file", str(saved), "--belief", "logreg", "--belief-options", '{"C": 1}'],
+                         f"--belief-file {saved} is a belief already trained; --belief, --belief-options say "
                          "how to train one: drop them"),
                         (["--belief-file", str(tmp_path / "none.agent")], f"agent file not found: {tmp_path}"),
                         (["--belief-file", str(out / "training.json")], "not an agent file written by Agent.save")):
@@ -783,11 +725,16 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
                      "--quiet"]) == 1
         assert said in capsys.readouterr().err
     assert not (tmp_path / "e6").exists()
+    # the run's belief file changed after training: named, not used
+    saved.write_bytes(other.read_bytes())
+    assert main(["policy", "eval", "--policy", model, *quick, "--out", str(tmp_path / "e7"), "--quiet"]) == 1
+    assert f"{saved} is not the belief {out / 'training.json'} records" in capsys.readouterr().err
+    saved.write_bytes(belief_file.read_bytes())
     # a training.json that cannot be read is named, not taken for one without a belief
     written = (out / "training.json").read_text()
     (out / "training.json").write_text(written[:50])
     assert main(["policy", "eval", "--policy", model, *quick, "--out", str(tmp_path / "e4"), "--quiet"]) == 1
-    assert f"--policy {model}: its run's {out / 'training.json'} cannot be read (" in capsys.readouterr().err
+    assert f"{out / 'training.json'} cannot be read (" in capsys.readouterr().err
     # ... nor is one that parses but is no run's record, or names its belief without its agent (before:
     # evaluated with the default belief, without a word)
     for bad, said in ((["a list"], "is not a record roomenv policy train wrote (a JSON object with 'algo' and 'env')"),
@@ -796,63 +743,55 @@ def test_policy_train_cli_with_two_processes(tmp_path, capsys):
                                                                    '(got "fused")')):
         (out / "training.json").write_text(json.dumps(bad))
         assert main(["policy", "eval", "--policy", model, *quick, "--out", str(tmp_path / "e4"), "--quiet"]) == 1
-        assert f"--policy {model}: its run's {out / 'training.json'} {said}" in capsys.readouterr().err
+        assert said in capsys.readouterr().err
     (out / "training.json").write_text(json.dumps({k: v for k, v in json.loads(written).items() if k != "belief"}))
-    assert main(["policy", "eval", "--policy", model, "--belief-data", "rooms", "--belief-options", '{"C": 0.5}',
-                 *quick, "--out", str(tmp_path / "e4"), "--quiet"]) == 0
+    assert main(["policy", "eval", "--policy", model, "--belief-file", str(other), *quick,
+                 "--out", str(tmp_path / "e4"), "--quiet"]) == 0   # a record naming no belief: not checked
     (out / "training.json").write_text(written)
-    assert main(["policy", "train", "--timesteps", "0", "--out", str(out), "--quiet"]) == 1
+    assert main(["policy", "train", "--timesteps", "0", "--out", str(tmp_path / "t"), "--quiet"]) == 1
     assert "--timesteps and --n-envs must be positive" in capsys.readouterr().err
-    assert main(["policy", "train", "--n-envs", "3", "--out", str(out), "--quiet"]) == 1
+    assert main(["policy", "train", "--n-envs", "3", "--out", str(tmp_path / "t"), "--quiet"]) == 1
     assert "n_envs must divide the rollout's 1024 steps into parts of 2 or more steps, got 3" in capsys.readouterr().err
-    refused = tmp_path / "refused"
-    assert main(["policy", "train", "--mirror", "deeper-left", "--no-depth", "--out", str(refused), "--quiet"]) == 1
-    assert "mirror 'deeper-left' compares the depth strips of the first view: drop --no-depth" in \
-        capsys.readouterr().err
-    assert not refused.exists()   # refused before the belief is trained or the folder made
-    assert main(["policy", "train", "--belief-folds", "0", "--out", str(out), "--quiet"]) == 1
-    assert "--belief-folds must be at least 1, got 0" in capsys.readouterr().err
-    assert main(["policy", "train", "--belief-folds", "4", "--split", "test", "--out", str(out), "--quiet"]) == 1
-    assert "--split test has nothing to hold out" in capsys.readouterr().err
+    assert main(["policy", "train", "--out", str(out), "--quiet"]) == 1
+    assert f"--out {out} already holds files" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()   # refused before the belief is trained or the folder made
+    for removed in (["--split", "test"], ["--lr-decay", "linear"], ["--belief-folds", "4"], ["--no-depth"],
+                    ["--rgb-size", "36"], ["--belief-data", "rooms"], ["--mirror", "random"]):
+        with pytest.raises(SystemExit):   # switches that served one experiment are gone
+            main(["policy", "train", *removed, "--out", str(tmp_path / "t")])
+    capsys.readouterr()
     assert main(["policy", "eval", "--policy", "rotate", "--max-steps", "0", "--out", str(out), "--quiet"]) == 1
     assert "--max-steps must be within 1..1000, got 0" in capsys.readouterr().err
     assert main(["policy", "eval", "--policy", "rotate", "--visible-range", "0", "--out", str(out), "--quiet"]) == 1
     assert "--visible-range must be within 0.1..1000 metres, got 0.0" in capsys.readouterr().err
 
 
-def test_policy_train_in_other_houses(tmp_path, capsys, monkeypatch):
+def test_policy_train_in_other_houses(belief_file, tmp_path, capsys, monkeypatch):
     """--train-houses DIR: PPO's training envs are built from DIR's houses, not the built-in split,
     while the belief stays trained on the built-in train split; bad uses fail before any work."""
     import agents.ppo
+    import eval.policy_cli
     from eval.cli import main
 
     houses = tmp_path / "houses"
     assert main(["houses", "generate", "--seed", "1000", "--count", "2", "--out", str(houses)]) == 0
     built = {}
 
-    def train(belief, out, timesteps, n_envs, seed, split, depth, rgb_size, progress, held_out, algo, mirror,
-              lr_decay, **env_kwargs):
-        env = agents.ppo.training_env(split, belief, seed, depth, rgb_size, held_out=held_out, mirror=mirror,
-                                      **env_kwargs)
+    def train(belief, run, timesteps, n_envs, seed, split, progress, algo, mirror, **env_kwargs):
+        env = agents.ppo.training_env(split, belief, seed, mirror=mirror, **env_kwargs)
         built["scenes"] = {record.scene_id for record in env.unwrapped.records}
         obs, info = env.reset(seed=0)
         built["scene"] = info["scene_id"]
         env.close()
-        return {"curve": [], "env": env_kwargs}
+        run.write_record({"algo": algo, "curve": [], "env": env_kwargs})
 
-    monkeypatch.setattr(agents.ppo, "train_ppo", train)
+    monkeypatch.setattr(eval.policy_cli, "train_ppo", train)
     out = tmp_path / "run"
-    assert main(["policy", "train", "--train-houses", str(houses), "--belief-data", "rooms", "--resolution", "32",
-                 "--out", str(out), "--quiet"]) == 0
+    assert main(["policy", "train", "--train-houses", str(houses), "--belief-file", str(belief_file),
+                 "--resolution", "32", "--out", str(out), "--quiet"]) == 0
     assert built["scenes"] == {"procedural_001000", "procedural_001001"} and built["scene"] in built["scenes"]
     assert json.loads((out / "training.json").read_text())["env"]["data_path"] == str(houses.resolve())
     capsys.readouterr()
-    for flags, message in [
-            (["--split", "val"], "--train-houses takes the place of --split: drop --split val"),
-            (["--belief-folds", "4"], "are not the belief's, so there is nothing to hold out")]:
-        assert main(["policy", "train", "--train-houses", str(houses), *flags, "--out", str(tmp_path / "no"),
-                     "--quiet"]) == 1
-        assert message in capsys.readouterr().err
     assert main(["policy", "train", "--train-houses", str(tmp_path / "none"), "--out", str(tmp_path / "no"),
                  "--quiet"]) == 1
     assert f"dataset directory not found: {tmp_path / 'none'}" in capsys.readouterr().err
@@ -875,7 +814,8 @@ def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
     """--belief-houses DIR: the belief's training examples are the train split's and every room of
     DIR's houses (partial views or whole rooms); the run records the houses, policy eval refuses the
     model with a belief trained without them, and bad uses fail before any work."""
-    import agents.ppo
+    import eval.policy_belief
+    import eval.policy_cli
     from eval import policy_eval
     from eval.cli import main
 
@@ -906,14 +846,17 @@ def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
 
     trained = {}
 
-    def train(belief, out, *args, **kwargs):
+    def train(belief, run, *args, **kwargs):
         trained["belief"] = belief
-        (Path(out) / "model.zip").write_bytes(b"")
-        return {"algo": "ppo", "curve": [], "env": {}}
+        run.model.write_bytes(b"")
+        run.write_record({"algo": "ppo", "curve": [], "env": {}})
 
-    monkeypatch.setattr(agents.ppo, "train_ppo", train)
+    monkeypatch.setattr(eval.policy_cli, "train_ppo", train)
+    # the belief fitted on whole rooms, for speed (what it is trained on is not what this test is about)
+    monkeypatch.setattr(eval.policy_belief, "fit_belief_agent",
+                        lambda *args, **kwargs: policy_eval.fit_belief_agent(*args, **{**kwargs, "data": "rooms"}))
     out = tmp_path / "run"
-    assert main(["policy", "train", "--belief-houses", str(houses), "--belief-data", "rooms",
+    assert main(["policy", "train", "--belief", "logreg", "--belief-houses", str(houses),
                  "--resolution", "32", "--out", str(out), "--quiet"]) == 0
     record = json.loads((out / "training.json").read_text())["belief"]
     assert record["houses"] == str(houses.resolve())
@@ -928,21 +871,20 @@ def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
     assert json.loads((again / "training.json").read_text())["belief"] == {
         "loaded_from": str(out / "belief.agent"), "file": "belief.agent", "sha256": record["sha256"]}
     capsys.readouterr()
-    assert main(["policy", "eval", "--policy", str(again / "model.zip"), "--out", str(tmp_path / "ev"), "--quiet"]) == 1
-    assert f"--policy {again / 'model.zip'} was trained with a belief read from a file ({again / 'training.json'}): " \
-           f"evaluate it with --belief-file {again / 'belief.agent'}, or pass --any-belief" in capsys.readouterr().err
-    assert main(["policy", "train", "--belief-file", str(out / "belief.agent"), "--belief-folds", "2",
-                 "--out", str(tmp_path / "no"), "--quiet"]) == 1
-    assert "--belief-folds say how to train one: drop them" in capsys.readouterr().err
-    assert main(["policy", "eval", "--policy", str(out / "model.zip"), "--belief-data", "rooms",
+    assert main(["policy", "eval", "--policy", str(again / "model.zip"), "--belief", "logreg",
                  "--out", str(tmp_path / "ev"), "--quiet"]) == 1
-    assert f"and the houses {houses.resolve()} ({out / 'training.json'}), not 'logreg' on rooms with {{}}: " \
-           f"evaluate it with --belief logreg --belief-data rooms --belief-options '{{}}' --belief-houses " \
-           f"{houses.resolve()}, or --belief-file {out / 'belief.agent'} (no fit), or pass --any-belief" \
-           in capsys.readouterr().err
+    assert f"--policy {again / 'model.zip'} was trained with a belief read from a file ({again / 'training.json'}): " \
+           "evaluate it without belief flags (its run's own), or pass --any-belief" in capsys.readouterr().err
+    assert main(["policy", "train", "--belief-file", str(out / "belief.agent"), "--belief", "logreg",
+                 "--out", str(tmp_path / "no"), "--quiet"]) == 1
+    assert "--belief say how to train one: drop them" in capsys.readouterr().err
+    assert main(["policy", "eval", "--policy", str(out / "model.zip"), "--belief", "logreg",
+                 "--out", str(tmp_path / "ev"), "--quiet"]) == 1
+    assert f"and the houses {houses.resolve()} ({out / 'training.json'}), not 'logreg' on views with {{}}: " \
+           f"evaluate it with --belief logreg --belief-options '{{}}' --belief-houses {houses.resolve()} or " \
+           "without belief flags (its run's own), or pass --any-belief" in capsys.readouterr().err
     for flags, message in [
             (["--belief-houses", str(tmp_path / "none")], f"dataset directory not found: {tmp_path / 'none'}"),
-            (["--belief-houses", str(houses), "--belief-folds", "2"], "cannot be combined with --belief-houses"),
             (["--belief-houses", str(houses), "--train-houses", str(houses)], "give each its own houses")]:
         assert main(["policy", "train", *flags, "--out", str(tmp_path / "no"), "--quiet"]) == 1
         assert message in capsys.readouterr().err

@@ -37,6 +37,44 @@ FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(5)
 
 
 class RoomClassifyActiveEnv(RoomEnvBase):
+    """Active view selection: move in the room, then answer its label.
+
+    ## Description
+    The agent starts at a free-space pose of a room, moves on the room's free space (kept the agent's
+    0.25 m radius from every surface) and ends the episode by answering a room label. It knows only
+    what its camera has shown.
+
+    ## Observation Space
+    A ``Dict``; by default ``rgb``, ``visible_objects`` (multi-hot of the labels covering enough pixels
+    of the view), ``seen_objects`` (their union this episode) and ``steps``. On request: ``depth``,
+    ``semantic``, ``visible_distance`` / ``seen_distance`` (metres to each label's nearest object,
+    1000 when unseen), ``visible_in_room`` / ``seen_in_room`` (labels seen in the agent's own room,
+    not through a doorway or window), ``gps`` (forward, left metres from the start, in its frame) and
+    ``compass`` (radians from the start heading, left positive). The room's object lists are refused.
+
+    ## Action Space
+    ``Discrete(n_moves + 23)``: 0 forward ``forward_step`` metres, 1 / 2 turn left / right
+    ``turn_deg`` (with ``look_actions``: 3 / 4 look up / down ``look_deg``), then one answer per
+    room label. A move into occupied space leaves the agent where it was.
+
+    ## Rewards
+    +1 for a right answer, 0 for a wrong one, minus ``step_cost`` at every step.
+
+    ## Starting State
+    A free-space pose of the next room, drawn from the room and the reset seed.
+
+    ## Episode End
+    Terminated by an answer; truncated after ``max_steps`` steps without one.
+
+    ## Arguments
+    ``max_steps`` (20), ``step_cost`` (0.01), ``forward_step`` (0.25), ``turn_deg`` (30),
+    ``look_actions`` (False), ``look_deg`` (15), and the options every room env takes (see
+    :class:`~roomenv.envs.room_classify.RoomClassifyEnv`).
+
+    ## Registered Configurations
+    ``RoomClassifyActive-v0``.
+    """
+
     default_obs_keys = ("rgb", "visible_objects", "seen_objects", "steps")
     extra_obs_keys = ("seen_objects", "seen_distance", "seen_in_room", "steps", "gps", "compass")
     excluded_obs_keys = ("objects", *STRUCTURE_KEYS)

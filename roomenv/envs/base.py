@@ -104,6 +104,15 @@ class RoomEnvBase(gym.Env):
                               "lists here: use RoomClassify-v0")
         if self.has_images:
             _check_camera_height(self.records, self.camera_height)
+        self.obs_keys = self._checked_obs_keys(obs_keys, source, backend)
+        self.room_labels: tuple[str, ...] = labels.ROOM_LABELS
+        self.object_vocabulary: tuple[str, ...] = labels.vocabulary(label_space)
+        self._vocab_index = {label: i for i, label in enumerate(self.object_vocabulary)}
+        self.observation_space = spaces.Dict({k: self._space(k) for k in self.obs_keys})
+        self._start_state()
+
+    def _checked_obs_keys(self, obs_keys, source: str, backend: str) -> tuple[str, ...]:
+        """``obs_keys`` (the source's default where None), each a key this env and source can observe."""
         if obs_keys is None:
             obs_keys = (self.default_obs_keys or DEFAULT_KEYS) if self.has_images else \
                 (("objects", *STRUCTURE_KEYS) if self.has_positions else LANGUAGE_KEYS)
@@ -125,11 +134,10 @@ class RoomEnvBase(gym.Env):
                               f"use obs_keys from {list(LANGUAGE_KEYS)}")
         if backend == "raycast" and "rgb" in obs_keys:
             raise ConfigError("backend 'raycast' renders depth and semantic only; drop 'rgb' or use 'opengl'")
-        self.obs_keys = obs_keys
-        self.room_labels: tuple[str, ...] = labels.ROOM_LABELS
-        self.object_vocabulary: tuple[str, ...] = labels.vocabulary(label_space)
-        self._vocab_index = {label: i for i, label in enumerate(self.object_vocabulary)}
-        self.observation_space = spaces.Dict({k: self._space(k) for k in obs_keys})
+        return obs_keys
+
+    def _start_state(self):
+        """The episode state before the first reset."""
         self._sim = None
         self._sim_scene = None
         self._gl_context = None

@@ -14,6 +14,44 @@ from roomenv.errors import EnvStateError
 
 
 class RoomClassifyEnv(RoomEnvBase):
+    """Room classification from views and scene-graph objects (the paper's benchmark).
+
+    ## Description
+    One episode is one room of a house: the agent sees the room's views one at a time and answers a
+    room label at each. Sources: the built-in procedural houses, Matterport3D in its habitat layout,
+    room->object lists (one step per room, no images) and Hydra scene graphs.
+
+    ## Observation Space
+    A ``Dict``; by default ``rgb`` (H x W x 3 uint8), ``objects`` (multi-hot over the object
+    vocabulary), ``room_size`` (the room box's x, y, z lengths), ``object_labels`` (vocabulary indices,
+    -1 padded to ``max_objects``), ``object_positions`` (relative to the room centre) and
+    ``object_mask``. On request (``obs_keys``): ``depth`` (float32 metres, 0 = nothing), ``semantic``
+    (int32 object ids, -1 = nothing), ``visible_objects``, ``visible_distance``, ``visible_in_room``.
+
+    ## Action Space
+    ``Discrete(23)``: the index of a room label in ``room_labels``.
+
+    ## Rewards
+    1 for a right answer (any of ``info["labels"]``), else 0: the return counts the right views.
+
+    ## Starting State
+    The next room of the split (in split order, or permuted by the reset seed with ``shuffle``); its
+    views are the paper's poses: free-space cells and uniform yaw, drawn from the room and seed.
+
+    ## Episode End
+    Terminated after ``views_per_room`` views (one for a source without meshes); never truncated.
+
+    ## Arguments
+    ``views_per_room`` (8) and ``view_stride`` (1: every sampled pose; the paper evaluates every
+    4th), and the options every room env takes: ``source``, ``data_path``, ``split``,
+    ``label_space``, ``resolution``, ``obs_keys``, ``hfov_deg``, ``camera_height``, ``max_objects``,
+    ``backend``, ``shuffle``, ``render_mode``, ``progress``, ``view_cache``, ``visible_min_pixels``,
+    ``visible_range``, ``lighting_jitter``, ``object_names`` (README.md has the table).
+
+    ## Registered Configurations
+    ``RoomClassify-v0``.
+    """
+
     def __init__(self, views_per_room: int = 8, view_stride: int = 1, **kwargs):
         super().__init__(**kwargs)
         views_per_room = options.integer("views_per_room", views_per_room, 1, 100)

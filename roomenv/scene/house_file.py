@@ -183,7 +183,23 @@ def read_house(path: str | Path, text: str | None = None, scene_id: str | None =
     for kind, field in INDEXED.items():
         _check_unique(by_kind[kind], field)
 
-    categories = labels.categories()
+    levels, rooms = _levels_and_rooms(by_kind)
+    portals = _portals(by_kind, rooms)
+    _floor_polygons(by_kind, rooms)
+    objects = _objects(by_kind, rooms)
+
+    reassigned = _reassign_objects(list(rooms.values()), objects) if reassign_objects else 0
+    for obj in objects:
+        if obj.room_id in rooms:
+            rooms[obj.room_id].object_ids.append(obj.id)
+    scene = Scene(
+        id=scene_id or path.stem, levels=list(levels.values()), rooms=list(rooms.values()),
+        objects=objects, portals=portals, box=header.box(),
+        metadata={"source": "matterport3d", "house_file": name, "reassigned_objects": reassigned})
+    return scene
+
+def _levels_and_rooms(by_kind: dict) -> tuple[dict, dict]:
+    """The L and R lines: levels and rooms by index, each room's level and region code checked."""
     levels = {}
     for line in by_kind["L"]:
         levels[line.int("level_index")] = Level(line.int("level_index"), line.box(), line.text("label"))
@@ -198,12 +214,22 @@ def read_house(path: str | Path, text: str | None = None, scene_id: str | None =
             id=line.int("region_index"), level_id=level, region_code=code,
             label=labels.room_label_for_code(code), box=line.box(MAX_ROOM_EXTENT),
             position=line.vec("px", "py", "pz"), height=line.float("height"))
+    return levels, rooms
+
+
+def _portals(by_kind: dict, rooms: dict) -> list[Portal]:
+    """The P lines, each naming two rooms."""
     portals = []
     for line in by_kind["P"]:
         r0, r1 = line.int("region0_index"), line.int("region1_index")
         _check_index(line, "region0_index", r0, rooms)
         _check_index(line, "region1_index", r1, rooms)
         portals.append(Portal(line.int("portal_index"), r0, r1, line.text("label"), line.box()))
+    return portals
+
+
+def _floor_polygons(by_kind: dict, rooms: dict) -> None:
+    """The S and V lines: each room's first floor surface with 3 or more vertices, its polygon."""
     surfaces = {}
     for line in by_kind["S"]:
         region = line.int("region_index")
@@ -216,6 +242,11 @@ def read_house(path: str | Path, text: str | None = None, scene_id: str | None =
     for region, label, vertices in surfaces.values():
         if label == "F" and len(vertices) >= 3 and rooms[region].floor_polygon is None:
             rooms[region].floor_polygon = np.array(vertices)
+
+
+def _objects(by_kind: dict, rooms: dict) -> list[Object]:
+    """The C, O and E lines: each object's category, region and oriented box checked."""
+    categories = labels.categories()
     house_categories = {}
     for line in by_kind["C"]:
         label_id = line.int("label_id")
@@ -241,15 +272,7 @@ def read_house(path: str | Path, text: str | None = None, scene_id: str | None =
         _check_index(line, "object_index", line.int("object_index"), {o.id for o in objects},
                      allow_missing=True)
 
-    reassigned = _reassign_objects(list(rooms.values()), objects) if reassign_objects else 0
-    for obj in objects:
-        if obj.room_id in rooms:
-            rooms[obj.room_id].object_ids.append(obj.id)
-    scene = Scene(
-        id=scene_id or path.stem, levels=list(levels.values()), rooms=list(rooms.values()),
-        objects=objects, portals=portals, box=header.box(),
-        metadata={"source": "matterport3d", "house_file": name, "reassigned_objects": reassigned})
-    return scene
+    return objects
 
 
 def _reassign_objects(rooms: list[Room], objects: list[Object]) -> int:

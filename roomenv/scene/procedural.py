@@ -225,19 +225,7 @@ class HouseGenerator(RoomFurnishing):
                 attributions[p.entry.key] = p.entry.attribution()
         for obj in objects:
             rooms[obj.room_id].object_ids.append(obj.id)
-        portals = []
-        for i, (a, b, opening) in enumerate(self.portals):
-            z = self.rooms[a].floor_z
-            if opening.axis == "y":
-                box = Box([opening.s0, opening.coord - WALL, z], [opening.s1, opening.coord + WALL, z + DOOR_HEIGHT])
-            else:
-                box = Box([opening.coord - WALL, opening.s0, z], [opening.coord + WALL, opening.s1, z + DOOR_HEIGHT])
-            portals.append(Portal(i, a, b, "door", box))
-        for a, b, _ in self.stair_links:
-            lower, upper = self.rooms[a], self.rooms[b]
-            x0, y0, x1, y1 = lower.rect
-            box = Box([x1 - 1.1, y0, lower.floor_z], [x1, y1, upper.floor_z])
-            portals.append(Portal(len(portals), a, b, "stairs", box))
+        portals = self._portals()
         scene_box = Box(np.min([lv.box.lo for lv in levels], axis=0), np.max([lv.box.hi for lv in levels], axis=0))
         scene = Scene(
             id=scene_id, levels=levels, rooms=rooms, objects=objects, portals=portals, box=scene_box,
@@ -251,6 +239,23 @@ class HouseGenerator(RoomFurnishing):
         if colour_parts:
             meshes["colour"] = _merge(colour_parts)
         return GeneratedHouse(scene, meshes, scene_lights(scene) if bake_enabled() else None)
+
+    def _portals(self) -> list[Portal]:
+        """A portal per door (the opening's box, door height) and per staircase flight."""
+        portals = []
+        for i, (a, b, opening) in enumerate(self.portals):
+            z = self.rooms[a].floor_z
+            if opening.axis == "y":
+                box = Box([opening.s0, opening.coord - WALL, z], [opening.s1, opening.coord + WALL, z + DOOR_HEIGHT])
+            else:
+                box = Box([opening.coord - WALL, opening.s0, z], [opening.coord + WALL, opening.s1, z + DOOR_HEIGHT])
+            portals.append(Portal(i, a, b, "door", box))
+        for a, b, _ in self.stair_links:
+            lower, upper = self.rooms[a], self.rooms[b]
+            x0, y0, x1, y1 = lower.rect
+            box = Box([x1 - 1.1, y0, lower.floor_z], [x1, y1, upper.floor_z])
+            portals.append(Portal(len(portals), a, b, "stairs", box))
+        return portals
 
     def _object(self, index: int, room: int, label: str, mesh: trimesh.Trimesh,
                 placement: Placement | None = None) -> Object:

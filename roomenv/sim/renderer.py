@@ -206,18 +206,7 @@ class Renderer:
             [(vbo, "3f 2f 4f1 3f 1f 1i", "in_position", "in_uv", "in_color", "in_light", "in_layer", "in_id")],
             index_buffer=ibo, index_element_size=4)
         self._resources += [vbo, ibo, self.vao]
-        self.textures = None
-        if textured:
-            limit = int(self.ctx.info.get("GL_MAX_ARRAY_TEXTURE_LAYERS", 2048))
-            if len(textured) > limit:
-                raise RendererError(f"the mesh has {len(textured)} textured parts, but this OpenGL holds at most "
-                                    f"{limit} texture layers: merge parts that share an image")
-            size = texture_size([p.texture.size for p in textured])
-            pixels = b"".join(p.texture.convert("RGB").resize((size, size)).tobytes() for p in textured)
-            self.textures = self.ctx.texture_array((size, size, len(textured)), 3, pixels)
-            self.textures.build_mipmaps()
-            self.textures.repeat_x = self.textures.repeat_y = True
-            self._resources.append(self.textures)
+        self.textures = self._texture_array(textured)
         starts = np.flatnonzero(np.r_[True, chunk[1:] != chunk[:-1]])
         ends = np.r_[starts[1:], len(chunk)]
         self.chunk_boxes = np.stack([
@@ -228,6 +217,22 @@ class Renderer:
         lo, hi = self.chunk_boxes[:, 0], self.chunk_boxes[:, 1]
         corners = np.where(_CORNER_SIGNS[None] == 1, hi[:, None, :], lo[:, None, :])
         self.chunk_corners = np.concatenate([corners, np.ones((*corners.shape[:2], 1))], axis=-1)
+
+    def _texture_array(self, textured: list):
+        """The textured parts' images as one texture array (a layer each, at one size), or None."""
+        if not textured:
+            return None
+        limit = int(self.ctx.info.get("GL_MAX_ARRAY_TEXTURE_LAYERS", 2048))
+        if len(textured) > limit:
+            raise RendererError(f"the mesh has {len(textured)} textured parts, but this OpenGL holds at most "
+                                f"{limit} texture layers: merge parts that share an image")
+        size = texture_size([p.texture.size for p in textured])
+        pixels = b"".join(p.texture.convert("RGB").resize((size, size)).tobytes() for p in textured)
+        textures = self.ctx.texture_array((size, size, len(textured)), 3, pixels)
+        textures.build_mipmaps()
+        textures.repeat_x = textures.repeat_y = True
+        self._resources.append(textures)
+        return textures
 
     def render(self, camera: Camera) -> dict[str, np.ndarray]:
         """rgb (H, W, 3) uint8, depth (H, W) float32 metres (0: nothing), semantic (H, W) int32 (-1)."""

@@ -36,19 +36,13 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     objects x depth) is an image agent summed over the views seen: the belief is the normalised sum
     of its scores for every distinct view of the episode so far, each read with the objects seen so
     far (as ``roomenv bench`` sums a room's view scores); it changes at every new view. Each view is
-    scored once for what has been seen when it is first shown, and again only when something new is seen.
-
-    ``held_out`` (optional) maps scene ids to agents to use in those houses instead of ``agent``:
-    cross-fitting, where each training house gets a classifier that was trained without it, so a
-    policy learns on a belief as often right (and as sure) as it will be in houses it has never seen."""
+    scored once for what has been seen when it is first shown, and again only when something new is seen."""
 
     #: beliefs kept for what was seen (a training run sees the same few object sets again and again)
     CACHE_SIZE = 4096
 
-    def __init__(self, env: gym.Env, agent, objects_key: str = "seen_objects", clip: float = 30.0,
-                 held_out: dict | None = None):
-        gym.utils.RecordConstructorArgs.__init__(self, agent=agent, objects_key=objects_key, clip=clip,
-                                                 held_out=held_out)
+    def __init__(self, env: gym.Env, agent, objects_key: str = "seen_objects", clip: float = 30.0):
+        gym.utils.RecordConstructorArgs.__init__(self, agent=agent, objects_key=objects_key, clip=clip)
         gym.ObservationWrapper.__init__(self, env)
         if objects_key not in env.observation_space.spaces:
             raise ConfigError(f"RoomBelief reads {objects_key!r}, which the env does not observe "
@@ -56,18 +50,13 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         if not callable(getattr(agent, "scores", None)):
             raise ConfigError(f"RoomBelief needs an agent with scores(observation), got {type(agent).__name__}")
         base = env.unwrapped
-        for each in (agent, *(held_out or {}).values()):
-            for what, env_labels in (("object_vocabulary", base.object_vocabulary), ("room_labels", base.room_labels)):
-                agent_labels = getattr(each, what, None)
-                if agent_labels is not None and tuple(agent_labels) != tuple(env_labels):
-                    raise ConfigError(
-                        f"RoomBelief's agent {getattr(each, 'name', type(each).__name__)!r} has another {what} than the "
-                        f"env ({len(agent_labels)} labels, label space {getattr(each, 'label_space', '?')!r}, against "
-                        f"{len(env_labels)}, {base.label_space!r}): build and fit it for this env's label space")
-        self.held_out = dict(held_out or {})
-        unknown = sorted(set(self.held_out) - {r.scene_id for r in env.unwrapped.records})
-        if unknown:
-            raise ConfigError(f"RoomBelief's held_out names scenes this env does not have: {unknown[:5]}")
+        for what, env_labels in (("object_vocabulary", base.object_vocabulary), ("room_labels", base.room_labels)):
+            agent_labels = getattr(agent, what, None)
+            if agent_labels is not None and tuple(agent_labels) != tuple(env_labels):
+                raise ConfigError(
+                    f"RoomBelief's agent {getattr(agent, 'name', type(agent).__name__)!r} has another {what} than the "
+                    f"env ({len(agent_labels)} labels, label space {getattr(agent, 'label_space', '?')!r}, against "
+                    f"{len(env_labels)}, {base.label_space!r}): build and fit it for this env's label space")
         self.agent, self.objects_key, self.clip = agent, objects_key, float(clip)
         needs = tuple(getattr(agent, "needs", ()))
         self.view_keys = tuple(k for k in IMAGE_KEYS if k in needs)
@@ -93,12 +82,10 @@ class RoomBelief(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
 
     def observation(self, observation):
         seen = np.asarray(observation[self.objects_key])
-        scene = self.env.unwrapped.record.scene_id if self.held_out else None
-        agent = self.held_out.get(scene, self.agent)
+        agent = self.agent
         if self.view_keys:
             return {**observation, "belief": self._views_belief(agent, observation, seen)}
-        key = (scene if scene in self.held_out else None, seen.tobytes(),
-               *(np.asarray(observation[k]).tobytes() for k in self.seen_keys))
+        key = (seen.tobytes(), *(np.asarray(observation[k]).tobytes() for k in self.seen_keys))
         if key in self._cache:
             self._cache.move_to_end(key)
         else:

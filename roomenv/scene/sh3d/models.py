@@ -8,6 +8,7 @@ import re
 import tempfile
 import warnings
 from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -73,7 +74,28 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter, w
     or a home's :class:`SurfaceTexture` (see :func:`_home_texture_uv`)."""
     folder = piece.model.rsplit("/", 1)[0] if "/" in piece.model else ""
     lines = data.decode("latin-1").splitlines()
-    libraries = [resources.default_materials()]   # first, so that the model's own definitions win
+    library = _model_library(piece, lines, folder, resources, notes)
+    loaded = _read_obj(piece, lines, library, notes)
+    what = f"piece {piece.name!r}"
+    piece_paint = (None if piece.texture is None or piece.color is not None
+                   else _texture_paint(piece.texture, resources, where, notes, f"{what}'s texture"))
+    paints = ModelPaints(piece, folder, _texture_maps(library), piece_paint, resources, notes, where)
+    parts = []
+    for name, geometry in (loaded.geometry.items() if loaded is not None else ()):
+        if isinstance(geometry, trimesh.Trimesh) and len(geometry.faces) > 0:
+            parts.append(paints.part(name, geometry))
+    if not parts:
+        mesh = trimesh.creation.box([1.0, 1.0, 1.0])
+        mesh.apply_translation([0, 0.5, 0])
+        parts = [_colored(mesh, (150, 150, 150, 255))]
+    _home_texture_uv(piece, parts)
+    return parts
+
+
+def _model_library(piece: Piece, lines: list[str], folder: str, resources: Resources, notes: Counter) -> bytes:
+    """The one MTL library a model is loaded with: Java3D's defaults, then the model's own MTL files
+    (so that its definitions win); a note where it uses materials none defines."""
+    libraries = [resources.default_materials()]
     for line in lines:
         if line.startswith("mtllib"):
             for name in line.replace("\\", "/").split()[1:]:   # a path written on Windows: backslashes
@@ -81,12 +103,17 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter, w
                 if mtl is not None:
                     libraries.append(mtl)
     library = b"\n".join(text for text in libraries if text)
-    textures = _texture_maps(library)
     used = {line.split(None, 1)[1].strip() for line in lines if line.startswith("usemtl ") and len(line.split()) > 1}
     defined = {name.decode("latin-1") for name in re.findall(rb"^newmtl[ \t]+(.+?)\s*$", library, re.M)}
     undefined = used - defined - set(piece.materials)
     if undefined and piece.color is None:
         notes[f"model {piece.model!r} uses materials no MTL defines ({', '.join(sorted(undefined))}): drawn grey"] += 1
+    return library
+
+
+def _read_obj(piece: Piece, lines: list[str], library: bytes, notes: Counter):
+    """The model as a trimesh Scene, or None (with a note) where it cannot be read or has vertices
+    that are not finite."""
     lines = ([f"mtllib {MATERIAL_LIBRARY}"] if library else []) + [line for line in lines if not line.startswith("mtllib")]
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "model.obj").write_bytes("\n".join(lines).encode("latin-1"))
@@ -99,62 +126,67 @@ def _load_obj(piece: Piece, data: bytes, resources: Resources, notes: Counter, w
                                       split_groups=piece.texture is not None)
             except Exception as error:   # noqa: BLE001  (trimesh raises many kinds on bad models)
                 notes[f"model {piece.model!r} cannot be read ({type(error).__name__}): drawn as a box"] += 1
-                loaded = None
-    if loaded is not None and not all(np.isfinite(g.vertices).all() for g in loaded.geometry.values()
-                                      if isinstance(g, trimesh.Trimesh)):
+                return None
+    if not all(np.isfinite(g.vertices).all() for g in loaded.geometry.values() if isinstance(g, trimesh.Trimesh)):
         notes[f"model {piece.model!r} has NaN or infinite vertex coordinates: drawn as a box"] += 1
-        loaded = None
-    what = f"piece {piece.name!r}"
-    piece_paint = (None if piece.texture is None or piece.color is not None
-                   else _texture_paint(piece.texture, resources, where, notes, f"{what}'s texture"))
-    material_paints = {}   # <material> name -> its texture's paint, read when a part uses it
-    parts = []
-    if loaded is not None:
-        for name, geometry in loaded.geometry.items():
-            if not isinstance(geometry, trimesh.Trimesh) or len(geometry.faces) == 0:
-                continue
-            material = getattr(getattr(geometry.visual, "material", None), "name", None) or name
-            override = piece.color if piece.color is not None else piece.materials.get(material)
-            mesh = trimesh.Trimesh(geometry.vertices, geometry.faces, process=False)
-            uv = getattr(geometry.visual, "uv", None)
-            uv = np.asarray(uv, np.float32) if uv is not None and len(uv) == len(mesh.vertices) else None
-            paint = None
-            if piece_paint is not None and not name.startswith(WINDOW_PANE_PREFIX):
-                paint, uv = piece_paint, None   # the piece's texture ignores the model's coordinates
-            elif override is None and material in piece.material_textures:
-                if material not in material_paints:
-                    material_paints[material] = _texture_paint(piece.material_textures[material], resources, where,
-                                                               notes, f"{what}'s material {material!r}")
-                paint = material_paints[material]
-            if isinstance(paint, SurfaceTexture):
-                mesh.visual = trimesh.visual.TextureVisuals(uv=None if uv is None else paint.turned(uv), image=paint.image)
-                mesh.metadata["texture"] = paint
-                parts.append(mesh)
-                continue
-            if paint is not None:   # a texture whose tile has no size: its mean colour
-                rgba = paint
-            elif override is not None:
-                rgba = _argb(override)
-            else:   # the texture mapped, or its mean colour without texture coordinates, or the MTL's colour
-                path = textures.get(material)
-                path = (f"{folder}/{path}" if folder else path) if path else None
-                image = _texture_image(path, resources, notes, f"model {piece.model!r}") if path else None
-                if image is not None and uv is not None:
-                    mesh.visual = trimesh.visual.TextureVisuals(uv=uv, image=image)
-                    mesh.metadata["texture"] = path
-                    parts.append(mesh)
-                    continue
-                rgba = None if image is None else mean_colour(image)
-                if rgba is None:
-                    color = getattr(getattr(geometry.visual, "material", None), "main_color", None)
-                    rgba = tuple(int(c) for c in color) if color is not None else (160, 160, 160, 255)
-            parts.append(_colored(mesh, rgba))
-    if not parts:
-        mesh = trimesh.creation.box([1.0, 1.0, 1.0])
-        mesh.apply_translation([0, 0.5, 0])
-        parts = [_colored(mesh, (150, 150, 150, 255))]
-    _home_texture_uv(piece, parts)
-    return parts
+        return None
+    return loaded
+
+
+@dataclass
+class ModelPaints:
+    """How each part of one piece's model is drawn (see :func:`_load_obj`)."""
+
+    piece: Piece
+    folder: str
+    textures: dict          # model material -> its map_Kd image path
+    piece_paint: object     # the piece's own texture's paint, or None
+    resources: Resources
+    notes: Counter
+    where: str
+    material_paints: dict = field(default_factory=dict)   # <material> name -> its texture's paint, read when used
+
+    def part(self, name: str, geometry: trimesh.Trimesh) -> trimesh.Trimesh:
+        piece = self.piece
+        material = getattr(getattr(geometry.visual, "material", None), "name", None) or name
+        override = piece.color if piece.color is not None else piece.materials.get(material)
+        mesh = trimesh.Trimesh(geometry.vertices, geometry.faces, process=False)
+        uv = getattr(geometry.visual, "uv", None)
+        uv = np.asarray(uv, np.float32) if uv is not None and len(uv) == len(mesh.vertices) else None
+        paint = None
+        piece_paint = self.piece_paint
+        if piece_paint is not None and not name.startswith(WINDOW_PANE_PREFIX):
+            paint, uv = piece_paint, None   # the piece's texture ignores the model's coordinates
+        elif override is None and material in piece.material_textures:
+            if material not in self.material_paints:
+                self.material_paints[material] = _texture_paint(
+                    piece.material_textures[material], self.resources, self.where, self.notes,
+                    f"piece {piece.name!r}'s material {material!r}")
+            paint = self.material_paints[material]
+        if isinstance(paint, SurfaceTexture):
+            mesh.visual = trimesh.visual.TextureVisuals(uv=None if uv is None else paint.turned(uv), image=paint.image)
+            mesh.metadata["texture"] = paint
+            return mesh
+        if paint is not None:   # a texture whose tile has no size: its mean colour
+            return _colored(mesh, paint)
+        if override is not None:
+            return _colored(mesh, _argb(override))
+        return self._model_material(mesh, material, geometry, uv)
+
+    def _model_material(self, mesh, material: str, geometry, uv) -> trimesh.Trimesh:
+        """The texture mapped, or its mean colour without texture coordinates, or the MTL's colour."""
+        path = self.textures.get(material)
+        path = (f"{self.folder}/{path}" if self.folder else path) if path else None
+        image = _texture_image(path, self.resources, self.notes, f"model {self.piece.model!r}") if path else None
+        if image is not None and uv is not None:
+            mesh.visual = trimesh.visual.TextureVisuals(uv=uv, image=image)
+            mesh.metadata["texture"] = path
+            return mesh
+        rgba = None if image is None else mean_colour(image)
+        if rgba is None:
+            color = getattr(getattr(geometry.visual, "material", None), "main_color", None)
+            rgba = tuple(int(c) for c in color) if color is not None else (160, 160, 160, 255)
+        return _colored(mesh, rgba)
 
 
 def _home_texture_uv(piece: Piece, parts: list[trimesh.Trimesh]):
