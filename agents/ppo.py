@@ -32,8 +32,9 @@ from agents.ppo_features import (MIRROR_MODES, AnswerFromBelief, MirrorFrame, Mo
 from roomenv.errors import ConfigError
 from roomenv.wrappers import RoomBelief, belief_seen_keys
 
-#: defaults chosen to train within 30 minutes on 2 CPU cores (see docs/results.md)
-DEFAULT_TIMESTEPS = 150_000
+#: environment steps, chosen to train with the default belief within 30 minutes on 2 CPU cores (150,000
+#: took 44 min on the built-in set v3; docs/results.md)
+DEFAULT_TIMESTEPS = 75_000
 #: vectorised training envs, one process each: they share each update's ROLLOUT_STEPS, so more envs see
 #: more houses per update (8 trained in half the time of 2 on 2 cores, and did no worse; docs/results.md)
 DEFAULT_N_ENVS = 8

@@ -1,8 +1,8 @@
 """The built-in house set: a fixed, versioned set of procedural houses, split by house.
 
-``builtin-v3`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
+``builtin-v4`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
 Houses are generated (furnished, and their light baked) on first use into the cache
-(``$ROOMENV_CACHE/builtin-v3``), not shipped. A cache of an older set version is left alone and a
+(``$ROOMENV_CACHE/builtin-v4``), not shipped. A cache of an older set version is left alone and a
 line says that the set is generated anew.
 """
 
@@ -21,7 +21,7 @@ from roomenv.scene.light_bake import bake_enabled
 from roomenv.scene.procedural import GENERATOR_VERSION
 from roomenv.errors import RoomenvError
 
-VERSION = "v3"
+VERSION = "v4"
 N_HOUSES = 40
 SPLITS = {"train": range(0, 24), "val": range(24, 32), "test": range(32, 40)}
 SPLIT_NAMES = (*SPLITS, "all")

@@ -27,7 +27,7 @@ from roomenv.scene.furniture import FurnitureLibrary
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 from roomenv.scene.room_layout import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Placement, PlanRoom, RoomFurnishing
 
-GENERATOR_VERSION = "7"
+GENERATOR_VERSION = "8"
 LIGHT_CELL = 0.4     # metres: the longest edge of a wall, floor or ceiling triangle (the bake's resolution)
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres

@@ -22,7 +22,7 @@ DOOR_WIDTH, DOOR_HEIGHT = 0.9, 2.1
 WINDOW_SILL, WINDOW_TOP = 0.9, 2.1
 DOOR_CLEARANCE = 1.0
 MAX_FLOOR_COVER = 0.5
-FILL_FLOOR_COVER = 0.4   # more of a room's furniture stops once this share of its floor is covered
+FILL_FLOOR_COVER = 0.45   # more of a room's furniture stops once this share of its floor is covered
 CORRIDOR = 0.8       # width kept free along a hallway
 STRUCTURAL = {"door", "window", "wall", "floor", "ceiling", "stairs", "banister", "railing",
               "door frame", "window frame", "door knob", "doorway", "door way"}
@@ -77,7 +77,9 @@ RELATIONS = {
 FILLERS = {"cabinet", "shelves", "bookshelf", "dresser", "wardrobe", "chest", "plant", "lamp", "chair",
            "picture", "counter", "kitchen counter", "desk", "table", "sofa", "towel", "mirror", "clothes",
            "basket", "box", "bench", "stool", "pillow", "book", "bottle"}
-WALL_COVER, FILL_TRIES = 0.5, 24
+WALL_COVER, FILL_TRIES = 0.8, 48
+#: footprints a piece is tried at, largest first, where its model does not fit the room
+FIT_SCALES = (1.0, 0.8, 0.65)
 #: what the others are arranged around: placed first within their kind
 ANCHORS = {"bed", "sofa", "desk", "table", "counter", "sink", "bathtub", "wardrobe", "dresser", "cabinet"}
 
@@ -250,10 +252,20 @@ class RoomFurnishing:
         return "free"
 
     def _place(self, label: str, room: PlanRoom, state: "_RoomState") -> bool:
+        """Place one ``label`` in the room as its kind says; where the model does not fit, a smaller
+        one of the same kind (its footprint scaled by :data:`FIT_SCALES`), as homes buy furniture to
+        fit the room (a tub from wall to wall)."""
         kind = self._kind(label)
         entry, size = self._model(label)
         if kind == "curtain":
             size = (0.35, 0.08, WINDOW_TOP + 0.1)
+        for scale in FIT_SCALES if kind not in ("curtain", "ceiling") else (1.0,):
+            scaled = (size[0] * scale, size[1] * scale, size[2])
+            if self._place_sized(label, kind, entry, scaled, room, state):
+                return True
+        return False
+
+    def _place_sized(self, label: str, kind: str, entry, size, room: PlanRoom, state: "_RoomState") -> bool:
         if label in RELATIONS:   # beside, before, facing or above an anchor where the room has one
             anchors = [p for p in state.placed if p.label in RELATIONS[label][0]]
             for _ in range(12 if anchors else 0):
