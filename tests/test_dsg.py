@@ -280,3 +280,15 @@ def test_bench_trains_on_room_lists_and_evaluates_on_graphs(tmp_path):
     # a missing --eval for a scene-graph source is a one-line usage error
     assert main(["bench", "--source", "dsg", "--train-source", "rooms-jsonl", "--train", str(train),
                  "--out", str(tmp_path / "x"), "--quiet"]) == 1
+
+
+def test_an_object_without_a_room_edge_goes_to_the_smallest_of_nested_room_boxes(tmp_path):
+    """A closet's box inside a bedroom's: an object in both boxes belongs to the closet (the room
+    that holds it most tightly), one in the bedroom's box only to the bedroom."""
+    bedroom = (0, "R0", ["bedroom"], (0, 0, 1), (8, 8, 2))
+    closet = (1, "R1", ["closet"], (2, 2, 1), (2, 2, 2))     # wholly inside the bedroom's box
+    objects = [(0, "shelves", 0, (2.5, 2.5, 1), None), (1, "bed", 1, (-2, -2, 0.5), None)]
+    path = make_graph(tmp_path / "g.json", [bedroom, closet], objects, {0: "shelves", 1: "bed"})
+    with pytest.warns(UserWarning, match="2 object\\(s\\) have no room edge and were placed by room box"):
+        scene = read_scene_graph(path, embedding=False)
+    assert [o.room_id for o in scene.objects] == [1, 0]

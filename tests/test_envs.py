@@ -69,6 +69,27 @@ def test_sb3_check_env_on_wrapper():
         env.close()
 
 
+def test_sb3_observation_bounds_keep_padding_apart_from_label_zero_and_clip_what_is_far():
+    env = SB3Observation(gym.make("RoomClassify-v0", obs_keys=("depth", "objects", "object_labels", "object_positions",
+                                                                "object_mask", "room_size"), **SMALL).unwrapped,
+                         max_depth=0.9, max_extent=2.0)
+    space = env.observation_space
+    n_labels = len(env.unwrapped.object_vocabulary)
+    assert float(space["object_labels"].low.min()) == -1.0                 # padding stays -1, apart from label 0
+    assert float(space["object_labels"].high.max()) == n_labels - 1
+    assert space["depth"].shape == (*env.unwrapped.observation_space["depth"].shape, 1)
+    assert float(space["depth"].high.max()) == pytest.approx(0.9) and float(space["object_positions"].high.max()) == 2.0
+    assert "semantic" not in space.spaces
+    obs, _ = env.reset(seed=0)
+    raw = env.unwrapped._copy_obs()
+    labels = np.asarray(raw["object_labels"])
+    assert (labels == -1).any() and (obs["object_labels"] == labels).all()   # unchanged, -1 kept
+    assert float(obs["depth"].max()) <= np.float32(0.9) and float(np.asarray(raw["depth"]).max()) > 0.9   # far depth clipped
+    np.testing.assert_allclose(obs["object_positions"], np.clip(np.asarray(raw["object_positions"]).ravel(), -2, 2))
+    assert all(space[k].contains(obs[k]) for k in space.spaces)
+    env.close()
+
+
 def test_episode_rewards_tally_image_accuracy():
     env = gym.make("RoomClassify-v0", views_per_room=3, **SMALL)
     obs, info = env.reset(seed=1)

@@ -43,6 +43,8 @@ def test_normalisation_and_candidates():
     assert normalise_name("Bedroom #2") == "bedroom"
     assert normalise_name("Children's room") == "childrens room"
     assert normalise_name("TV-unit") == "tv unit"
+    assert normalise_name("TVStand") == "tv stand"            # an acronym before a word
+    assert normalise_name("DVDPlayerShelf") == "dvd player shelf"
     assert normalise_name("  ") == ""
     assert [singular(w) for w in ("shelves", "boxes", "chairs", "glass", "bus", "cabinets")] == \
         ["shelf", "box", "chair", "glass", "bus", "cabinet"]
@@ -66,6 +68,11 @@ def test_embedding_places_what_no_table_knows_above_the_threshold_only():
     assert place_object_name("espresso maker", "nyuClass", embedding=False).label is None
     assert place_object_name("tableware", "nyuClass").label is None   # nearest 'table' at 0.62 < 0.63
     assert place_object_name("xyzzy", "nyuClass").rule.startswith("no match (nearest")
+    # a caller's own threshold is the one used: 'tableware' at 0.62 passes 0.6, espresso's 0.64 fails 0.7
+    assert place_object_name("tableware", "nyuClass", threshold=0.6).label == "table"
+    assert place_object_name("espresso maker", "nyuClass", threshold=0.7).label is None
+    mapper = name_mapping.NameMapper("nyuClass", threshold=0.6)
+    assert mapper("tableware") == "table"
 
 
 @pytest.mark.parametrize("name, label, why", [

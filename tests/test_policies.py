@@ -321,6 +321,45 @@ def test_greedy_looks_around_then_walks_toward_the_deepest_heading(belief_agent)
     env.close()
 
 
+class _FakeActiveEnv:
+    """Just what a policy reads of RoomClassifyActive-v0: 3 moves, 30-degree turns, 20 steps, depth."""
+
+    def __init__(self):
+        from gymnasium import spaces
+
+        self.n_moves, self.turn, self.max_steps = 3, np.pi / 6, 20
+        self.observation_space = spaces.Dict({"depth": spaces.Box(0, 100, (9, 9), np.float32)})
+        self.unwrapped = self
+
+
+def view(middle: float, sides: float = 0.5) -> dict:
+    """A 9 x 9 depth image whose middle 3 x 3 block is ``middle`` metres away and the rest ``sides``."""
+    depth = np.full((9, 9), sides, np.float32)
+    depth[3:6, 3:6] = middle
+    return {"depth": depth, "belief": np.log(np.full(23, 1 / 23))}
+
+
+def test_greedy_measures_the_way_ahead_by_the_views_middle_and_turns_the_short_way_to_the_deepest():
+    from agents.policies import GreedyPolicy
+
+    assert GreedyPolicy.ahead(view(4.0)) == 4.0                 # the middle third, not the shallow sides
+    assert GreedyPolicy.ahead(view(0.8, sides=9.0)) == pytest.approx(0.8)
+    policy = GreedyPolicy(_FakeActiveEnv(), confident=1.1, walk=2, clear=1.0)
+    depths = [2.0] * 12
+    depths[9] = 6.0                                             # 9 left turns = 3 right turns from the start
+    actions = [policy.act(view(d)) for d in depths]
+    assert actions == [1] * 12                                   # a full turn to the left, looking
+    actions = [policy.act(view(6.0)) for _ in range(3)]
+    assert actions == [2, 2, 2]                                  # the short way round to heading 9
+    assert [policy.act(view(6.0)), policy.act(view(6.0))] == [0, 0]   # walks while the way is clear, twice
+    assert policy.act(view(6.0)) >= 3                            # then answers
+    policy.reset()
+    depths[9], depths[2] = 2.0, 6.0                              # deepest 2 left turns away: turn left
+    [policy.act(view(d)) for d in depths]
+    assert [policy.act(view(6.0)) for _ in range(2)] == [1, 1]
+    assert policy.act(view(0.5)) >= 3                            # blocked ahead: answers at once
+
+
 def test_answer_from_belief_and_policy_features(belief_agent):
     env = PolicyFeatures(AnswerFromBelief(make_env(belief_agent, obs_keys=("visible_objects", "seen_objects",
                                                                            "steps", "depth"))))
