@@ -78,6 +78,12 @@ FILLERS = {"cabinet", "shelves", "bookshelf", "dresser", "wardrobe", "chest", "p
            "picture", "counter", "kitchen counter", "desk", "table", "sofa", "towel", "mirror", "clothes",
            "basket", "box", "bench", "stool", "pillow", "book", "bottle"}
 WALL_COVER, FILL_TRIES = 0.8, 48
+#: floor a room keeps for the agent to stand on: its cells (STANDING_CELL a side) at least
+#: STANDING_CLEARANCE from the walls and from every floor piece's footprint (the agent's radius,
+#: as roomenv.sim.freespace keeps it), in square metres
+MIN_STANDING_AREA, STANDING_CELL, STANDING_CLEARANCE = 1.0, 0.1, 0.25
+#: what hangs lower than this (metres above the floor) is in the agent's way, as floor pieces are
+AGENT_HEIGHT = 1.5
 #: footprints a piece is tried at, largest first, where its model does not fit the room
 FIT_SCALES = (1.0, 0.8, 0.65)
 #: what the others are arranged around: placed first within their kind
@@ -471,6 +477,7 @@ class _RoomState:
         self.room, self.inner = room, inner
         self.placed: list[Placement] = []
         self.floor: list[tuple] = []       # footprints of floor-standing things
+        self.low: list[tuple] = []         # footprints of wall-hung things lower than AGENT_HEIGHT
         self.keepout: list[tuple] = []     # door clearances
         self.wall_spans: list[tuple] = []  # (axis, coord, s0, s1, z0, z1) on the room's walls
         self.surface: list[tuple] = []     # (footprint, z) of things on hosts
@@ -524,6 +531,10 @@ class _RoomState:
                 return False
             if any(_overlap(fp, f) for f, top in self._floor_tops() if top > z0):
                 return False
+            if z0 < AGENT_HEIGHT:
+                if self.standing_area([*self.floor, *self.low, fp]) < MIN_STANDING_AREA:
+                    return False
+                self.low.append(fp)
             self._record_wall(p, z0, z1)
         elif kind == "ceiling":
             if any(_overlap(fp, c) for c in self.ceiling):
@@ -539,12 +550,27 @@ class _RoomState:
             if self._wall_conflict(p, z0, z1):
                 return False
             cover = sum(_area(f) for f in self.floor) + _area(fp)
-            if cover > MAX_FLOOR_COVER * _area(self.inner):
+            if cover > MAX_FLOOR_COVER * _area(self.inner) or \
+                    self.standing_area([*self.floor, *self.low, fp]) < MIN_STANDING_AREA:
                 return False
             self.floor.append(fp)
             self._record_wall(p, z0, z1)
         self.placed.append(p)
         return True
+
+    def standing_area(self, footprints) -> float:
+        """Square metres of floor the agent could stand on with these floor footprints: cells of the
+        inner floor at least STANDING_CLEARANCE from its edges and from every footprint."""
+        ix0, iy0, ix1, iy1 = self.inner
+        r = STANDING_CLEARANCE
+        xs = np.arange(ix0 + r, ix1 - r, STANDING_CELL) + STANDING_CELL / 2
+        ys = np.arange(iy0 + r, iy1 - r, STANDING_CELL) + STANDING_CELL / 2
+        if not len(xs) or not len(ys):
+            return 0.0
+        free = np.ones((len(ys), len(xs)), bool)
+        for fx0, fy0, fx1, fy1 in footprints:
+            free[np.ix_((ys > fy0 - r) & (ys < fy1 + r), (xs > fx0 - r) & (xs < fx1 + r))] = False
+        return float(free.sum()) * STANDING_CELL ** 2
 
     def floor_cover(self) -> float:
         """The share of the room's inner floor that floor-standing things cover."""
