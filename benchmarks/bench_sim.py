@@ -132,73 +132,78 @@ def main():
     parser.add_argument("--active-only", action="store_true", help="only the active-env rate (steps/s), in this process")
     parser.add_argument("--belief", default="logreg", choices=BELIEFS, help="the belief of --active-only (default logreg)")
     args = parser.parse_args()
-    res = args.resolution
     if args.active_only:
         print(f"{active_steps_per_second(max(args.frames, 300), args.belief):.2f}")
         return
+    rows = renderer_rows(args.house, args.resolution, args.frames) + env_rows(args.resolution, args.frames)
+    rows.extend(active_row(args.frames, name) for name in BELIEFS)
+    print(f"\n{'what':<72} {'per s':>9} {'peak RSS MB':>12}")
+    for name, rate, rss in rows:
+        print(f"{name:<72} {rate:>9.1f} {rss:>12.0f}")
 
-    import gymnasium as gym
 
-    import roomenv  # noqa: F401
+def renderer_rows(house: int, res: int, frames: int) -> list[tuple]:
+    """The renderer and the ray-caster on a built-in house, then on a ~1M-triangle tiling of it with
+    each kind of culling, textured and not."""
     from roomenv.scene.builtin import ensure_house
     from roomenv.scene.mp3d import load_scene
     from roomenv.sim.renderer import CHUNK_SIZE, Renderer
     from roomenv.sim.simulator import Simulator
 
     rows = []
-    scene = load_scene(ensure_house(args.house))
+    scene = load_scene(ensure_house(house))
     sim = Simulator(scene, res, res)
-    poses = poses_for(sim, scene, args.frames)
-    cameras = [sim.camera(p) for p in poses]
-    fps = timed(sim.renderer.render, cameras)
-    rows.append((f"renderer (moderngl/EGL) {res}x{res}, {sim.mesh.n_faces:,} triangles", fps, rss_mb()))
-    fps = timed(sim.raycaster.render, cameras[: max(20, args.frames // 5)])
-    rows.append((f"ray-caster (embree) {res}x{res}", fps, rss_mb()))
-
-    big = tiled_mesh(sim.mesh, int(np.ceil(1_000_000 / sim.mesh.n_faces)), spacing=25.0)
+    cameras = [sim.camera(p) for p in poses_for(sim, scene, frames)]
+    rows.append((f"renderer (moderngl/EGL) {res}x{res}, {sim.mesh.n_faces:,} triangles",
+                 timed(sim.renderer.render, cameras), rss_mb()))
+    rows.append((f"ray-caster (embree) {res}x{res}", timed(sim.raycaster.render, cameras[: max(20, frames // 5)]), rss_mb()))
+    copies = int(np.ceil(1_000_000 / sim.mesh.n_faces))
+    big = tiled_mesh(sim.mesh, copies, spacing=25.0)
     for culling, chunk, occlusion in (("frustum + occlusion", CHUNK_SIZE, True),
                                       ("frustum only", CHUNK_SIZE, False), ("off", 1e6, False)):
         r = Renderer(big, res, res, ctx=sim.renderer.ctx, cull_textured=True, occlusion_culling=occlusion,
                      chunk_size=chunk)
-        fps = timed(r.render, cameras[:50])
-        rows.append((f"renderer, {big.n_faces:,} triangles, culling {culling}", fps, rss_mb()))
+        rows.append((f"renderer, {big.n_faces:,} triangles, culling {culling}", timed(r.render, cameras[:50]), rss_mb()))
         r.close()
-    plain = tiled_mesh(sim.mesh, int(np.ceil(1_000_000 / sim.mesh.n_faces)), spacing=25.0, textured=False)
+    plain = tiled_mesh(sim.mesh, copies, spacing=25.0, textured=False)
     for culling, occlusion in (("frustum + occlusion", True), ("frustum only", False)):
         r = Renderer(plain, res, res, ctx=sim.renderer.ctx, occlusion_culling=occlusion)
-        fps = timed(r.render, cameras[:50])
-        rows.append((f"  same, untextured as a Matterport3D mesh, culling {culling}", fps, rss_mb()))
+        rows.append((f"  same, untextured as a Matterport3D mesh, culling {culling}", timed(r.render, cameras[:50]),
+                     rss_mb()))
         r.close()
     sim.close()
+    return rows
+
+
+def env_rows(res: int, frames: int) -> list[tuple]:
+    """RoomClassify-v0's steps per second, one env and two async ones (resets included)."""
+    import gymnasium as gym
+
+    import roomenv  # noqa: F401
 
     env = gym.make("RoomClassify-v0", split="test", resolution=res, views_per_room=8)
     env.reset(seed=0)
     steps, start = 0, time.perf_counter()
-    while steps < args.frames:
+    while steps < frames:
         *_, terminated, truncated, _ = env.step(env.action_space.sample())
         steps += 1
         if terminated or truncated:
             env.reset()
-    rows.append((f"RoomClassify-v0 env.step, 1 env ({res}x{res}, resets included)",
-                 steps / (time.perf_counter() - start), rss_mb()))
+    rows = [(f"RoomClassify-v0 env.step, 1 env ({res}x{res}, resets included)", steps / (time.perf_counter() - start),
+             rss_mb())]
     env.close()
-
     envs = gym.make_vec("RoomClassify-v0", num_envs=2, vectorization_mode="async",
                         vector_kwargs={"context": "spawn"}, split="test", resolution=res, views_per_room=8)
     envs.reset(seed=0)
     envs.step(envs.action_space.sample())
     steps, start = 0, time.perf_counter()
-    while steps < args.frames:
+    while steps < frames:
         envs.step(envs.action_space.sample())
         steps += 2
-    rows.append(("RoomClassify-v0 env.step, 2 async envs (total steps/s)",
-                 steps / (time.perf_counter() - start), rss_mb()))
+    rows.append(("RoomClassify-v0 env.step, 2 async envs (total steps/s)", steps / (time.perf_counter() - start),
+                 rss_mb()))
     envs.close()
-    rows.extend(active_row(args.frames, name) for name in BELIEFS)
-
-    print(f"\n{'what':<72} {'per s':>9} {'peak RSS MB':>12}")
-    for name, rate, rss in rows:
-        print(f"{name:<72} {rate:>9.1f} {rss:>12.0f}")
+    return rows
 
 
 if __name__ == "__main__":

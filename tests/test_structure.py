@@ -12,6 +12,8 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ("roomenv", "agents", "eval")
+#: where the size limits hold besides the packages: every Python file outside tests
+SCRIPTS = ("benchmarks", "scripts")
 MAX_MODULE_LINES = 600
 MAX_FUNCTION_LINES = 60
 
@@ -80,14 +82,20 @@ def test_no_import_cycles():
     assert cycles(import_graph(module_files())) == []
 
 
+def sized_files() -> dict[str, Path]:
+    """The package modules and the benchmark and script files, by name."""
+    scripts = {str(path.relative_to(REPO)): path for folder in SCRIPTS for path in (REPO / folder).glob("*.py")}
+    return {**module_files(), **scripts}
+
+
 def test_no_module_over_the_line_limit():
-    long = {name: n for name, path in module_files().items() if (n := len(path.read_text().splitlines())) > MAX_MODULE_LINES}
+    long = {name: n for name, path in sized_files().items() if (n := len(path.read_text().splitlines())) > MAX_MODULE_LINES}
     assert long == {}
 
 
 def test_no_function_over_the_line_limit():
     long = {}
-    for name, path in module_files().items():
+    for name, path in sized_files().items():
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 if (n := node.end_lineno - node.lineno + 1) > MAX_FUNCTION_LINES:

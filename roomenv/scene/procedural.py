@@ -25,7 +25,8 @@ from roomenv.scene import materials
 from roomenv.scene.light_bake import bake_enabled, scene_lights
 from roomenv.scene.furniture import FurnitureLibrary
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
-from roomenv.scene.room_layout import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Placement, PlanRoom, RoomFurnishing
+from roomenv.scene.floor_plan import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Placement, PlanRoom
+from roomenv.scene.room_layout import RoomFurnishing
 
 GENERATOR_VERSION = "8"
 LIGHT_CELL = 0.4     # metres: the longest edge of a wall, floor or ceiling triangle (the bake's resolution)
