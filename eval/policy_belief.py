@@ -111,27 +111,27 @@ def check_houses(flag: str, directory: str, trained: str) -> dict:
     return houses
 
 
-def evaluation_belief(args, models: list[Path], settings: dict, progress: bool):
-    """(the belief agent to evaluate with, results.json's description of it): --belief-file; else the
-    belief the flags ask for; else the runs' own saved belief, where every model given comes from a run
-    that saved one and they are one; else the default. Each model's run is checked against it unless
-    --any-belief."""
+def evaluation_belief(args, models: list[Path]):
+    """(the belief agent to evaluate with, or None where it is still to be trained; the
+    :class:`BeliefRequest` to train, or None; results.json's description of it): --belief-file;
+    else the belief the flags ask for; else the runs' own saved belief, where every model given
+    comes from a run that saved one and they are one; else the default. Each model's run is checked
+    against it unless --any-belief; nothing is trained here (``request.fit`` does that)."""
     loaded, sha = saved_belief(args)
     if loaded is not None:
         for model in models if not args.any_belief else ():
             check_trained_belief(model, sha256=sha, given_file=args.belief_file)
-        return loaded, {"belief_file": str(Path(args.belief_file).resolve()), "belief_sha256": sha}
+        return loaded, None, {"belief_file": str(Path(args.belief_file).resolve()), "belief_sha256": sha}
     if not training_flags(args) and models:
         own = runs_own_belief(models)
         if own is not None:
             agent, run, sha = own
-            return agent, {"belief_file": str(run.belief_path.resolve()), "belief_sha256": sha}
+            return agent, None, {"belief_file": str(run.belief_path.resolve()), "belief_sha256": sha}
     request = requested_belief(args)
     for model in models if not args.any_belief else ():
         check_trained_belief(model, request=request)
-    belief = request.fit(progress, settings)
-    return belief, {"belief": request.agent, "belief_data": "views", "belief_options": request.options,
-                    "belief_houses": request.houses}
+    return None, request, {"belief": request.agent, "belief_data": "views", "belief_options": request.options,
+                           "belief_houses": request.houses}
 
 
 def runs_own_belief(models: list[Path]):

@@ -247,6 +247,7 @@ def evaluation_setup(args, names: list[str], ppo_only: str | None = None):
     for path in zips:
         if not path.is_file():
             raise ConfigError(f"--policy {path}: no such PPO model file")
+    belief, request, described = evaluation_belief(args, zips)
     models, wants_rgb = load_models(str(path) for path in zips)   # each zip read once
     for name, (model, _) in models.items():
         if ppo_only and type(model).__name__ != "PPO":
@@ -254,8 +255,9 @@ def evaluation_setup(args, names: list[str], ppo_only: str | None = None):
                               "action probabilities")
     trained = next((s for s in (PolicyRun.of_model(path).env_settings() for path in zips) if s), None)
     settings = env_settings(args, trained)
-    belief, described = evaluation_belief(args, zips, settings, progress=not args.quiet)
     out = prepare_dir(args.out)
+    if belief is None:
+        belief = request.fit(not args.quiet, settings)
     env = make_active_env(args.split, belief, rgb=wants_rgb, progress=not args.quiet, **settings)
     plan = episode_plan(env, args.starts, args.seed, args.rooms)
     config = {"split": args.split, "starts": args.starts, "seed": args.seed, **described, **settings,

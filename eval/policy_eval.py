@@ -370,11 +370,13 @@ def load_models(paths) -> tuple[dict, bool]:
     return models, any("rgb" in space.spaces for _, space in models.values())
 
 
-def select_checkpoint(run: PolicyRun, belief_agent, split: str = "val", starts: int = 2, seed: int = 0,
+def select_checkpoint(run: PolicyRun | Path, belief_agent, split: str = "val", starts: int = 2, seed: int = 0,
                       progress: bool = True, **env_kwargs) -> dict:
     """Evaluate every checkpoint of a PPO run (and its final model) on ``split`` and make the best
     one ``model.zip`` (the highest mean return; fewer steps on a tie); the final model is kept as
-    ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting."""
+    ``final_model.zip``. Choosing on the validation rooms keeps the test rooms for reporting. ``run``:
+    a :class:`~agents.policy_run.PolicyRun` or its directory."""
+    run = run if isinstance(run, PolicyRun) else PolicyRun(run)
     shutil.copyfile(run.model, run.final_model)
     candidates = run.checkpoints() + [run.final_model]
     models, wants_rgb = load_models(candidates)
