@@ -123,9 +123,12 @@ class PolicyRun:
             size = resolution(env.get("resolution", POLICY_ENV["resolution"]))
         except ConfigError:
             return None
+        steps, seen_within = env.get("max_steps", POLICY_ENV["max_steps"]), env.get("visible_range")
+        if isinstance(steps, bool) or not isinstance(steps, int) or not (
+                seen_within is None or (isinstance(seen_within, (int, float)) and not isinstance(seen_within, bool))):
+            return None   # not what policy train writes: read as no record
         belief = record.get("belief")
-        return {"resolution": size, "max_steps": env.get("max_steps", POLICY_ENV["max_steps"]),
-                "visible_range": env.get("visible_range"),
+        return {"resolution": size, "max_steps": steps, "visible_range": seen_within,
                 "belief": belief.get("agent") if isinstance(belief, dict) else None}
 
     # ------------------------------------------------------------------ the belief

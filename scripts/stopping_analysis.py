@@ -7,7 +7,7 @@ Prints Markdown: the belief's accuracy after t turns in each split, then a learn
 accuracy and mean steps (the answer counts as a step, as in the env) when it is fitted on val and
 applied to test, fitted on half the rooms of a split and applied to the other half (2 folds by
 room), and fitted and applied on the same episodes (in-sample: not a result, the size of the noise).
-The belief is the CLI's default (a logistic regression on partial views of the train rooms).
+The belief is a logistic regression on partial views of the train rooms (the rule reads labels only).
 """
 
 import argparse
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     from eval.policy_eval import episode_plan, fit_belief_agent, make_active_env
     from eval.stopping_rules import StoppingRule, belief_steps, record_turns, score_stops
 
-    agent = fit_belief_agent(progress=False)
+    agent = fit_belief_agent("logreg", progress=False)
     steps = {}
     for split in ("val", "test"):
         env = make_active_env(split, agent, progress=False)
