@@ -27,6 +27,7 @@ from roomenv.scene.furniture import FurnitureLibrary
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 from roomenv.scene.floor_plan import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Placement, PlanRoom
 from roomenv.scene.room_layout import RoomFurnishing
+from roomenv.scene.wall_openings import solid_spans
 
 GENERATOR_VERSION = "8"
 LIGHT_CELL = 0.4     # metres: the longest edge of a wall, floor or ceiling triangle (the bake's resolution)
@@ -310,12 +311,10 @@ class HouseGenerator(RoomFurnishing):
 
 
 def _wall_pieces(axis, coord, s0, s1, z, h, cuts):
-    """Boxes covering the wall from s0 to s1 except the openings ``cuts`` (s0, s1, z0, z1)."""
+    """Boxes covering the wall from s0 to s1 except the openings ``cuts`` (s0, s1, z0, z1); a box that
+    meets the floor or the ceiling reaches through its slab."""
     pieces = []
-
-    def piece(a, b, bottom, top):
-        if b - a < 1e-3 or top - bottom < 1e-3:
-            return
+    for a, b, bottom, top in solid_spans(s0, s1, h, cuts, min_size=1e-3):
         bottom = bottom - 0.02 if bottom <= 0.0 else bottom   # through the floor slab
         top = top + 0.02 if top >= h else top                 # through the ceiling slab
         length, height = b - a, top - bottom
@@ -324,15 +323,6 @@ def _wall_pieces(axis, coord, s0, s1, z, h, cuts):
         else:
             box = trimesh.creation.box((WALL, length, height)).apply_translation((coord, (a + b) / 2, z + (bottom + top) / 2))
         pieces.append(box)
-
-    cursor = s0
-    for c0, c1, w0, w1 in cuts:
-        c0, c1 = max(c0, s0), min(c1, s1)
-        piece(cursor, c0, 0.0, h)
-        piece(c0, c1, 0.0, w0)
-        piece(c0, c1, w1, h)
-        cursor = max(cursor, c1)
-    piece(cursor, s1, 0.0, h)
     return pieces
 
 

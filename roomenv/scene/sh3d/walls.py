@@ -14,6 +14,7 @@ import trimesh
 from roomenv.scene.sh3d.archive import HomeFormatError, HomeLevels, Piece, Resources, _color, _float, _world
 from roomenv.scene.sh3d.materials import (SurfaceTexture, TexturedParts, _argb, _colored, _image_colour,
                                           _paint_colour, _surface_paint)
+from roomenv.scene.wall_openings import solid_spans
 
 
 def _wall_pieces(wall, openings) -> list[trimesh.Trimesh]:
@@ -22,21 +23,10 @@ def _wall_pieces(wall, openings) -> list[trimesh.Trimesh]:
     length = math.hypot(x1 - x0, y1 - y0)
     if length < 1e-6:
         return []
-    cuts = sorted((max(0, a), min(length, b), lo, hi) for a, b, lo, hi in openings if b > 0 and a < length)
-    spans, t = [], 0.0   # (t0, t1, z0, z1) solid boxes
-    for a, b, lo, hi in cuts:
-        if a > t:
-            spans.append((t, a, 0.0, height))
-        spans += [(max(a, t), b, 0.0, lo), (max(a, t), b, hi, height)]
-        t = max(t, b)
-    if t < length:
-        spans.append((t, length, 0.0, height))
     angle = math.atan2(-(y1 - y0), x1 - x0)   # in the world frame (y flipped)
     start = _world([[x0, y0]])[0]
     boxes = []
-    for a, b, lo, hi in spans:
-        if b - a < 0.5 or hi - lo < 0.5:
-            continue
+    for a, b, lo, hi in solid_spans(0.0, length, height, openings, min_size=0.5):
         extent = np.array([(b - a) / 100, thickness / 100, (hi - lo) / 100])
         center_local = np.array([(a + b) / 200, 0.0])
         rotation = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
