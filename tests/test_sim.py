@@ -358,3 +358,84 @@ def test_free_cells_keep_the_agent_radius_from_every_obstacle(scene, simulator):
         metres = ndimage.distance_transform_edt(~blocked) * grid.cell
         assert metres[grid.free].min() > 0.25
         assert grid.free[grid.floor & (metres > 0.3)].all()
+
+
+def test_multisampling_blends_colour_at_edges_and_never_depth_or_ids():
+    """A white wall 5 m ahead (id 1) and a black triangle 2 m ahead (id 2) with slanted edges, both
+    facing the camera (so each has one axial depth): multisampled, edge pixels take colours between
+    the two, while every pixel's id and depth stay one surface's, never a blend."""
+    from roomenv.scene.mesh import MeshPart, SceneMesh
+    from roomenv.sim.renderer import Renderer
+
+    wall = np.array([[5, -9, -9], [5, 9, -9], [5, 9, 9], [5, -9, 9]], np.float32)
+    triangle = np.array([[2, -0.3, 0.2], [2, 1.6, 2.9], [2, 1.1, 0.6]], np.float32)   # left of centre
+    mesh = SceneMesh([MeshPart(wall, np.array([[0, 1, 2], [0, 2, 3]], np.int32), np.array([1, 1], np.int32),
+                               colors=np.full((4, 4), 255, np.uint8)),
+                      MeshPart(triangle, np.array([[0, 1, 2]], np.int32), np.array([2], np.int32),
+                               colors=np.array([[0, 0, 0, 255]] * 3, np.uint8))])
+    camera = Camera((0.0, 0.0, 1.5), 0.0, 0.0, 90.0, 48, 48)
+    views = {}
+    for samples in (0, 4):
+        renderer = Renderer(mesh, 48, 48, samples=samples)
+        views[samples] = renderer.render(camera)
+        renderer.close()
+    plain, smooth = views[0], views[4]
+    wall_grey = int(plain["rgb"][plain["semantic"] == 1][0, 0])
+    assert set(np.unique(plain["rgb"])) == {0, wall_grey}                    # aliased: two colours only
+    for view in (plain, smooth):
+        assert set(np.unique(view["semantic"])) == {1, 2}
+        np.testing.assert_allclose(view["depth"][view["semantic"] == 1], 5.0, rtol=1e-5)
+        np.testing.assert_allclose(view["depth"][view["semantic"] == 2], 2.0, rtol=1e-5)
+    between = (smooth["rgb"][..., 0] > 0) & (smooth["rgb"][..., 0] < wall_grey)
+    assert between.sum() >= 20                                               # the slanted edges, blended
+    edges = plain["semantic"] != np.roll(plain["semantic"], 1, axis=1)
+    edges |= plain["semantic"] != np.roll(plain["semantic"], 1, axis=0)
+    edges |= np.roll(edges, -1, axis=0) | np.roll(edges, -1, axis=1)
+    assert not between[~edges].any()                                         # only along them
+    assert (smooth["semantic"] != plain["semantic"]).sum() < edges.sum()     # ids move by a sample at most
+
+
+def test_renderer_refuses_an_unknown_sample_count():
+    from roomenv.scene.mesh import SceneMesh
+    from roomenv.sim.renderer import Renderer
+
+    with pytest.raises(ValueError, match=r"samples \(multisampling\) must be 0 \(off\), 2, 4 or 8, got 3"):
+        Renderer(SceneMesh([]), samples=3)
+
+
+def test_unique_records_is_numpys_unique_even_when_hashes_collide(monkeypatch):
+    from roomenv.sim import renderer
+
+    rng = np.random.default_rng(0)
+    records = np.zeros(500, dtype=[("p", "f4", 3), ("id", "i4")])
+    records["p"] = rng.integers(0, 20, (500, 1)) * np.ones(3)
+    records["id"] = rng.integers(0, 3, 500)
+    void = records.view(np.dtype((np.void, records.dtype.itemsize)))
+    _, expected_first, expected_index = np.unique(void, return_index=True, return_inverse=True)
+    for multipliers in (renderer._HASH_MULTIPLIERS, np.zeros(64, np.uint64)):   # zeros: every hash collides
+        monkeypatch.setattr(renderer, "_HASH_MULTIPLIERS", multipliers)
+        unique, first, index = renderer._unique_records(records)
+        np.testing.assert_array_equal(unique[index], records)                 # each record's own
+        assert len(unique) == len(expected_first) and sorted(first) == sorted(expected_first)
+        np.testing.assert_array_equal(records[first], unique)                 # where each first occurs
+        assert all(first[i] == min(np.flatnonzero(index == i)) for i in range(len(unique)))
+
+
+def test_an_antialiased_env_blends_colour_only(small_dataset, tmp_path):
+    import gymnasium as gym
+
+    import roomenv  # noqa: F401
+
+    views = {}
+    for antialias in (False, True):
+        env = gym.make("RoomClassify-v0", source="mp3d", data_path=str(small_dataset), split="all",
+                       resolution=64, obs_keys=("rgb", "depth", "semantic"), antialias=antialias,
+                       view_cache=str(tmp_path / "views"), progress=False)
+        views[antialias] = env.reset(seed=0)[0]
+        env.close()
+    plain, smooth = views[False], views[True]
+    assert (plain["rgb"] != smooth["rgb"]).any(-1).mean() > 0.01            # edges differ: not a cached copy
+    assert (plain["semantic"] == smooth["semantic"]).mean() > 0.9   # one sample of four: edges move a little
+    assert len(list((tmp_path / "views").iterdir())) == 2                   # cached apart
+    with pytest.raises(ValueError, match="antialias must be True or False, got 'yes'"):
+        gym.make("RoomClassify-v0", source="mp3d", data_path=str(small_dataset), split="all", antialias="yes")

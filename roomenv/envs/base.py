@@ -66,7 +66,7 @@ class RoomEnvBase(gym.Env):
                  backend: str = "opengl", shuffle: bool = False, render_mode: str | None = None,
                  progress: bool = True, view_cache: str | None = None, visible_min_pixels: int | None = None,
                  visible_range: float | None = None, lighting_jitter: float = 0.3, object_names: str = "labels",
-                 **unknown):
+                 antialias: bool = False, **unknown):
         if unknown:
             raise ConfigError(f"{type(self).__name__} has no option {', '.join(map(repr, sorted(unknown)))}; its options "
                               f"are {', '.join(env_options(type(self)))}")
@@ -85,6 +85,8 @@ class RoomEnvBase(gym.Env):
             raise ConfigError(f"view_cache must be a directory path, got {view_cache!r}")
         self.view_cache = None if view_cache is None else str(view_cache)
         self.lighting_jitter = options_.number("lighting_jitter", lighting_jitter, 0.0, 0.9)
+        #: 4x multisampled colour (depth and ids stay exact); about half the frame rate on llvmpipe
+        self.antialias = options_.boolean("antialias", antialias)
         self.visible_min_pixels = (max(1, round(self.width * self.height / 2000)) if visible_min_pixels is None
                                    else options_.integer("visible_min_pixels", visible_min_pixels, 1))
         #: a detector's range: object pixels farther than this (metres) do not count as visible
@@ -226,7 +228,7 @@ class RoomEnvBase(gym.Env):
                 cache_keys += [k for k in needed if k not in cache_keys]
             self._sim = Simulator(self.record.scene_path, self.width, self.height, self.hfov_deg,
                                   self.backend, gl_context=self._gl_context, view_cache=self.view_cache,
-                                  cache_keys=cache_keys)
+                                  cache_keys=cache_keys, samples=4 if self.antialias else 0)
             self._sim_scene = self.record.scene_id
             # object id -> vocabulary index (-1: no label in this space), for visible_objects
             objects = self._sim.scene.objects

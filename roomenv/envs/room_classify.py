@@ -46,7 +46,7 @@ class RoomClassifyEnv(RoomEnvBase):
     4th), and the options every room env takes: ``source``, ``data_path``, ``split``,
     ``label_space``, ``resolution``, ``obs_keys``, ``hfov_deg``, ``camera_height``, ``max_objects``,
     ``backend``, ``shuffle``, ``render_mode``, ``progress``, ``view_cache``, ``visible_min_pixels``,
-    ``visible_range``, ``lighting_jitter``, ``object_names`` (README.md has the table).
+    ``visible_range``, ``lighting_jitter``, ``object_names``, ``antialias`` (README.md has the table).
 
     ## Registered Configurations
     ``RoomClassify-v0``.

@@ -7,6 +7,10 @@ the textured parts (a generated house's walls, floors and ceilings) and the chun
 camera - reads their depth back, and skips every other chunk whose bounding box lies wholly behind
 that depth (occlusion culling: furniture and rooms behind walls). Both cullings skip only
 triangles that could not pass the depth test, so the image is the same as drawing everything.
+
+With ``samples`` (multisampling, e.g. 4) colour is the mean of the samples in each pixel (smooth
+edges), while depth and ids are written as integers and resolved to one sample's value, so they
+stay exact: one surface's, never a blend of two.
 """
 
 from __future__ import annotations
@@ -65,7 +69,7 @@ in vec3 v_light;
 flat in float v_layer;
 flat in int v_id;
 layout(location = 0) out vec4 out_color;
-layout(location = 1) out vec2 out_depth_id;
+layout(location = 1) out uvec2 out_depth_id;
 void main() {
     vec3 base = textured ? texture(tex, vec3(v_uv, v_layer)).rgb : v_color.rgb;
     if (v_light.r >= 0.0) {
@@ -78,8 +82,9 @@ void main() {
         float shade = 0.6 + 0.25 * abs(normal.z) + 0.15 * abs(dot(normal, normalize(vec3(0.4, 0.7, 0.2))));
         out_color = vec4(base * shade, 1.0);
     }
-    // perspective: clip w = distance along the view axis, and gl_FragCoord.w = 1 / w
-    out_depth_id = vec2(1.0 / gl_FragCoord.w, float(v_id + 1));
+    // perspective: clip w = distance along the view axis, and gl_FragCoord.w = 1 / w; as integers
+    // (the float's bits), so that resolving the multisampled image picks one sample, never a blend
+    out_depth_id = uvec2(floatBitsToUint(1.0 / gl_FragCoord.w), uint(v_id + 1));
 }
 """
 
@@ -131,9 +136,12 @@ class Renderer:
 
     def __init__(self, mesh: SceneMesh, width: int = 224, height: int = 224, ctx=None,
                  cull_textured: bool | None = None, occlusion_culling: bool = True,
-                 chunk_size: float = CHUNK_SIZE):
+                 chunk_size: float = CHUNK_SIZE, samples: int = 0):
         if chunk_size <= 0:
             raise ConfigError(f"chunk_size must be positive (metres), got {chunk_size}")
+        if samples not in (0, 2, 4, 8):
+            raise ConfigError(f"samples (multisampling) must be 0 (off), 2, 4 or 8, got {samples!r}")
+        self.samples = samples
         self.width, self.height = width, height
         self.chunk_size = chunk_size
         self.occlusion_culling = occlusion_culling
@@ -154,12 +162,27 @@ class Renderer:
         self.program = ctx.program(vertex_shader=VERTEX_SHADER, fragment_shader=FRAGMENT_SHADER)
         self._resources = [self.program]
         self._upload(mesh)
-        self.color = ctx.renderbuffer((width, height), 4)
-        # linear depth and object id + 1 (exact below 2^24) side by side: one read for both
-        self.depth_ids = ctx.renderbuffer((width, height), 2, dtype="f4")
-        self.zbuffer = ctx.depth_renderbuffer((width, height))
-        self.fbo = ctx.framebuffer([self.color, self.depth_ids], self.zbuffer)
-        self._resources += [self.color, self.depth_ids, self.zbuffer, self.fbo]
+        size, samples = (width, height), self.samples
+        # colour, and linear depth (a float's bits) beside object id + 1: one read for both
+        self.color = ctx.renderbuffer(size, 4)
+        self.depth_ids = ctx.renderbuffer(size, 2, dtype="u4")
+        self._resources += [self.color, self.depth_ids]
+        if samples:
+            # drawn multisampled, then resolved into the single-sample buffers above: colour is the
+            # samples' mean (anti-aliased edges), the integer depth and ids one sample's (exact)
+            color_ms = ctx.renderbuffer(size, 4, samples=samples)
+            depth_ids_ms = ctx.renderbuffer(size, 2, samples=samples, dtype="u4")
+            zbuffer = ctx.depth_renderbuffer(size, samples=samples)
+            self.fbo = ctx.framebuffer([color_ms, depth_ids_ms], zbuffer)
+            # one framebuffer per attachment, resolve source and target, so each blit is attachment 0's
+            self._resolves = [(ctx.framebuffer([single]), ctx.framebuffer([multi]))
+                              for single, multi in ((self.color, color_ms), (self.depth_ids, depth_ids_ms))]
+            self._resources += [color_ms, depth_ids_ms, zbuffer, self.fbo]
+            self._resources += [fbo for pair in self._resolves for fbo in pair]
+        else:
+            zbuffer = ctx.depth_renderbuffer(size)
+            self.fbo = ctx.framebuffer([self.color, self.depth_ids], zbuffer)
+            self._resources += [zbuffer, self.fbo]
 
     def _upload(self, mesh: SceneMesh):
         """One indexed mesh, faces sorted by 2 m chunk, equal corners shared as one vertex."""
@@ -185,17 +208,15 @@ class Renderer:
             group = np.full((len(faces), 1), int(part.texture is not None))
             chunks.append(np.hstack([group, cell]))
         records, corners = np.concatenate(records), np.concatenate(corners_all)
-        keys, chunk = np.unique(np.concatenate(chunks), axis=0, return_inverse=True)
+        keys, chunk = np.unique(_row_keys(np.concatenate(chunks)), return_inverse=True)
         chunk = chunk.ravel()
-        self.chunk_textured = keys[:, 0] == 1   # chunks sort colour first, then textured
+        self.chunk_textured = np.zeros(len(keys), bool)   # chunks sort colour first, then textured
+        self.chunk_textured[chunk[np.flatnonzero(np.concatenate([c[:, 0] for c in chunks]))]] = True
         order = np.argsort(chunk, kind="stable")
         chunk, records, corners = chunk[order], records[order].reshape(-1), corners[order]
-        unique, index = np.unique(records.view(np.dtype((np.void, records.dtype.itemsize))),
-                                  return_inverse=True)
-        index = index.ravel()
+        unique, first_use, index = _unique_records(records)
         # number vertices in order of first use, so each chunk's draw touches a compact vertex
         # range (llvmpipe shades every vertex between a draw's smallest and largest index)
-        _, first_use = np.unique(index, return_index=True)
         order = np.argsort(first_use, kind="stable")
         rank = np.empty_like(order)
         rank[order] = np.arange(len(order))
@@ -272,17 +293,30 @@ class Renderer:
         drawn += self._draw(near)
         # second pass: the other colour chunks, less those wholly behind the first pass's depth
         rest = colour & ~near
-        if self.occlusion_culling and drawn and rest.any():
-            occluder = np.frombuffer(self.fbo.read(components=1, attachment=1, dtype="f4"), np.float32)
-            candidates = np.flatnonzero(rest)
-            rest[candidates[_behind(clip[candidates], occluder.reshape(self.height, self.width))]] = False
-        self.last_drawn = drawn + self._draw(rest)
         shape = (self.height, self.width)
-        rgb = np.frombuffer(self.fbo.read(components=3, attachment=0), np.uint8).reshape(*shape, 3)
-        depth_ids = np.frombuffer(self.fbo.read(components=2, attachment=1, dtype="f4"), np.float32)
-        depth_ids = depth_ids.reshape(*shape, 2)[::-1]
-        ids = np.rint(depth_ids[..., 1]).astype(np.int32) - 1
-        return {"rgb": rgb[::-1].copy(), "depth": depth_ids[..., 0].copy(), "semantic": ids}
+        if self.occlusion_culling and drawn and rest.any():
+            occluder = self._read_depth_ids()[..., 0].view(np.float32)
+            candidates = np.flatnonzero(rest)
+            rest[candidates[_behind(clip[candidates], occluder)]] = False
+        self.last_drawn = drawn + self._draw(rest)
+        depth_ids = self._read_depth_ids()[::-1]
+        rgb = np.frombuffer(self._read(0, 3, "f1"), np.uint8).reshape(*shape, 3)
+        return {"rgb": rgb[::-1].copy(), "depth": depth_ids[..., 0].view(np.float32).copy(),
+                "semantic": depth_ids[..., 1].astype(np.int32) - 1}
+
+    def _read(self, attachment: int, components: int, dtype: str) -> bytes:
+        """One attachment's pixels (rows bottom up), resolved first where the frame is multisampled."""
+        if not self.samples:
+            return self.fbo.read(components=components, attachment=attachment, dtype=dtype)
+        single, multi = self._resolves[attachment]
+        self.ctx.copy_framebuffer(single, multi)
+        self.fbo.use()
+        return single.read(components=components, dtype=dtype)
+
+    def _read_depth_ids(self) -> np.ndarray:
+        """(H, W, 2) uint32, rows bottom up: the linear depth's float bits and the object id + 1."""
+        data = np.frombuffer(self._read(1, 2, "u4"), np.uint32)
+        return data.reshape(self.height, self.width, 2)
 
     def _draw(self, chunks: np.ndarray) -> int:
         """Draw the chosen chunks (a boolean mask), merged into contiguous runs; triangles drawn."""
@@ -310,6 +344,39 @@ class Renderer:
             self.close()
         except Exception:
             pass
+
+
+def _row_keys(rows: np.ndarray) -> np.ndarray:
+    """One int64 per row of small non-negative-offset integers, ordered as the rows are
+    lexicographically (a 1-D sort instead of ``np.unique(axis=0)``'s byte sort)."""
+    rows = rows - rows.min(0)
+    sizes = rows.max(0) + 1
+    keys = np.zeros(len(rows), np.int64)
+    for column, size in zip(rows.T, sizes):
+        keys = keys * int(size) + column
+    return keys
+
+
+_HASH_MULTIPLIERS = np.random.default_rng(0).integers(1, 2**63, size=64, dtype=np.uint64) | np.uint64(1)
+
+
+def _unique_records(records: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The distinct records, where each first occurs, and for each record the index of its own:
+    ``np.unique(..., return_index=True, return_inverse=True)`` over whole records, exactly, but
+    sorting one 64-bit hash of each instead of their bytes. Records that share a hash are checked
+    byte for byte; should two different ones ever collide, the byte sort decides."""
+    words = records.view(np.uint8).reshape(len(records), -1)
+    if words.shape[1] % 4 == 0 and words.shape[1] // 4 <= len(_HASH_MULTIPLIERS):
+        words = words.view(np.uint32)
+        with np.errstate(over="ignore"):
+            hashes = words.astype(np.uint64) @ _HASH_MULTIPLIERS[:words.shape[1]]
+        _, first, index = np.unique(hashes, return_index=True, return_inverse=True)
+        index = index.ravel()
+        if np.array_equal(words[first][index], words):
+            return records[first], first, index
+    unique, first, index = np.unique(records.view(np.dtype((np.void, records.dtype.itemsize))),
+                                     return_index=True, return_inverse=True)
+    return unique.view(records.dtype), first, index.ravel()
 
 
 def _runs(ranges: np.ndarray):

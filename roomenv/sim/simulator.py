@@ -22,7 +22,8 @@ class Simulator:
 
     def __init__(self, scene: Scene | str | Path, width: int = 224, height: int = 224,
                  hfov_deg: float = 90.0, backend: str = "opengl", gl_context=None,
-                 view_cache: str | Path | None = None, cache_keys=("rgb", "depth", "semantic")):
+                 view_cache: str | Path | None = None, cache_keys=("rgb", "depth", "semantic"),
+                 samples: int = 0):
         if backend not in BACKENDS:
             raise ConfigError(f"unknown render backend {backend!r}; expected one of {list(BACKENDS)}")
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
@@ -34,7 +35,7 @@ class Simulator:
             from roomenv.sim.renderer import Renderer
 
             closed = self.scene.metadata.get("source") == "procedural"
-            self.renderer = Renderer(self.mesh, width, height, ctx=gl_context, cull_textured=closed)
+            self.renderer = Renderer(self.mesh, width, height, ctx=gl_context, cull_textured=closed, samples=samples)
         self._free: dict[int, FreeSpaceGrid] = {}
         self.view_cache = None
         if view_cache is not None:
@@ -42,7 +43,8 @@ class Simulator:
 
             keys = [k for k in cache_keys if k != "rgb" or backend == "opengl"]
             files = [self.scene.metadata.get("house_file"), self.scene.mesh_path, self.scene.semantic_mesh_path]
-            self.view_cache = ViewCache(view_cache, files, width, height, hfov_deg, backend, keys)
+            self.view_cache = ViewCache(view_cache, files, width, height, hfov_deg, backend, keys,
+                                        samples=samples if backend == "opengl" else 0)
 
     def camera(self, pose: Pose, pitch: float = 0.0) -> Camera:
         return Camera(pose.position, pose.yaw, pitch, self.hfov_deg, self.width, self.height)

@@ -35,9 +35,10 @@ class ViewCache:
     """Views of one scene at one camera configuration."""
 
     def __init__(self, root: str | Path, scene_files, width: int, height: int, hfov_deg: float,
-                 backend: str, keys=("rgb", "depth", "semantic")):
+                 backend: str, keys=("rgb", "depth", "semantic"), samples: int = 0):
         self.keys = tuple(sorted(keys))
-        config = f"{width}x{height}|{hfov_deg:.6g}|{backend}|{RENDERER_VERSION}|{','.join(self.keys)}"
+        config = f"{width}x{height}|{hfov_deg:.6g}|{backend}|{RENDERER_VERSION}|{','.join(self.keys)}" + \
+            (f"|{samples}x" if samples else "")
         self.directory = Path(root) / f"{file_digest(scene_files)}-{hashlib.sha1(config.encode()).hexdigest()[:10]}"
         self.hits = self.misses = 0
 
