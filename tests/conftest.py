@@ -133,3 +133,20 @@ def tiny_blip2(tmp_path_factory):
     tokenizer.save_pretrained(path)
     BlipImageProcessor(size={"height": 32, "width": 32}).save_pretrained(path)
     return str(path)
+
+
+#: rooms per split in the tests that render the belief's partial views or choose a checkpoint
+FEW_ROOMS = 10
+
+
+@pytest.fixture
+def few_rooms(monkeypatch) -> int:
+    """``eval.policy_eval.episode_plan`` capped at the first FEW_ROOMS rooms of each split: the
+    belief's partial views, its training and checkpoint selection run the same code on a seventh of
+    the test split's 75 rooms (the suite's slowest tests rendered every one, several times over)."""
+    from eval import policy_cli, policy_eval  # noqa: F401  (policy_cli first: it binds the uncapped plan)
+
+    plan = policy_eval.episode_plan
+    monkeypatch.setattr(policy_eval, "episode_plan", lambda env, starts, seed, rooms=None: plan(
+        env, starts, seed, FEW_ROOMS if rooms is None else min(rooms, FEW_ROOMS)))
+    return FEW_ROOMS

@@ -50,7 +50,7 @@ def test_bad_input_is_refused_by_name():
         agent.features({"objects": np.ones(3), "seen_distance": np.zeros(3), "seen_in_room": np.ones(4)})
 
 
-def test_the_belief_trains_on_partial_views_with_their_in_room_flags():
+def test_the_belief_trains_on_partial_views_with_their_in_room_flags(few_rooms):
     """As the belief: trained on the partial views of a turn in place carrying seen_in_room; in the env
     its belief is its scores for what was seen in the room, and it changes only when that does."""
     from eval.policy_eval import fit_belief_agent, make_active_env

@@ -81,12 +81,12 @@ def test_belief_changes_only_when_something_new_is_seen(belief_agent):
     env.close()
 
 
-def test_partial_view_examples_are_each_turns_seen_objects():
+def test_partial_view_examples_are_each_turns_seen_objects(few_rooms):
     from eval.policy_eval import partial_view_examples
 
     examples = partial_view_examples("test", starts=2, seed=5, progress=False, resolution=32)
     env = gym.make("RoomClassifyActive-v0", **SMALL, max_steps=20, obs_keys=("seen_objects",))
-    n_rooms = len(env.unwrapped.records)
+    n_rooms = min(few_rooms, len(env.unwrapped.records))
     assert len(examples) == 2 * n_rooms * 13                  # per room and start: the first view, 12 turns
     # the second start pose of room 3, step by step, as an episode with the same seed shows it
     first = (n_rooms + 3) * 13
@@ -132,7 +132,7 @@ def test_belief_data_must_be_views_or_rooms():
         fit_belief_agent("logreg-nearby", split="test", data="rooms", progress=False)
 
 
-def test_a_belief_that_reads_how_near_things_were_seen():
+def test_a_belief_that_reads_how_near_things_were_seen(few_rooms):
     """``logreg-nearby`` as the belief: trained on partial views that carry each step's seen_distance;
     in the env its belief is its scores for what has been seen and how near, and it changes when
     something is seen for the first time or nearer than before, never otherwise."""
@@ -163,7 +163,7 @@ def test_a_belief_that_reads_how_near_things_were_seen():
     env.close()
 
 
-def test_a_belief_that_reads_depth_sums_the_views_seen():
+def test_a_belief_that_reads_depth_sums_the_views_seen(few_rooms):
     """``fused`` (objects x depth) as the belief: trained on the partial views of a turn in place with
     their depth images, it scores every distinct view of the episode with the objects seen so far."""
     from eval.policy_eval import PartialViews, fit_belief_agent, partial_view_examples
@@ -511,11 +511,11 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
     model = str(tmp_path / "ppo" / "model.zip")
     (tmp_path / "ppo" / "training.json").write_text(json.dumps(training))   # train_ppo's record: no belief named
     belief_agent.save(tmp_path / "rooms.agent")
-    assert main(["policy", "eval", "--policy", model, "--split", "test", "--starts", "1", "--belief-file",
-                 str(tmp_path / "rooms.agent"), "--out", str(tmp_path / "eval"), "--quiet"]) == 0
+    assert main(["policy", "eval", "--policy", model, "--split", "test", "--starts", "1", "--rooms", "10",
+                 "--belief-file", str(tmp_path / "rooms.agent"), "--out", str(tmp_path / "eval"), "--quiet"]) == 0
     assert loads == [model]
     row = json.loads((tmp_path / "eval" / "results.json").read_text())["policies"][model]
-    assert row["n_episodes"] == 75 and 1 <= row["mean_steps"] <= 20
+    assert row["n_episodes"] == 10 and 1 <= row["mean_steps"] <= 20
 
 
 def test_answer_thresholds_replay_what_the_model_does_with_them(belief_agent, tmp_path, capsys):
@@ -581,7 +581,8 @@ def test_answer_thresholds_replay_what_the_model_does_with_them(belief_agent, tm
     assert not (tmp_path / "no").exists()
 
 
-def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(belief_agent, tmp_path, capsys):
+def test_short_recurrent_ppo_run_carries_its_lstm_state_within_an_episode_only(belief_agent, tmp_path, capsys,
+                                                                                few_rooms):
     from agents.ppo import train_ppo
 
     summary = train_ppo(belief_agent, tmp_path / "lstm", timesteps=256, n_envs=1, seed=0, split="test",
@@ -697,7 +698,7 @@ def test_policy_eval_cli_is_reproducible_from_a_seed(belief_file, tmp_path, caps
     assert "--rooms must be at least 1, got 0" in capsys.readouterr().err
 
 
-def test_policy_train_cli_with_two_processes(belief_file, tmp_path, capsys):
+def test_policy_train_cli_with_two_processes(belief_file, tmp_path, capsys, few_rooms):
     from eval.cli import main
     from eval.policy_eval import fit_belief_agent
 
@@ -849,7 +850,7 @@ def test_policy_train_in_other_houses(belief_file, tmp_path, capsys, monkeypatch
     assert not (tmp_path / "no").exists()
 
 
-def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
+def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch, few_rooms):
     """--belief-houses DIR: the belief's training examples are the train split's and every room of
     DIR's houses (partial views or whole rooms); the run records the houses, policy eval refuses the
     model with a belief trained without them, and bad uses fail before any work."""
@@ -870,7 +871,7 @@ def test_belief_trained_on_other_houses_too(tmp_path, capsys, monkeypatch):
         [(scene, label) for scene, (_, label) in test_only]
     house_rooms = gym.make("RoomClassify-v0", split="all", source="mp3d", data_path=str(houses),
                            obs_keys=("objects",), progress=False)
-    assert len(extra) == len(both) - len(test_only) == len(house_rooms.unwrapped.records) * 13
+    assert len(extra) == len(both) - len(test_only) == min(few_rooms, len(house_rooms.unwrapped.records)) * 13
     house_rooms.close()
     views = policy_eval.PartialViews("test", ("depth",), starts=1, seed=5, progress=False, houses=houses,
                                      resolution=32)
