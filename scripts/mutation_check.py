@@ -203,6 +203,13 @@ MUTANTS = [
     ("SB3Observation: padded object labels clipped into label 0", "roomenv/wrappers/sb3.py",
      "converted[key] = spaces.Box(-1.0, float(space.high.max())", "converted[key] = spaces.Box(0.0, float(space.high.max())",
      ["tests/test_envs.py"]),
+    ("a wall's part below a window left out", "roomenv/scene/wall_openings.py",
+     "(a, b, 0.0, bottom), ", "", ["tests/test_wall_openings.py"]),
+    ("vertices that share a hash taken as equal unchecked", "roomenv/sim/renderer.py",
+     "        if np.array_equal(words[first][index], words):", "        if True:", ["tests/test_sim.py"]),
+    ("multisampled colour read unresolved", "roomenv/sim/renderer.py",
+     "        self.ctx.copy_framebuffer(single, multi)\n", "        self.ctx.copy_framebuffer(single, multi) if attachment else None\n",
+     ["tests/test_sim.py"]),
 ]
 
 

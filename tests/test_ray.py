@@ -41,17 +41,15 @@ def test_two_workers_give_the_serial_results_even_when_a_worker_dies(small_datas
     fresh_cache("serial")
     serial = run_benchmark(config(small_dataset))
     assert all(len(room["poses"]) == 3 for room in serial["rooms"])
-    fresh_cache("parallel")
-    parallel = run_benchmark(config(small_dataset, workers=2))
-    assert comparable(parallel) == comparable(serial)
-    assert not ray.is_initialized()   # the run shut down the Ray it started
-    # a worker killed in its first task: Ray retries the task on another worker, same results
+    # two workers, one of them killed in its first task: Ray retries the task on another worker,
+    # and the results are the serial run's
     marker = tmp_path / "kill-marker"
     monkeypatch.setenv("ROOMENV_TEST_KILL_WORKER_ONCE", str(marker))
-    fresh_cache("killed")
-    survived = run_benchmark(config(small_dataset, workers=2))
+    fresh_cache("parallel")
+    parallel = run_benchmark(config(small_dataset, workers=2))
     assert marker.is_file()   # a worker did die
-    assert comparable(survived) == comparable(serial)
+    assert comparable(parallel) == comparable(serial)
+    assert not ray.is_initialized()   # the run shut down the Ray it started
 
 
 def test_language_rooms_run_in_chunks(tmp_path):
