@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.agent_file import AgentFileError, class_named, read_agent_file, write_agent_file
+from agents.informativeness import Informativeness
 from roomenv.errors import ConfigError, MissingFileError, RoomenvError
 
 
@@ -114,8 +115,6 @@ class Agent:
 
     def informativeness_from(self, examples):
         """Entropy of ground-truth p(room | object) over training examples (see informativeness.py)."""
-        from agents.informativeness import Informativeness
-
         pairs = [(self.object_names(obs), label) for obs, label in examples]
         return Informativeness.from_examples(pairs, self.object_vocabulary, len(self.room_labels))
 

@@ -11,6 +11,7 @@ import numpy as np
 from agents import language
 from agents.base import Agent, log_softmax
 from agents.lm_scoring import token_logprob_sums
+from agents.models import load_vision_language_model
 from roomenv import options
 from roomenv.errors import ConfigError
 
@@ -32,8 +33,6 @@ class Blip2CaptionAgent(Agent):
 
     def model(self):
         if self._model is None:
-            from agents.models import load_vision_language_model
-
             self._model = load_vision_language_model(self.model_name, "Blip2ForConditionalGeneration", self.name)
             if not self._model[2].config.use_decoder_only_language_model:
                 raise ConfigError(f"{self.name}: {self.model_name!r} has an encoder-decoder language model; "

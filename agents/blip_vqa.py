@@ -14,6 +14,7 @@ from tqdm.auto import tqdm
 from agents import language
 from agents.base import Agent, log_softmax
 from agents.lm_scoring import token_logprob_sums
+from agents.models import load_vision_language_model
 from roomenv import options
 
 QUESTION = "What type of room is this?"
@@ -44,8 +45,6 @@ class BlipVQAAgent(Agent):
 
     def model(self):
         if self._model is None:
-            from agents.models import load_vision_language_model
-
             self._model = load_vision_language_model(self.model_name, "BlipForQuestionAnswering", self.name)
             if self._tuned is not None:
                 self._model[2].load_state_dict(self._tuned)

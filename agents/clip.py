@@ -8,6 +8,7 @@ import numpy as np
 
 from agents import language
 from agents.base import Agent, log_softmax
+from agents.models import load_vision_language_model
 from roomenv.errors import ConfigError
 
 PROMPTS = ("a photo of {article}.",)
@@ -28,8 +29,6 @@ class CLIPAgent(Agent):
 
     def model(self):
         if self._model is None:
-            from agents.models import load_vision_language_model
-
             self._model = load_vision_language_model(self.model_name, "AutoModel", self.name)
         return self._model
 

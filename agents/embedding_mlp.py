@@ -18,6 +18,7 @@ from tqdm.auto import tqdm
 
 from agents import language
 from agents.base import Agent, NotFittedError
+from agents.models import load_sentence_embedder
 from roomenv.cache import cache_dir, write_file_atomically
 
 BOOTSTRAP = ((1, 2), (2, 3), (3, 4))
@@ -52,8 +53,6 @@ class EmbeddingCache:
         missing = sorted({s for s in sentences if s not in self.table})
         if missing:
             if self._embedder is None:
-                from agents.models import load_sentence_embedder
-
                 self._embedder = load_sentence_embedder(self.model_name)
             vectors = self._embedder.encode(missing, batch_size=256, convert_to_numpy=True,
                                             normalize_embeddings=True, show_progress_bar=len(missing) > 2000)

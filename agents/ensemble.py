@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents import _is_number, make_agent
 from agents.base import Agent, log_softmax
 from roomenv.envs.base import VIEW_KEYS
 from roomenv.errors import ConfigError
@@ -22,8 +23,6 @@ class EnsembleAgent(Agent):
 
     def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0,
                  members=DEFAULT_MEMBERS, weights=None, member_options: dict | None = None):
-        from agents import _is_number, make_agent
-
         super().__init__(room_labels, object_vocabulary, label_space, seed)
         members = tuple(members)
         if weights is not None and not (isinstance(weights, (list, tuple))

@@ -22,6 +22,7 @@ from tqdm.auto import tqdm
 
 from agents.base import Agent, NotFittedError, log_softmax
 from agents.lm_scoring import pad_batch, continuation_logprobs
+from agents.models import resolve_causal_lm
 from roomenv.errors import ConfigError
 
 PROMPT_END = " Room type:"
@@ -76,8 +77,6 @@ class StructuredLMAgent(Agent):
         if self._model is None:
             import torch
             from transformers import AutoConfig, AutoModelForCausalLM, AutoModelForSeq2SeqLM, AutoTokenizer
-
-            from agents.models import resolve_causal_lm
 
             path = resolve_causal_lm(self.model_name)
             config = AutoConfig.from_pretrained(path)

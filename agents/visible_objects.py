@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents import agent_class, make_agent
 from agents.base import Agent
 from roomenv.errors import ConfigError
 
@@ -22,8 +23,6 @@ class VisibleObjectsAgent(Agent):
 
     def __init__(self, room_labels, object_vocabulary, label_space: str = "nyuClass", seed: int = 0,
                  agent: str = "subset-logreg", agent_options: dict | None = None):
-        from agents import agent_class, make_agent
-
         super().__init__(room_labels, object_vocabulary, label_space, seed)
         inner = agent_class(agent)
         if set(inner.needs) - {"objects", "object_labels", "object_mask"} or agent == "visible-objects":

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents import language
+from agents import language, _is_whole
 from agents.base import Agent, NotFittedError, log_softmax
 from agents.embedding_mlp import EmbeddingCache
 from agents.zero_shot_lm import ZeroShotLMAgent
@@ -63,8 +63,6 @@ class ZeroShotEmbeddingAgent(Agent):
 
     def __init__(self, *args, model: str | None = None, ks=KS, queries=QUERIES, labels=LABELS,
                  temperature: float = 0.05, **kwargs):
-        from agents import _is_whole   # the registry's own number check (agents imports this module)
-
         super().__init__(*args, **kwargs)
         self.model_name = model
         self.temperature = options.number("zero-shot-embedding temperature", temperature)

@@ -20,7 +20,7 @@ from agents import language
 from agents.base import Agent, NotFittedError, log_softmax
 from agents.informativeness import Informativeness
 from agents.lm_scoring import continuation_logprobs
-from agents.models import resolve_dtype
+from agents.models import resolve_dtype, load_causal_lm
 from roomenv.errors import ConfigError
 
 PREFIX = "A room containing {objects} is called"
@@ -48,8 +48,6 @@ class ZeroShotLMAgent(Agent):
     # -------------------------------------------------------------- model
     def lm(self):
         if self._lm is None:
-            from agents.models import load_causal_lm
-
             self._lm = load_causal_lm(self.model_name, self.dtype)
             tokenizer, _ = self._lm
             self._continuations = [tokenizer(" " + language.article(label), add_special_tokens=False)["input_ids"]

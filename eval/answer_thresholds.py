@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from agents.ppo import PPOPolicy
 from eval.output import atomic_path
 
 #: the thresholds of the curve: 0.05, 0.10, ..., 0.95
@@ -30,8 +31,6 @@ def answer_probability_episodes(env, model: str, plan, loaded: tuple | None = No
     per step t, ``answer_probability[t]`` (the model's, before its t-th action) and
     ``belief_correct[t]``; ``own_answer_step``: the first step where answering is its most probable
     action (None if none)."""
-    from agents.ppo import PPOPolicy
-
     never = PPOPolicy(env, model, loaded=loaded, answer_threshold=math.inf)   # its most probable move, always
     episodes = []
     for index, seed in tqdm(plan, desc="answer probabilities", disable=not progress):

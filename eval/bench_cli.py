@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import json
 
+from agents import make_agent
 from eval import arguments
-from eval.benchmark import DEFAULT_HOLDOUT
+from eval.benchmark import DEFAULT_HOLDOUT, BenchConfig, run_benchmark
+from eval.environment import software_environment
+from eval.output import prepare_dir
+from eval.reports import markdown_table, write_all
+from roomenv import labels
 from roomenv.errors import ConfigError
+from roomenv.labels import vocabulary, label_conversion
 from roomenv.rooms import OBJECT_NAMES, SOURCES
 
 
@@ -69,11 +75,6 @@ def add_parser(sub):
 
 
 def run(args):
-    from eval.benchmark import BenchConfig, run_benchmark
-    from eval.environment import software_environment
-    from eval.output import prepare_dir
-    from eval.reports import markdown_table, write_all
-
     names, options = agents_and_options(args)
     holdout = held_out_objects(args)
     check_numbers(args)
@@ -100,9 +101,6 @@ def run(args):
 def agents_and_options(args) -> tuple[tuple[str, ...], dict]:
     """--agents and --agent-options, each agent built once so that unknown names, options and option
     values fail before any work."""
-    from agents import make_agent
-    from roomenv import labels
-
     names = tuple(a.strip() for a in args.agents.split(",") if a.strip())
     if not names:
         raise ConfigError(f"--agents names no agent: {args.agents!r}; e.g. --agents logreg,statistical")
@@ -126,8 +124,6 @@ def agents_and_options(args) -> tuple[tuple[str, ...], dict]:
 
 def held_out_objects(args) -> tuple[str, ...]:
     """--holdout-objects, each a label of the label spaces."""
-    from roomenv.labels import vocabulary
-
     holdout = tuple(o.strip() for o in args.holdout_objects.split(",") if o.strip())
     if args.holdout_objects and not holdout:
         raise ConfigError(f"--holdout-objects names no object label: {args.holdout_objects!r}")
@@ -140,8 +136,6 @@ def held_out_objects(args) -> tuple[str, ...]:
 
 def check_numbers(args) -> None:
     """The numeric flags within their ranges, and --extra-train's label conversion possible."""
-    from roomenv.labels import label_conversion
-
     for flag, value in (("--views", args.views), ("--eval-stride", args.eval_stride), ("--train-views", args.train_views)):
         if value is not None and not 1 <= value <= 100:
             raise ConfigError(f"{flag} must be within 1..100, got {value}")

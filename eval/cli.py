@@ -32,6 +32,12 @@ from pathlib import Path
 from eval import arguments, bench_cli, policy_cli, render_cli
 from eval.output import prepare_dir, prepare_file
 from roomenv.errors import ConfigError, RoomenvError
+from roomenv.scene import builtin
+from roomenv.scene.dsg import is_scene_graph, read_scene_graph, GRAPH_SUFFIXES, write_scene_graph
+from roomenv.scene.mp3d import load_scene, publish_scene, write_generated
+from roomenv.scene.preview import save_preview
+from roomenv.scene.procedural import generate_house
+from roomenv.scene.sh3d import import_home, summary_lines, import_examples
 
 
 def _scene_info(scene) -> dict:
@@ -65,9 +71,6 @@ def _scene_info(scene) -> dict:
 
 def load_any_scene(path):
     """A habitat-layout scene (directory or .house) or a spark-dsg scene graph file."""
-    from roomenv.scene.dsg import is_scene_graph, read_scene_graph
-    from roomenv.scene.mp3d import load_scene
-
     return read_scene_graph(path) if is_scene_graph(path) else load_scene(path)
 
 
@@ -108,8 +111,6 @@ def cmd_scene_info(args):
 
 
 def cmd_scene_export_dsg(args):
-    from roomenv.scene.dsg import GRAPH_SUFFIXES, write_scene_graph
-
     out = Path(args.out)
     if out.suffix.lower() not in GRAPH_SUFFIXES:
         raise ConfigError(f"--out {out}: a scene graph file ends in one of {list(GRAPH_SUFFIXES)} "
@@ -127,9 +128,6 @@ def _print_caught(caught):
 
 
 def cmd_scene_import_sh3d(args):
-    from roomenv.scene.mp3d import publish_scene
-    from roomenv.scene.sh3d import import_home, summary_lines
-
     out = prepare_dir(args.out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -141,8 +139,6 @@ def cmd_scene_import_sh3d(args):
 
 
 def cmd_houses_import_sh3d_examples(args):
-    from roomenv.scene.sh3d import import_examples, summary_lines
-
     out = prepare_dir(args.out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -156,9 +152,6 @@ def cmd_houses_import_sh3d_examples(args):
 
 def cmd_houses_generate(args):
     from tqdm.auto import tqdm
-
-    from roomenv.scene.mp3d import write_generated
-    from roomenv.scene.procedural import generate_house
 
     if args.count < 1:
         raise ConfigError(f"--count must be at least 1, got {args.count}")
@@ -183,9 +176,6 @@ def cmd_houses_generate(args):
 
 
 def cmd_houses_preview(args):
-    from roomenv.scene.mp3d import load_scene
-    from roomenv.scene.preview import save_preview
-
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         out = out.with_name(out.name + ".png")
@@ -195,8 +185,6 @@ def cmd_houses_preview(args):
 
 
 def cmd_houses_builtin(args):
-    from roomenv.scene import builtin
-
     start = time.perf_counter()
     dirs = builtin.ensure_split(args.split)
     print(f"built-in house set {builtin.VERSION} ({args.split}): {len(dirs)} houses in "
@@ -204,7 +192,7 @@ def cmd_houses_builtin(args):
 
 
 def cmd_agent_convert(args):
-    from agents.legacy_pickle import convert_pickled_agent
+    from agents.legacy_pickle import convert_pickled_agent   # torch: only this command needs it
 
     if not args.trust_pickle:
         raise ConfigError(f"{args.old}: converting unpickles the file, which runs any code it holds: "

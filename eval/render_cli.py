@@ -13,6 +13,9 @@ from eval.output import atomic_path, atomic_write, prepare_dir
 from roomenv import options
 from roomenv.envs.base import CEILING_CLEARANCE
 from roomenv.errors import ConfigError
+from roomenv.scene.mp3d import load_scene
+from roomenv.sim.freespace import draw_free_space
+from roomenv.sim.simulator import Simulator
 
 
 def add_parser(sub):
@@ -42,10 +45,6 @@ def _save_png(array: np.ndarray, path: Path):
 
 
 def run(args):
-    from roomenv.scene.mp3d import load_scene
-    from roomenv.sim.freespace import draw_free_space
-    from roomenv.sim.simulator import Simulator
-
     options.integer("--views", args.views, 1, 100)
     options.integer("--resolution", args.resolution, 8, 4096)
     options.number("--hfov", args.hfov, 1.0, 170.0)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.policies import RotatePolicy
 from agents.ppo_features import deeper_on_right, depth_strips
 from roomenv.errors import ConfigError
 
@@ -50,7 +51,6 @@ def record_turns(env, plan, progress: bool = True) -> TurnRecord:
     (the active env with ``visible_objects`` and ``depth``)."""
     from tqdm.auto import tqdm
 
-    from agents.policies import RotatePolicy
     missing = [k for k in ("visible_objects", "depth") if k not in env.observation_space.spaces]
     if missing:
         raise ConfigError(f"record_turns reads {missing}: add them to the env's obs_keys")

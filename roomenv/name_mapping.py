@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from roomenv import labels
+from roomenv.weights import load_sentence_embedder
 
 #: cosine similarity the nearest nyuClass label by embedding must reach. On 60 detector, COCO and
 #: home-design names that no table places, the right matches score 0.51-0.64 (espresso maker ->
@@ -160,8 +161,6 @@ class Placement:
 def _nyu_embeddings(model: str | None):
     """The embedder and its unit vectors of the nyuClass labels (finer than mpcat40's categories,
     and worded as objects are named; an mpcat40 match goes through nyuClass -> mpcat40)."""
-    from roomenv.weights import load_sentence_embedder
-
     embedder = load_sentence_embedder(model)
     vocabulary = labels.nyu_vocabulary()
     return embedder, vocabulary, embedder.encode(list(vocabulary), normalize_embeddings=True, show_progress_bar=False)

@@ -39,11 +39,11 @@ def test_two_processes_generating_one_house_at_once(tmp_path):
 def test_a_house_appears_in_the_cache_only_once_written(tmp_path, monkeypatch):
     """While the files are written, the house's directory does not exist: a process that shares the
     cache either finds no house (and generates it) or a complete one."""
-    import roomenv.scene.mp3d as mp3d
+    import roomenv.scene.builtin as builtin
     from roomenv.scene.builtin import ensure_house, house_dir
 
     final = house_dir(5, tmp_path)
-    written = mp3d.write_generated
+    written = builtin.write_generated
     seen = []
 
     def write_and_look(house, out_dir):
@@ -51,7 +51,7 @@ def test_a_house_appears_in_the_cache_only_once_written(tmp_path, monkeypatch):
         seen.append((directory != final, final.exists()))
         return directory
 
-    monkeypatch.setattr(mp3d, "write_generated", write_and_look)
+    monkeypatch.setattr(builtin, "write_generated", write_and_look)
     assert ensure_house(5, tmp_path) == final and (final / "COMPLETE").is_file()
     assert seen == [(True, False)]
     assert ensure_house(5, tmp_path) == final and len(seen) == 1   # found complete: not written again

@@ -11,14 +11,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from roomenv import labels
-from roomenv import options as options_
+from roomenv import labels, options as options_
+from roomenv.errors import ConfigError
 from roomenv.name_mapping import NameReport
 from roomenv.rooms import OBJECT_NAMES, DataSourceError, RoomRecord, load_records
 from roomenv.sim.freespace import Pose, draw_free_space
 from roomenv.sim.lighting import apply_light, room_light_gain
-from roomenv.sim.simulator import BACKENDS
-from roomenv.errors import ConfigError
+from roomenv.sim.openings import nearest_surface_above, seen_through_opening, surface_points
+from roomenv.sim.renderer import create_egl_context
+from roomenv.sim.simulator import BACKENDS, Simulator
 
 IMAGE_KEYS = ("rgb", "depth", "semantic")
 #: per-view keys computed from the rendered images (not whole-room facts)
@@ -213,13 +214,9 @@ class RoomEnvBase(gym.Env):
     def simulator(self):
         """The simulator of the current record's scene (one scene is kept loaded at a time)."""
         if self._sim_scene != self.record.scene_id:
-            from roomenv.sim.simulator import Simulator
-
             if self._sim is not None:
                 self._sim.close()
             if self.backend == "opengl" and self._gl_context is None:
-                from roomenv.sim.renderer import create_egl_context
-
                 self._gl_context = create_egl_context()
             cache_keys = [k for k in IMAGE_KEYS if k in self.obs_keys]
             if self.needs_visible or self.needs_distance or self.needs_in_room or "visible_objects" in self.obs_keys:
@@ -373,8 +370,6 @@ class RoomEnvBase(gym.Env):
         """Multi-hot of the labels with a visible object (:meth:`visible_instances`) seen in the
         camera's room, not through a doorway or window: no wall, door or window surface lies above
         it in the image nearer than itself (:mod:`roomenv.sim.openings`)."""
-        from roomenv.sim.openings import nearest_surface_above, seen_through_opening, surface_points
-
         ids, labels_, counted = self.visible_instances(semantic, depth)
         hot = np.zeros(len(self.object_vocabulary), dtype=np.int8)
         if not len(ids):

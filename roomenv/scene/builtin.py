@@ -17,9 +17,10 @@ from pathlib import Path
 from tqdm.auto import tqdm
 
 from roomenv.cache import cache_dir, publish_directory, staging_dir, write_file_atomically
-from roomenv.scene.light_bake import bake_enabled
-from roomenv.scene.procedural import GENERATOR_VERSION
 from roomenv.errors import RoomenvError
+from roomenv.scene.light_bake import bake_enabled
+from roomenv.scene.mp3d import write_generated
+from roomenv.scene.procedural import GENERATOR_VERSION, generate_house
 
 VERSION = "v4"
 N_HOUSES = 40
@@ -56,9 +57,6 @@ def _complete(directory: Path) -> bool:
 
 def ensure_house(seed: int, root: Path | None = None) -> Path:
     """The directory of a generated house, generating it first when the cache lacks it."""
-    from roomenv.scene.mp3d import write_generated
-    from roomenv.scene.procedural import generate_house
-
     directory = house_dir(seed, root)
     if _complete(directory):
         return directory

@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from roomenv.cache import staging_dir
+from roomenv.errors import MissingFileError, RoomenvError
 from roomenv.scene import materials
 from roomenv.scene.house_file import read_house, write_house
 from roomenv.scene.light_bake import bake_parts, light_path, write_light
 from roomenv.scene.mesh import MeshPart, SceneMesh, load_scene_mesh, mean_colour, write_glb, write_semantic_ply
 from roomenv.scene.model import Scene
-from roomenv.errors import MissingFileError, RoomenvError
 
 
 class SceneNotFoundError(MissingFileError):
@@ -101,8 +102,6 @@ def publish_scene(house, out_dir: str | Path, origin_key: str = "sweethome3d_fil
     folder beside it, read back through roomenv's own readers (``load_scene``, ``load_mesh``), then
     renamed into place. A scene folder already there from another origin (its metadata's
     ``origin_key`` differs: two homes whose names give the same id) is refused, never overwritten."""
-    from roomenv.cache import staging_dir
-
     scene = house.scene
     target = Path(out_dir) / scene.id
     if target.exists():

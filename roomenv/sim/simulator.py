@@ -7,12 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
+from roomenv.errors import ConfigError
 from roomenv.scene.model import Scene
 from roomenv.scene.mp3d import load_mesh, load_scene
 from roomenv.sim.camera import Camera
 from roomenv.sim.freespace import FreeSpaceGrid, Pose, compute_free_space, sample_camera_poses
 from roomenv.sim.raycast import RayCaster
-from roomenv.errors import ConfigError
+from roomenv.sim.renderer import Renderer
+from roomenv.sim.view_cache import ViewCache
 
 BACKENDS = ("opengl", "raycast")
 
@@ -32,15 +34,11 @@ class Simulator:
         self.raycaster = RayCaster(self.mesh)
         self.renderer = None
         if backend == "opengl":
-            from roomenv.sim.renderer import Renderer
-
             closed = self.scene.metadata.get("source") == "procedural"
             self.renderer = Renderer(self.mesh, width, height, ctx=gl_context, cull_textured=closed, samples=samples)
         self._free: dict[int, FreeSpaceGrid] = {}
         self.view_cache = None
         if view_cache is not None:
-            from roomenv.sim.view_cache import ViewCache
-
             keys = [k for k in cache_keys if k != "rgb" or backend == "opengl"]
             files = [self.scene.metadata.get("house_file"), self.scene.mesh_path, self.scene.semantic_mesh_path]
             self.view_cache = ViewCache(view_cache, files, width, height, hfov_deg, backend, keys,

@@ -14,14 +14,15 @@ import numpy as np
 import shapely
 import trimesh
 
+from roomenv import labels
+from roomenv.name_mapping import NameMapper, place_room_name
+from roomenv.scene.model import Box, Object, OrientedBox, Room, Scene
+from roomenv.scene.mp3d import publish_scene
 from roomenv.scene.sh3d.archive import (EXAMPLES, HomeFormatError, HomeLevels, Piece, Resources, _float, _pieces,
                                         _world, debian_jar, example_homes, read_home_xml)
 from roomenv.scene.sh3d.materials import SurfaceTexture, TexturedParts, _paint_polygon, _surface_paint
 from roomenv.scene.sh3d.models import _model_mesh
 from roomenv.scene.sh3d.walls import _import_walls, _polygon_mesh
-from roomenv import labels
-from roomenv.name_mapping import NameMapper, place_room_name
-from roomenv.scene.model import Box, Object, OrientedBox, Room, Scene
 
 
 # ---------------------------------------------------------------------- import
@@ -218,8 +219,6 @@ def summary_lines(summary: dict) -> list[str]:
 
 def import_examples(out_dir: str | Path, embedding: bool = True) -> list[tuple[Path, dict]]:
     """Every example home of Debian's package, one habitat-layout scene each under ``out_dir``."""
-    from roomenv.scene.mp3d import publish_scene
-
     jar = debian_jar()
     results = []
     with tempfile.TemporaryDirectory() as tmp:
