@@ -77,7 +77,7 @@ def add_parser(sub):
 def run(args):
     names, options = agents_and_options(args)
     holdout = held_out_objects(args)
-    check_numbers(args)
+    check_extra_train(args)
     train, evaluation = data_paths(args)
     config = BenchConfig(
         source=args.source, train=train, eval=evaluation, train_split=args.train_split,
@@ -134,19 +134,8 @@ def held_out_objects(args) -> tuple[str, ...]:
     return holdout
 
 
-def check_numbers(args) -> None:
-    """The numeric flags within their ranges, and --extra-train's label conversion possible."""
-    for flag, value in (("--views", args.views), ("--eval-stride", args.eval_stride), ("--train-views", args.train_views)):
-        if value is not None and not 1 <= value <= 100:
-            raise ConfigError(f"{flag} must be within 1..100, got {value}")
-    if args.workers < 0 or args.workers > 10_000:
-        raise ConfigError(f"--workers must be 0 (no Ray) or a positive number of workers, got {args.workers}")
-    if args.ray_address and not args.workers:
-        raise ConfigError("--ray-address needs --workers N (how many tasks to run at a time)")
-    if not 8 <= args.resolution <= 4096:
-        raise ConfigError(f"--resolution must be within 8..4096 pixels, got {args.resolution}")
-    if args.few_objects < 0:
-        raise ConfigError(f"--few-objects must be 0 (off) or positive, got {args.few_objects}")
+def check_extra_train(args) -> None:
+    """--extra-train's rooms can be converted into the training label space."""
     if args.extra_train:
         label_conversion(args.extra_train_label_space or args.train_label_space or args.label_space,
                          args.train_label_space or args.label_space)

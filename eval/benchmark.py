@@ -19,7 +19,7 @@ from eval.execution import ENV_ID, SerialExecutor
 from eval.views import ViewExamples
 from roomenv.cache import cache_dir
 from roomenv.envs.base import ALL_KEYS, DEFAULT_KEYS, IMAGE_KEYS, VIEW_KEYS
-from roomenv.errors import RoomenvError
+from roomenv.errors import ConfigError, RoomenvError
 from roomenv.rooms import DataSourceError, LabelsOutsideSpaceError
 
 DEFAULT_HOLDOUT = ("chair", "sink", "toilet", "bed", "washing machine")
@@ -33,6 +33,9 @@ class BenchmarkError(RoomenvError, ValueError):
 
 @dataclass
 class BenchConfig:
+    """One benchmark run; each field is the ``roomenv bench`` flag of the same name (``--train-views``
+    for ``train_views``), and a value out of range is refused when the config is made, by its flag."""
+
     source: str = "builtin"           # the evaluation rooms' source (and the training rooms', by default)
     train: str | None = None          # rooms-jsonl: training file; mp3d: dataset directory; dsg: graph files
     eval: str | None = None           # rooms-jsonl: evaluation file; mp3d: dataset directory; dsg: graph files
@@ -58,6 +61,20 @@ class BenchConfig:
     progress: bool = True
     workers: int = 0                   # > 0: rendering and scoring as Ray tasks on this many workers
     ray_address: str | None = None     # join this Ray cluster (default: start Ray on this machine)
+
+    def __post_init__(self):
+        for name in ("views", "eval_stride", "train_views"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, int) and 1 <= value <= 100):
+                raise ConfigError(f"--{name.replace('_', '-')} must be within 1..100, got {value}")
+        if not isinstance(self.workers, int) or not 0 <= self.workers <= 10_000:
+            raise ConfigError(f"--workers must be 0 (no Ray) or a positive number of workers, got {self.workers}")
+        if self.ray_address and not self.workers:
+            raise ConfigError("--ray-address needs --workers N (how many tasks to run at a time)")
+        if not isinstance(self.resolution, int) or not 8 <= self.resolution <= 4096:
+            raise ConfigError(f"--resolution must be within 8..4096 pixels, got {self.resolution}")
+        if not isinstance(self.few_objects, int) or self.few_objects < 0:
+            raise ConfigError(f"--few-objects must be 0 (off) or positive, got {self.few_objects}")
 
 
 def view_settings(config: BenchConfig, image_agents: bool) -> tuple[int, int]:

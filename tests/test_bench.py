@@ -284,3 +284,21 @@ def test_bench_scores_every_view_of_rendered_rooms(tmp_path, monkeypatch):
     assert any(not np.allclose(v[0], v[1]) for v in views)          # the views of a room differ
     predicted = np.bincount([int(np.argmax(v.sum(axis=0))) for v in views], minlength=23)
     np.testing.assert_array_equal(np.sum(row["confusion"], axis=0), predicted)
+
+
+def test_a_bench_config_out_of_range_is_refused_when_made():
+    """The API refuses what the CLI refuses, by the flag of the field, before any work."""
+    from eval.benchmark import BenchConfig
+    from roomenv.errors import ConfigError
+
+    for fields, said in (({"views": 0}, "--views must be within 1..100, got 0"),
+                         ({"train_views": 101}, "--train-views must be within 1..100, got 101"),
+                         ({"eval_stride": 2.5}, "--eval-stride must be within 1..100, got 2.5"),
+                         ({"workers": -1}, "--workers must be 0 (no Ray) or a positive number of workers, got -1"),
+                         ({"ray_address": "auto"}, "--ray-address needs --workers N"),
+                         ({"resolution": 4}, "--resolution must be within 8..4096 pixels, got 4"),
+                         ({"few_objects": -2}, "--few-objects must be 0 (off) or positive, got -2")):
+        with pytest.raises(ConfigError) as refused:
+            BenchConfig(**fields)
+        assert said in str(refused.value)
+    assert BenchConfig(views=100, train_views=1, eval_stride=None, workers=2, ray_address="auto").views == 100
