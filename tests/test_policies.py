@@ -33,8 +33,17 @@ def belief_agent():
 @pytest.fixture(scope="module")
 def belief_file(belief_agent, tmp_path_factory):
     """``belief_agent`` saved as an agent file, for the CLI's --belief-file (no partial views to render)."""
+    import zipfile
+
     path = tmp_path_factory.mktemp("belief") / "rooms.agent"
     belief_agent.save(path)
+    # its zip entries dated 1980, so that its bytes are never those of the agent saved again now (a
+    # save within the same two seconds would otherwise write the very same bytes)
+    with zipfile.ZipFile(path) as saved:
+        entries = [(info.filename, saved.read(info)) for info in saved.infolist()]
+    with zipfile.ZipFile(path, "w") as rewritten:
+        for name, data in entries:
+            rewritten.writestr(zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0)), data)
     return path
 
 
