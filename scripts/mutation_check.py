@@ -1,9 +1,9 @@
 """Mutation check: put small deliberate bugs ("mutants") into the code one at a time and see which
 test catches each. A mutant no test catches is a hole in the suite.
 
-    .venv/bin/python scripts/mutation_check.py            # every mutant, its own test files (~11 min)
+    .venv/bin/python scripts/mutation_check.py            # every mutant, its own test files (over an hour)
+    PYTEST_ADDOPTS="-n 2" .venv/bin/python scripts/mutation_check.py 8 34   # some, each run on 2 workers
     .venv/bin/python scripts/mutation_check.py --full     # every mutant against the whole suite
-    .venv/bin/python scripts/mutation_check.py 3 14       # some mutants
 
 Each mutant replaces one exact snippet of one file (restored afterwards, also on Ctrl-C). Exit code
 1 when a mutant survives. Add a mutant here when a review finds a bug the suite missed.
