@@ -210,6 +210,23 @@ MUTANTS = [
     ("multisampled colour read unresolved", "roomenv/sim/renderer.py",
      "        self.ctx.copy_framebuffer(single, multi)\n", "        self.ctx.copy_framebuffer(single, multi) if attachment else None\n",
      ["tests/test_sim.py"]),
+    ("layout: a piece may share volume with one placed before it", "roomenv/scene/floor_plan.py",
+     "        if not inside or any(_interpenetrate(p, q) for q in self.placed):", "        if not inside:",
+     ["tests/test_procedural.py"]),
+    ("layout: a hung piece's wall is the first one its footprint reaches, not the one behind it",
+     "roomenv/scene/floor_plan.py", "return next((w for w in self._walls_reached(p) if w[:2] == behind), None)",
+     "return next(iter(self._walls_reached(p)), None)", ["tests/test_procedural.py"]),
+    ("layout: chairs at a table's -y edge face away from it", "roomenv/scene/room_layout.py",
+     "ty1 + gap\n            return (x, y), (math.pi if side == 0 else 0.0), 0.0",
+     "ty1 + gap\n            return (x, y), (0.0 if side == 0 else math.pi), 0.0",
+     ["tests/test_procedural.py"]),
+    ("layout: curtains refused beside the window they frame", "roomenv/scene/floor_plan.py",
+     'skip_windows=kind == "curtain")', "skip_windows=False)", ["tests/test_procedural.py"]),
+    ("free space keeps pockets walled off by furniture", "roomenv/sim/freespace.py",
+     "    free = largest_region(floor & ~blocked)", "    free = floor & ~blocked", ["tests/test_sim.py"]),
+    ("layout: furniture may wall off a pocket of standing room", "roomenv/scene/floor_plan.py",
+     "        return ndimage.label(cells, structure=np.ones((3, 3), bool))[1] <= 1", "        return True",
+     ["tests/test_procedural.py"]),
 ]
 
 

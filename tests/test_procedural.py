@@ -1,4 +1,5 @@
 import collections
+import math
 
 import numpy as np
 import pytest
@@ -154,3 +155,162 @@ def test_catalogue_uses_only_free_collections():
     w, d, h = library.candidates("bed")[0].size
     np.testing.assert_allclose(bed.extents, (w, d, h), rtol=1e-3)
     assert len(bed.faces) <= 3 * furniture.MAX_FACES
+
+
+# --- the layout rules, read from the generated scene's object boxes (not from the layout code) ---
+SHELL = {"wall", "floor", "ceiling"}
+TABLES = {"table", "desk", "coffee table", "pool table", "kitchen island", "counter"}
+
+
+def _furnishings(scene, room):
+    """(object, AABB lo, AABB hi) of the room's furniture and hung things: not its walls, floor,
+    ceiling, doors or windows."""
+    out = []
+    for obj in scene.objects_in(room.id):
+        if obj.nyu_class is None or obj.nyu_class in SHELL | STRUCTURAL or obj.raw_category in SHELL:
+            continue
+        box = obj.obb.aabb()
+        out.append((obj, box.lo, box.hi))
+    return out
+
+
+def _front(obj):
+    """The way a piece faces: away from its back (its model's +y, the box's second axis)."""
+    return -np.asarray(obj.obb.axis1[:2], dtype=float)
+
+
+def test_nothing_interpenetrates_anything_in_its_room(houses):
+    """No two pieces share volume: not a mirror hung over a picture on the same wall, not a lamp
+    through a chandelier, not a vase inside a mirror (set v4 had all three)."""
+    for house in houses:
+        scene = house.scene
+        for room in scene.rooms:
+            items = _furnishings(scene, room)
+            for i, (a, alo, ahi) in enumerate(items):
+                for b, blo, bhi in items[i + 1:]:
+                    depth = np.minimum(ahi, bhi) - np.maximum(alo, blo)
+                    assert not (depth > 2e-3).all(), (scene.id, room.id, a.nyu_class, a.id, b.nyu_class, b.id)
+
+
+def test_beds_stand_with_their_head_against_a_wall(houses):
+    beds = 0
+    for house in houses:
+        scene = house.scene
+        for room in scene.rooms:
+            for obj, lo, hi in _furnishings(scene, room):
+                if obj.nyu_class != "bed":
+                    continue
+                back = -_front(obj)
+                head = obj.obb.center[:2] + back * obj.obb.radii[1]   # the middle of its head end
+                axis = int(np.argmax(np.abs(back)))
+                wall = room.box.hi[axis] if back[axis] > 0 else room.box.lo[axis]
+                assert abs(wall - head[axis]) < WALL + 0.05, (scene.id, room.label, head, wall)
+                beds += 1
+    assert beds >= 20
+
+
+def test_chairs_at_a_table_face_it(houses):
+    """A chair standing at a table's edge (within 0.15 m of it, alongside it) faces the table."""
+    at_table = facing = 0
+    for house in houses:
+        scene = house.scene
+        for room in scene.rooms:
+            items = _furnishings(scene, room)
+            tables = [(t, lo, hi) for t, lo, hi in items if t.nyu_class in TABLES]
+            for chair, clo, chi in items:
+                if chair.nyu_class != "chair":
+                    continue
+                for table, tlo, thi in tables:
+                    gap = np.maximum(tlo[:2] - chi[:2], clo[:2] - thi[:2])   # > 0: apart along that axis
+                    if gap.max() < 0.15 and gap.min() < 0:
+                        at_table += 1
+                        facing += _front(chair) @ (table.obb.center[:2] - chair.obb.center[:2]) > 0
+                        break
+    assert at_table >= 100
+    assert facing >= 0.9 * at_table, (facing, at_table)
+
+
+def test_the_floor_before_every_door_is_kept_free(houses):
+    """Nothing stands on the floor within 0.9 m (a door leaf's swing) before any door, across its width."""
+    for house in houses:
+        scene = house.scene
+        for room in scene.rooms:
+            items = _furnishings(scene, room)
+            for door in scene.objects_in(room.id):
+                if door.nyu_class != "door":
+                    continue
+                box = door.obb.aabb()
+                thin = int(np.argmin(box.hi[:2] - box.lo[:2]))
+                inward = 1.0 if box.lo[thin] - room.box.lo[thin] < room.box.hi[thin] - box.hi[thin] else -1.0
+                zone_lo, zone_hi = box.lo[:2].copy(), box.hi[:2].copy()
+                if inward > 0:
+                    zone_hi[thin] = room.box.lo[thin] + 0.9
+                else:
+                    zone_lo[thin] = room.box.hi[thin] - 0.9
+                for obj, lo, hi in items:
+                    if lo[2] - room.floor_z > 0.05 or obj.nyu_class in ("curtain", "rug", "mat"):
+                        continue
+                    apart = (hi[:2] <= zone_lo + 1e-3) | (lo[:2] >= zone_hi - 1e-3)
+                    assert apart.any(), (scene.id, room.label, obj.nyu_class)
+
+
+def test_curtains_hang_beside_a_window_of_their_room(houses):
+    curtains = 0
+    for house in houses:
+        scene = house.scene
+        for room in scene.rooms:
+            windows = [w.obb.aabb() for w in scene.objects_in(room.id) if w.nyu_class == "window"]
+            for obj, lo, hi in _furnishings(scene, room):
+                if obj.nyu_class != "curtain":
+                    continue
+                curtains += 1
+                gaps = [np.maximum(w.lo[:2] - hi[:2], lo[:2] - w.hi[:2]).max() for w in windows]
+                assert gaps and min(gaps) < 0.1, (scene.id, room.label)
+    assert curtains >= 20
+
+
+def _picture(center, yaw, size=(0.5, 0.05, 0.6), z=1.2):
+    from roomenv.scene.floor_plan import Placement
+
+    return Placement("picture", 0, center, size, yaw, z)
+
+
+def _room_occupancy():
+    from roomenv.scene.floor_plan import PlanRoom, RoomOccupancy
+
+    room = PlanRoom(0, "living room", (0.0, 0.0, 4.0, 3.0), 0, 0.0, 2.6)
+    return RoomOccupancy(room, (0.08, 0.08, 3.92, 2.92))
+
+
+def test_a_piece_hung_in_a_corner_is_on_the_wall_behind_it():
+    """Set v4's bug: a picture on the west wall (x = 0, facing +x: yaw pi/2) near the south corner
+    was recorded against the south wall, so a mirror beside it on the west wall, overlapping it, was
+    accepted. Hung on the same wall, the second is refused; a third clear of it is taken."""
+    occupancy = _room_occupancy()
+    assert occupancy.accept(_picture((0.105, 0.35), math.pi / 2), "mounted")       # y 0.10-0.60
+    assert not occupancy.accept(_picture((0.105, 0.75), math.pi / 2, z=1.0), "mounted")   # y 0.50-1.00
+    assert occupancy.accept(_picture((0.105, 1.5), math.pi / 2), "mounted")
+    # facing along the wall it touches (its back to open floor) it hangs on nothing
+    assert not _room_occupancy().accept(_picture((0.5, 0.105), math.pi / 2, size=(0.05, 0.5, 0.6)), "mounted")
+
+
+def test_furniture_never_walls_off_a_pocket_of_standing_room(houses):
+    """The floor 0.25 m (the agent's radius) clear of the walls and of everything standing or hung
+    lower than 1.5 m is one region (8-connected 0.1 m cells) in every room: every pose can be walked
+    to from every other."""
+    from scipy import ndimage
+
+    for house in houses:
+        scene = house.scene
+        for room in scene.rooms:
+            lo, hi = room.box.lo[:2] + WALL + 0.02 + 0.25, room.box.hi[:2] - WALL - 0.02 - 0.25
+            xs, ys = np.meshgrid(np.arange(lo[0], hi[0], 0.1) + 0.05, np.arange(lo[1], hi[1], 0.1) + 0.05)
+            free = np.ones(xs.shape, bool)
+            for obj in scene.objects_in(room.id):
+                box = obj.obb.aabb()
+                if obj.nyu_class in (None, "door", "window") or obj.raw_category in SHELL \
+                        or box.lo[2] - room.floor_z >= 1.5:
+                    continue
+                free &= ~((xs > box.lo[0] - 0.25) & (xs < box.hi[0] + 0.25)
+                          & (ys > box.lo[1] - 0.25) & (ys < box.hi[1] + 0.25))
+            assert ndimage.label(free, structure=np.ones((3, 3)))[1] <= 1, (scene.id, room.label)

@@ -2,10 +2,11 @@ import math
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from roomenv.scene.mp3d import load_mesh, load_scene
 from roomenv.sim.camera import Camera
-from roomenv.sim.freespace import compute_free_space, sample_camera_poses
+from roomenv.sim.freespace import agent_disk, compute_free_space, sample_camera_poses
 from roomenv.sim.raycast import RayCaster
 from roomenv.sim.simulator import Simulator
 
@@ -178,8 +179,6 @@ def test_camera_validates_its_parameters():
 @pytest.mark.parametrize("seed", [3, 12, 21, 36])
 def test_free_paths_join_the_doors_of_every_room(seed):
     """In each room, the free cells in front of its doors lie in one connected free region."""
-    from scipy import ndimage
-
     from roomenv.scene.builtin import ensure_house
 
     scene = load_scene(ensure_house(seed))
@@ -220,14 +219,15 @@ def _box(lo, hi):
     return np.asarray(box.vertices, np.float32), np.asarray(box.faces, np.int32)
 
 
-def _hand_built_room():
+def _hand_built_room(extra=()):
     """A 4 x 4 m floor with a table-like block 0.5-1.0 m above it over x, y in [1.0, 1.5], a shelf at
-    1.8-1.9 m (above the band) and a 1 cm rug (below it)."""
+    1.8-1.9 m (above the band) and a 1 cm rug (below it); ``extra``: more (lo, hi) boxes."""
     from roomenv.scene.mesh import MeshPart, SceneMesh
     from roomenv.scene.model import Box, Room
 
     pieces = [_box([0, 0, -0.1], [4, 4, 0]), _box([1.0, 1.0, 0.5], [1.5, 1.5, 1.0]),
-              _box([2.5, 2.5, 1.8], [3.0, 3.0, 1.9]), _box([3.0, 0.5, 0.0], [3.5, 1.0, 0.01])]
+              _box([2.5, 2.5, 1.8], [3.0, 3.0, 1.9]), _box([3.0, 0.5, 0.0], [3.5, 1.0, 0.01]),
+              *(_box(lo, hi) for lo, hi in extra)]
     vertices, faces, offset = [], [], 0
     for v, f in pieces:
         vertices.append(v)
@@ -256,15 +256,27 @@ def test_free_space_of_a_hand_built_room():
     np.testing.assert_array_equal(grid.free, expected_free)
 
 
-def test_free_space_is_floor_minus_the_agent_radius_in_real_rooms(scene, simulator):
-    from scipy import ndimage
+def test_a_pocket_walled_off_by_furniture_is_not_free_space():
+    """A 0.4 m deep cupboard from wall to wall at y 3.0-3.4 leaves a 0.6 m strip behind it: floor the
+    agent fits on (0.1 m after its radius), but cannot walk to from the rest of the room."""
+    raycaster, room = _hand_built_room(extra=[([0, 3.0, 0], [4, 3.4, 1.2])])
+    grid = compute_free_space(raycaster, room)
+    strip = grid.floor & ~ndimage.binary_dilation(grid.occupied | ~grid.floor, agent_disk(0.1))
+    assert strip[37].all() and strip[36:].sum() >= 4 * 40   # free before the pocket is dropped
+    assert not grid.free[30:].any()                        # the strip behind the cupboard is not free
+    np.testing.assert_array_equal(grid.free[:28], strip[:28])   # the rest of the room is
+    assert grid.free.sum() == strip[:30].sum()
 
+
+def test_free_space_is_floor_minus_the_agent_radius_in_real_rooms(scene, simulator):
     offsets = np.arange(-2, 3)
     disk = np.hypot(*np.meshgrid(offsets, offsets)) <= 2.5   # cells within 0.25 m, at 0.1 m cells
     for room in scene.rooms:
         grid = simulator.free_space(room.id)
         blocked = ndimage.binary_dilation(grid.occupied | ~grid.floor, disk)
-        np.testing.assert_array_equal(grid.free, grid.floor & ~blocked)
+        regions, count = ndimage.label(grid.floor & ~blocked, structure=np.ones((3, 3)))
+        largest = np.bincount(regions.ravel())[1:].argmax() + 1 if count else 0
+        np.testing.assert_array_equal(grid.free, regions == largest if count else grid.floor & ~blocked)
 
 
 def test_renderer_agrees_with_raycaster_when_pitched(scene, simulator):
@@ -347,9 +359,8 @@ def test_more_textured_parts_than_texture_layers_is_a_clear_error(monkeypatch):
 def test_free_cells_keep_the_agent_radius_from_every_obstacle(scene, simulator):
     """Worked out apart from the code: a free cell's centre lies more than 0.25 m (the agent's
     radius, as habitat erodes its navmesh) from every cell that is occupied or not floor, and every
-    floor cell farther than 0.3 m from all of them is free."""
-    from scipy import ndimage
-
+    floor cell farther than 0.3 m from all of them is free where it joins the free region (through
+    such cells) or is left out as a pocket of its own."""
     for room in scene.labelled_rooms():
         grid = simulator.free_space(room.id)
         blocked = grid.occupied | ~grid.floor
@@ -357,7 +368,10 @@ def test_free_cells_keep_the_agent_radius_from_every_obstacle(scene, simulator):
             continue
         metres = ndimage.distance_transform_edt(~blocked) * grid.cell
         assert metres[grid.free].min() > 0.25
-        assert grid.free[grid.floor & (metres > 0.3)].all()
+        clear = grid.floor & (metres > 0.3)
+        regions, _ = ndimage.label(clear, structure=np.ones((3, 3)))
+        joined = np.isin(regions, np.unique(regions[clear & grid.free]))
+        assert grid.free[clear & joined].all()
 
 
 def test_multisampling_blends_colour_at_edges_and_never_depth_or_ids():

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from scipy import ndimage
 
 from roomenv.scene.furniture import CatalogueEntry
 
@@ -90,6 +91,13 @@ def _overlap(a, b, margin=0.0) -> bool:
     return a[0] < b[2] - margin and b[0] < a[2] - margin and a[1] < b[3] - margin and b[1] < a[3] - margin
 
 
+def _interpenetrate(a: Placement, b: Placement, margin: float = 1e-3) -> bool:
+    """Whether two placements' boxes share volume (more than ``margin`` deep on every axis): one
+    resting on another, or hung flush beside it, only touches it."""
+    fa, fb = a.footprint(), b.footprint()
+    return _overlap(fa, fb, margin) and min(a.z + a.size[2], b.z + b.size[2]) - max(a.z, b.z) > margin
+
+
 def _area(r) -> float:
     return max(0.0, r[2] - r[0]) * max(0.0, r[3] - r[1])
 
@@ -120,43 +128,50 @@ class RoomOccupancy:
             else:
                 self.keepout.append((opening.coord - DOOR_CLEARANCE, s0, opening.coord + DOOR_CLEARANCE, s1))
 
-    def _wall_of(self, p: Placement):
-        """The wall a placement backs onto, as (axis, coord, s0, s1), or None."""
+    def _walls_reached(self, p: Placement) -> list[tuple]:
+        """Every wall of the room the placement's footprint reaches, as (axis, coord, s0, s1): a
+        piece in a corner stands against two."""
         fx0, fy0, fx1, fy1 = p.footprint()
         x0, y0, x1, y1 = self.room.rect
         tol = WALL + 0.1
-        if fy0 - y0 < tol:
-            return ("y", y0, fx0, fx1)
-        if y1 - fy1 < tol:
-            return ("y", y1, fx0, fx1)
-        if fx0 - x0 < tol:
-            return ("x", x0, fy0, fy1)
-        if x1 - fx1 < tol:
-            return ("x", x1, fy0, fy1)
-        return None
+        walls = [("y", y0, fx0, fx1, fy0 - y0), ("y", y1, fx0, fx1, y1 - fy1),
+                 ("x", x0, fy0, fy1, fx0 - x0), ("x", x1, fy0, fy1, x1 - fx1)]
+        return [(axis, coord, s0, s1) for axis, coord, s0, s1, gap in walls if gap < tol]
 
-    def _wall_conflict(self, p: Placement, z0: float, z1: float) -> bool:
-        wall = self._wall_of(p)
-        if wall is None:
-            return False
-        axis, coord, s0, s1 = wall
+    def _wall_of(self, p: Placement):
+        """The wall a placement backs onto (its back is the side opposite its front), as
+        (axis, coord, s0, s1), or None where its back is not against a wall."""
+        back = -_front(p.yaw)[0], -_front(p.yaw)[1]
+        x0, y0, x1, y1 = self.room.rect
+        if abs(back[1]) > 0.5:
+            behind = ("y", y0 if back[1] < 0 else y1)
+        else:
+            behind = ("x", x0 if back[0] < 0 else x1)
+        return next((w for w in self._walls_reached(p) if w[:2] == behind), None)
+
+    def _wall_conflict(self, p: Placement, z0: float, z1: float, skip_windows: bool = False) -> bool:
+        """Whether the placement meets, on any wall it reaches, something already on that wall
+        (a door, a window unless ``skip_windows``, a piece against it or hung on it)."""
+        windows = {(o.axis, o.coord, o.s0 - 0.05, o.s1 + 0.05) for o in self.openings if o.kind == "window"}
         return any(a == axis and abs(c - coord) < 1e-6 and s0 < t1 and t0 < s1 and z0 < w1 and w0 < z1
+                   and not (skip_windows and (a, c, t0, t1) in windows)
+                   for axis, coord, s0, s1 in self._walls_reached(p)
                    for a, c, t0, t1, w0, w1 in self.wall_spans)
 
     def accept(self, p: Placement, kind: str) -> bool:
         fp = p.footprint()
         ix0, iy0, ix1, iy1 = self.inner
         inside = fp[0] >= ix0 - 1e-6 and fp[1] >= iy0 - 1e-6 and fp[2] <= ix1 + 1e-6 and fp[3] <= iy1 + 1e-6
-        if not inside:
+        if not inside or any(_interpenetrate(p, q) for q in self.placed):
             return False
         z0, z1 = p.z, p.z + p.size[2]
         if kind in ("mounted", "curtain"):
-            if self._wall_conflict(p, z0, z1) or self._wall_of(p) is None:
+            if self._wall_of(p) is None or self._wall_conflict(p, z0, z1, skip_windows=kind == "curtain"):
                 return False
             if any(_overlap(fp, f) for f, top in self._floor_tops() if top > z0):
                 return False
             if z0 < AGENT_HEIGHT:
-                if self.standing_area([*self.floor, *self.low, fp]) < MIN_STANDING_AREA:
+                if not self._leaves_standing_room([*self.floor, *self.low, fp]):
                     return False
                 self.low.append(fp)
             self._record_wall(p, z0, z1)
@@ -175,26 +190,36 @@ class RoomOccupancy:
                 return False
             cover = sum(_area(f) for f in self.floor) + _area(fp)
             if cover > MAX_FLOOR_COVER * _area(self.inner) or \
-                    self.standing_area([*self.floor, *self.low, fp]) < MIN_STANDING_AREA:
+                    not self._leaves_standing_room([*self.floor, *self.low, fp]):
                 return False
             self.floor.append(fp)
             self._record_wall(p, z0, z1)
         self.placed.append(p)
         return True
 
-    def standing_area(self, footprints) -> float:
-        """Square metres of floor the agent could stand on with these floor footprints: cells of the
-        inner floor at least STANDING_CLEARANCE from its edges and from every footprint."""
+    def standing_cells(self, footprints) -> np.ndarray:
+        """The cells (STANDING_CELL a side) of the inner floor the agent could stand on with these
+        floor footprints: at least STANDING_CLEARANCE from its edges and from every footprint."""
         ix0, iy0, ix1, iy1 = self.inner
         r = STANDING_CLEARANCE
         xs = np.arange(ix0 + r, ix1 - r, STANDING_CELL) + STANDING_CELL / 2
         ys = np.arange(iy0 + r, iy1 - r, STANDING_CELL) + STANDING_CELL / 2
-        if not len(xs) or not len(ys):
-            return 0.0
         free = np.ones((len(ys), len(xs)), bool)
         for fx0, fy0, fx1, fy1 in footprints:
             free[np.ix_((ys > fy0 - r) & (ys < fy1 + r), (xs > fx0 - r) & (xs < fx1 + r))] = False
-        return float(free.sum()) * STANDING_CELL ** 2
+        return free
+
+    def standing_area(self, footprints) -> float:
+        """Square metres of :meth:`standing_cells`."""
+        return float(self.standing_cells(footprints).sum()) * STANDING_CELL ** 2
+
+    def _leaves_standing_room(self, footprints) -> bool:
+        """Whether the room keeps MIN_STANDING_AREA to stand on with these footprints, all of it one
+        region (8-connected cells): furniture never walls off a pocket the agent could not walk to."""
+        cells = self.standing_cells(footprints)
+        if cells.sum() * STANDING_CELL ** 2 < MIN_STANDING_AREA:
+            return False
+        return ndimage.label(cells, structure=np.ones((3, 3), bool))[1] <= 1
 
     def floor_cover(self) -> float:
         """The share of the room's inner floor that floor-standing things cover."""
@@ -214,7 +239,5 @@ class RoomOccupancy:
         return [(fp, p.z + p.size[2]) for p in self.placed if (fp := p.footprint()) in standing]
 
     def _record_wall(self, p: Placement, z0: float, z1: float):
-        wall = self._wall_of(p)
-        if wall is not None:
-            axis, coord, s0, s1 = wall
+        for axis, coord, s0, s1 in self._walls_reached(p):
             self.wall_spans.append((axis, coord, s0, s1, z0, z1))

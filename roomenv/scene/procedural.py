@@ -29,7 +29,7 @@ from roomenv.scene.floor_plan import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Pla
 from roomenv.scene.room_layout import RoomFurnishing
 from roomenv.scene.wall_openings import solid_spans
 
-GENERATOR_VERSION = "8"
+GENERATOR_VERSION = "9"
 LIGHT_CELL = 0.4     # metres: the longest edge of a wall, floor or ceiling triangle (the bake's resolution)
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres

@@ -316,14 +316,16 @@ class RoomFurnishing:
         table = tables[int(self.rng.integers(len(tables)))]
         tx0, ty0, tx1, ty1 = table.footprint()
         side = int(self.rng.integers(4))
-        gap = size[1] / 2 - 0.1
+        gap = size[1] / 2 + float(self.rng.uniform(0.02, 0.1))   # just clear of the table's edge
+        # side 0: before the table's -y edge, front towards +y (yaw pi); 1: its +y edge (yaw 0);
+        # 2: its -x edge, front towards +x (yaw pi/2); 3: its +x edge (yaw -pi/2)
         if side in (0, 1):
             x = float(self.rng.uniform(tx0 + size[0] / 2, max(tx0 + size[0] / 2, tx1 - size[0] / 2)))
             y = ty0 - gap if side == 0 else ty1 + gap
-            return (x, y), (0.0 if side == 0 else math.pi), 0.0   # front faces the table
+            return (x, y), (math.pi if side == 0 else 0.0), 0.0
         y = float(self.rng.uniform(ty0 + size[0] / 2, max(ty0 + size[0] / 2, ty1 - size[0] / 2)))
         x = tx0 - gap if side == 2 else tx1 + gap
-        return (x, y), (-math.pi / 2 if side == 2 else math.pi / 2), 0.0
+        return (x, y), (math.pi / 2 if side == 2 else -math.pi / 2), 0.0
 
     def _try_surface(self, label, size, room, state, hosts=SURFACES):
         options = [p for p in state.placed if p.label in hosts and p.size[2] < 1.3

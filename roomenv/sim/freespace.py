@@ -6,7 +6,9 @@ the cell is floor when that surface is the floor itself (an upward face within 0
 height), occupied when it is something 0.2-1.5 m above the floor. A second ray cast up from the
 floor marks cells under something lower than 1.5 m (a table top) and cells inside solids (it meets
 an upward face from within, as in a wall). Occupied cells and the room's edges are dilated by the agent's radius (AGENT_RADIUS, as habitat
-erodes its navmesh); free cells are floor cells that stay. Poses: up to 100 free cells sampled without
+erodes its navmesh); free cells are the floor cells that stay, in the room's largest connected region
+of them (as habitat keeps its navmesh's largest island): a pocket walled in by furniture is not
+free, so every pose can be walked to from every other. Poses: up to 100 free cells sampled without
 replacement, each with a uniformly random yaw, the camera ``camera_height`` above the floor.
 
 Vertical rays cannot see into hollow models (a fridge shell without a bottom face), so cells inside
@@ -47,7 +49,7 @@ class FreeSpaceGrid:
     floor_z: float
     floor: np.ndarray       # (H, W) standable floor seen from above
     occupied: np.ndarray    # (H, W) something 0.2-1.5 m above the floor
-    free: np.ndarray        # (H, W) floor, not occupied, after 3x3 dilation of occupied
+    free: np.ndarray        # (H, W) floor, not within the agent's radius of occupied, one region
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -127,8 +129,18 @@ def compute_free_space(raycaster: RayCaster, room: Room, cell: float = CELL, ban
     occupied = (hit & (height >= band[0])) | inside_solid | _inside_objects(centers, objects, room.floor_z, band)
     floor, occupied = floor.reshape(rows, cols), occupied.reshape(rows, cols)
     blocked = ndimage.binary_dilation(occupied | ~floor, structure=agent_disk(cell), border_value=0)
-    free = floor & ~blocked
+    free = largest_region(floor & ~blocked)
     return FreeSpaceGrid(np.asarray(lo, dtype=np.float64), cell, room.floor_z, floor, occupied, free)
+
+
+def largest_region(cells: np.ndarray) -> np.ndarray:
+    """The largest 8-connected region of the True cells (the first in row-major order of those
+    tied for largest); all False where there are none."""
+    regions, count = ndimage.label(cells, structure=np.ones((3, 3), bool))
+    if count <= 1:
+        return cells.copy()
+    sizes = np.bincount(regions.ravel())[1:]
+    return regions == int(np.argmax(sizes)) + 1
 
 
 def agent_disk(cell: float, radius: float = AGENT_RADIUS) -> np.ndarray:
