@@ -79,14 +79,34 @@ def test_a_room_with_its_lamp_off_is_darker():
 
 
 def test_no_light_leaks_into_a_sealed_box():
-    shell = _box([-1, -1, 0], [1, 1, 2])
-    inner = _box([-0.3, -0.3, 0.5], [0.3, 0.3, 1.1])   # a piece inside the sealed box
-    vertices, faces, albedo = _mesh(shell, inner)
+    """A box with 0.1 m thick walls (an outer and an inner surface, the inner one wound facing into
+    the wall, as a careless model is) and a lamp outside: black inside, its outside lit."""
+    outer = _box([-1, -1, 0], [1, 1, 2])
+    inner = _box([-0.9, -0.9, 0.1], [0.9, 0.9, 1.9])
+    piece = _box([-0.3, -0.3, 0.5], [0.3, 0.3, 1.1])   # a piece inside the sealed box
+    vertices, faces, albedo = _mesh(outer, inner, piece)
     outside = Light((3.0, 0.0, 1.0), (1.0, 1.0, 1.0), 5.0, 0.2)
     light = bake_light(vertices, faces, albedo, [outside], seed=0).sum(axis=1)
-    n_shell = len(_mesh(shell)[0])
-    assert (light[n_shell:] == 0).all()   # black inside
-    assert light[:n_shell].max() > 0.1    # while the box's outside is lit
+    n_outer = len(_mesh(outer)[0])
+    assert (light[n_outer:] == 0).all()   # black inside
+    facing = vertices[:n_outer, 0] > 0.99
+    assert light[:n_outer][facing].min() > 0.1   # while the box's side facing the lamp is lit
+
+
+def test_a_floor_with_open_sky_below_is_lit_from_its_room_side():
+    """An imported home's floor is one surface with nothing below it: rays down leave the scene,
+    rays up meet the walls and the ceiling. It is lit from above, corners too (away from the walls,
+    which it touches)."""
+    floor = trimesh.Trimesh([[-2, -2, 0], [2, -2, 0], [2, 2, 0], [-2, 2, 0]], [[0, 1, 2], [0, 2, 3]])   # faces +z
+    walls = [_box([-2.1, -2.1, 0], [-2.0, 2.1, 2.5]), _box([2.0, -2.1, 0], [2.1, 2.1, 2.5]),
+             _box([-2.0, -2.1, 0], [2.0, -2.0, 2.5]), _box([-2.0, 2.0, 0], [2.0, 2.1, 2.5]),
+             _box([-2.0, -2.0, 2.5], [2.0, 2.0, 2.6])]
+    vertices, faces, albedo = _mesh(floor, *walls)
+    n_floor = len(_mesh(floor)[0])
+    light = bake_light(vertices, faces, albedo, [Light((0.0, 0.0, 2.2), (1, 1, 1), 2.0, 0.1)], seed=0).sum(axis=1)
+    away = np.abs(vertices[:n_floor, :2]).max(axis=1) < 1.95
+    assert light[:n_floor][away].min() > 0.05
+    assert light[_near(vertices[:n_floor], (0, 0, 0))] > light[_near(vertices[:n_floor], (1.9, 1.9, 0))]
 
 
 def test_the_bake_is_deterministic_and_its_file_checked(tmp_path):

@@ -42,10 +42,15 @@ BOUNCE_RAYS = 16
 SHADOW_RAYS = 2
 #: metres beyond its room's box that a room's lights reach (through the wall's thickness, a doorway)
 MARGIN = 0.5
+#: metres: a side of a surface whose rays stop this soon on average (a ray stopped d < 1 m off
+#: counts d, later or never 1) is inside something
+CLOSED = 0.25
 #: metres a ray starts off its surface
 OFFSET = 2e-3
 #: a light's distance is never taken below this (no singular hot spots at a lamp's shade)
 MIN_DISTANCE = 0.3
+#: metres: the longest edge of a triangle the bake lights (its resolution on walls, floors, ceilings)
+LIGHT_CELL = 0.4
 #: file beside a scene's mesh that holds its baked light (float16, one RGB per vertex of the glb)
 SUFFIX = "_light.npy"
 
@@ -67,39 +72,87 @@ class Light:
     reach: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
-def scene_lights(scene: Scene) -> list[Light]:
-    """The lights of a scene: ceiling lamps per room, lamp objects, daylight through windows."""
+def scene_lights(scene: Scene, lamps=None) -> list[Light]:
+    """The lights of a scene: a ceiling lamp per room, its lamp objects, daylight through windows.
+
+    ``lamps``: the scene's own lights as (object, power) pairs (an imported home's ``<light>``
+    pieces, power 0-1 with Sweet Home 3D's default 0.5 giving a generated lamp's light), in place of
+    the objects labelled as lamps. Every room gets its ceiling lamp, as a generated house's rooms
+    do (so that a home and a generated house are lit alike)."""
     lights = []
     boxes = {room.id: (tuple(map(float, room.box.lo - MARGIN)), tuple(map(float, room.box.hi + MARGIN)))
              for room in scene.rooms}
+    if lamps is None:
+        powers = {obj.id: 0.5 for obj in scene.objects if obj.nyu_class in LIGHT_LABELS}
+    else:
+        powers = {obj.id: power for obj, power in lamps}
     for room in scene.rooms:
-        lo, hi = room.box.lo, room.box.hi
-        size = hi - lo
-        z = lo[2] + room.height - 0.25
-        long_axis = int(np.argmax(size[:2]))
-        count = 2 if size[long_axis] > 1.9 * max(size[1 - long_axis], 1.0) and size[long_axis] > 4.0 else 1
-        for k in range(count):
-            point = (lo + hi) / 2
-            if count == 2:
-                point[long_axis] = lo[long_axis] + size[long_axis] * (k + 0.5) / 2
-            lights.append(Light((float(point[0]), float(point[1]), float(z)), COLOURS["ceiling"],
-                                POWER["ceiling"], 0.25, reach=boxes[room.id]))
+        lights += _ceiling_lamps(room, boxes[room.id])
     for obj in scene.objects:
-        if obj.nyu_class in LIGHT_LABELS:
+        if obj.id in powers:
             top = obj.obb.center + np.array([0, 0, 0.8 * obj.obb.radii[2]])
-            lights.append(Light(tuple(map(float, top)), COLOURS["lamp"], POWER["lamp"], 0.1,
-                                reach=boxes.get(obj.room_id)))
+            lights.append(Light(tuple(map(float, top)), COLOURS["lamp"], POWER["lamp"] * float(powers[obj.id]) / 0.5,
+                                0.1, reach=boxes.get(obj.room_id)))
         elif obj.nyu_class == "window":
-            axes = np.stack([obj.obb.axis0, obj.obb.axis1, np.cross(obj.obb.axis0, obj.obb.axis1)])
-            thin = int(np.argmin(obj.obb.radii))
-            along = int(np.argmax(np.where(np.arange(3) == 2, -1, obj.obb.radii)))   # its horizontal extent
-            width = 2 * obj.obb.radii[along]
-            n = max(1, min(4, int(round(width / 0.6))))
-            for k in range(n):
-                point = obj.obb.center + axes[along] * obj.obb.radii[along] * ((k + 0.5) / n * 2 - 1)
-                lights.append(Light(tuple(map(float, point)), COLOURS["daylight"], POWER["daylight"] * width / n,
-                                    0.3, tuple(map(float, axes[thin])), boxes.get(obj.room_id)))
+            lights += _daylight(obj, boxes.get(obj.room_id))
     return lights
+
+
+def _ceiling_lamps(room, reach) -> list[Light]:
+    """One lamp under the ceiling at the room's middle; two along a long room."""
+    lo, hi = room.box.lo, room.box.hi
+    size = hi - lo
+    z = lo[2] + room.height - 0.25
+    long_axis = int(np.argmax(size[:2]))
+    count = 2 if size[long_axis] > 1.9 * max(size[1 - long_axis], 1.0) and size[long_axis] > 4.0 else 1
+    lights = []
+    for k in range(count):
+        point = (lo + hi) / 2
+        if count == 2:
+            point[long_axis] = lo[long_axis] + size[long_axis] * (k + 0.5) / 2
+        lights.append(Light((float(point[0]), float(point[1]), float(z)), COLOURS["ceiling"], POWER["ceiling"],
+                            0.25, reach=reach))
+    return lights
+
+
+def _daylight(window, reach) -> list[Light]:
+    """A few points over a window's pane, emitting to both sides, brightest straight through it."""
+    obb = window.obb
+    axes = np.stack([obb.axis0, obb.axis1, np.cross(obb.axis0, obb.axis1)])
+    thin = int(np.argmin(obb.radii))
+    along = int(np.argmax(np.where(np.arange(3) == 2, -1, obb.radii)))   # its horizontal extent
+    width = 2 * obb.radii[along]
+    n = max(1, min(4, int(round(width / 0.6))))
+    return [Light(tuple(map(float, obb.center + axes[along] * obb.radii[along] * ((k + 0.5) / n * 2 - 1))),
+                  COLOURS["daylight"], POWER["daylight"] * width / n, 0.3, tuple(map(float, axes[thin])), reach)
+            for k in range(n)]
+
+
+def split_long_triangles(mesh: trimesh.Trimesh, ids: np.ndarray, max_edge: float = LIGHT_CELL):
+    """(mesh, per-face ids) with every triangle whose longest edge exceeds ``max_edge`` cut in four,
+    again until none does (at most 8 rounds): the bake stores light per vertex, so a wall of two
+    triangles would take one light over its whole length. Texture coordinates and vertex colours
+    are interpolated at the new vertices, each new face keeps its triangle's id, the texture image
+    is kept."""
+    vertices, faces, ids = np.asarray(mesh.vertices), np.asarray(mesh.faces), np.asarray(ids)
+    textured = isinstance(mesh.visual, trimesh.visual.TextureVisuals) and mesh.visual.uv is not None
+    attributes = {"uv": np.asarray(mesh.visual.uv, dtype=np.float64)} if textured else \
+        {"colour": np.asarray(mesh.visual.vertex_colors, dtype=np.float64)}
+    for _ in range(8):
+        corners = vertices[faces]
+        longest = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
+        long = longest > max_edge
+        if not long.any():
+            break
+        vertices, new_faces, attributes = trimesh.remesh.subdivide(vertices, faces, np.nonzero(long)[0], attributes)
+        ids = np.concatenate([ids[~long], np.repeat(ids[long], 4)])   # subdivide's order: kept faces, then 4 each
+        faces = new_faces
+    split = trimesh.Trimesh(vertices, faces, process=False)
+    if textured:
+        split.visual = trimesh.visual.TextureVisuals(uv=attributes["uv"], material=mesh.visual.material)
+    else:
+        split.visual = trimesh.visual.ColorVisuals(split, vertex_colors=np.round(attributes["colour"]).astype(np.uint8))
+    return split, ids
 
 
 def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -155,14 +208,17 @@ def _direct_and_bounce(intersector, vertices, normals, faces, shared, albedo, li
     """Irradiance at ``vertices`` (unique points with their ``normals``); ``faces`` index the
     corners, ``shared`` maps each corner to its point, ``albedo`` is per corner."""
     # the vertex's open side: the side its surface faces, unless rays from there are soon stopped
-    # (the inside of a model whose winding is the wrong way round)
+    # (mean distance under CLOSED: the inside of a model whose winding is the wrong way round) and
+    # the other side is more open; a ray that leaves the scene counts as open (a floor with open sky
+    # below it keeps its room side, though rays from there meet the walls)
     probe = _cosine_directions(normals, rng, 4)
     openness = []
     for sign in (1.0, -1.0):
         hit, distance = _cast(intersector, np.repeat(vertices + sign * OFFSET * normals, 4, axis=0),
                               (sign * probe).reshape(-1, 3))
         openness.append(np.where(hit < 0, 1.0, np.minimum(distance, 1.0)).reshape(-1, 4).mean(axis=1))
-    side = np.where(openness[0] >= openness[1], 1.0, -1.0)[:, None] * normals
+    flip = (openness[0] < CLOSED) & (openness[1] > openness[0])
+    side = np.where(flip, -1.0, 1.0)[:, None] * normals
     origins = vertices + OFFSET * side
     direct = np.zeros((len(vertices), 3))
     for light in lights:

@@ -22,7 +22,7 @@ import trimesh
 
 from roomenv import labels
 from roomenv.scene import materials
-from roomenv.scene.light_bake import bake_enabled, scene_lights
+from roomenv.scene.light_bake import LIGHT_CELL, bake_enabled, scene_lights
 from roomenv.scene.furniture import FurnitureLibrary
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 from roomenv.scene.floor_plan import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Placement, PlanRoom
@@ -30,7 +30,6 @@ from roomenv.scene.room_layout import RoomFurnishing
 from roomenv.scene.wall_openings import solid_spans
 
 GENERATOR_VERSION = "9"
-LIGHT_CELL = 0.4     # metres: the longest edge of a wall, floor or ceiling triangle (the bake's resolution)
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres
 ROOM_SIZES = {

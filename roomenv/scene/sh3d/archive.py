@@ -153,6 +153,8 @@ class Piece:
     #: the piece's own <texture> (Sweet Home 3D's "Modify furniture > Texture"), and its <material>s'
     texture: ET.Element | None = None
     material_textures: dict = field(default_factory=dict)
+    #: a <light>'s power (Sweet Home 3D: 0-1, 0.5 by default); None: not a light
+    power: float | None = None
 
 
 def _positive(element, name: str, where: str, default=None) -> float:
@@ -259,7 +261,8 @@ def _pieces(element, where: str, level=None, depth: int = 0) -> list[Piece]:
                 child.get("creator", ""),
                 child.find("texture"),
                 {m.get("name"): m.find("texture") for m in child.findall("material")
-                 if m.find("texture") is not None and not m.get("color")}))
+                 if m.find("texture") is not None and not m.get("color")},
+                _float(child, "power", where, 0.5) if child.tag == "light" else None))
     return out
 
 

@@ -16,6 +16,7 @@ import trimesh
 
 from roomenv import labels
 from roomenv.name_mapping import NameMapper, place_room_name
+from roomenv.scene.light_bake import bake_enabled, scene_lights, split_long_triangles
 from roomenv.scene.model import Box, Object, OrientedBox, Room, Scene
 from roomenv.scene.mp3d import publish_scene
 from roomenv.scene.sh3d.archive import (EXAMPLES, HomeFormatError, HomeLevels, Piece, Resources, _float, _pieces,
@@ -31,6 +32,9 @@ class ImportedHome:
     scene: Scene
     meshes: dict
     summary: dict
+    #: the lights baked into the home when it is written (its <light> pieces, daylight through its
+    #: windows, a ceiling lamp in every room, as generated houses have; roomenv/scene/light_bake.py); None: unlit
+    lights: list | None = None
 
 
 def import_home(path: str | Path, resources=None, embedding: bool = True) -> ImportedHome:
@@ -47,7 +51,7 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
     try:
         rooms, surfaces, kept_rooms, dropped_rooms = _import_rooms(root, where, levels, store, notes, textured)
         walls = _import_walls(root, where, levels, pieces, store, notes, textured)
-        objects, furniture = _import_furniture(pieces, levels, rooms, store, mappers, notes, textured, where)
+        objects, furniture, lamps = _import_furniture(pieces, levels, rooms, store, mappers, notes, textured, where)
     finally:
         store.close()
     if not rooms:
@@ -68,7 +72,11 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
                "objects": {space: m.report.to_dict() for space, m in mappers.items()},
                "textures": textured.summary(),
                "notes": {k: v for k, v in notes.items()}}
-    return ImportedHome(scene, _merged_meshes({"walls": walls, **surfaces}, furniture, textured), summary)
+    meshes = _merged_meshes({"walls": walls, **surfaces}, furniture, textured)
+    if not bake_enabled():
+        return ImportedHome(scene, meshes, summary)
+    meshes = {name: split_long_triangles(mesh, ids) for name, (mesh, ids) in meshes.items()}
+    return ImportedHome(scene, meshes, summary, scene_lights(scene, [(objects[i], power) for i, power in lamps]))
 
 
 def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, notes: Counter,
@@ -117,12 +125,12 @@ def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, no
 
 
 def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room], resources: Resources,
-                      mappers: dict, notes: Counter, textured: TexturedParts, where: str) -> tuple[list[Object], list[tuple[trimesh.Trimesh, int]]]:
-    """(objects, (coloured mesh, object id) per object): one object per visible piece of furniture, in
-    the room whose floor polygon on its level holds its centre (-1: none); its textured parts go into
-    ``textured``."""
+                      mappers: dict, notes: Counter, textured: TexturedParts, where: str):
+    """(objects, (coloured mesh, object id) per object, (object id, power 0-1) per <light>): one
+    object per visible piece of furniture, in the room whose floor polygon on its level holds its
+    centre (-1: none); its textured parts go into ``textured``."""
     polygons = [(room.id, room.level_id, shapely.Polygon(room.floor_polygon)) for room in rooms]
-    objects, furniture = [], []
+    objects, furniture, lamps = [], [], []
     for piece in pieces:
         level = levels.of(piece.level, f"<pieceOfFurniture> {piece.name!r}")
         if level is None:
@@ -149,6 +157,11 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
                 part.apply_translation([0, 0, piece.elevation / 100])
         if mesh is not None:
             furniture.append((mesh, object_id))
+        if piece.power is not None:
+            if not 0 <= piece.power <= 1:
+                notes[f"<light> {piece.name!r} has power {piece.power:g} (Sweet Home 3D's is 0-1): taken as "
+                      f"{min(max(piece.power, 0.0), 1.0):g}"] += 1
+            lamps.append((object_id, min(max(piece.power, 0.0), 1.0)))
         for part in textured_parts:
             texture = part.metadata["texture"]
             if isinstance(texture, SurfaceTexture):
@@ -156,7 +169,7 @@ def _import_furniture(pieces: list[Piece], levels: HomeLevels, rooms: list[Room]
             else:
                 textured.add(("model", texture), part.visual.material.image, {"image": texture}, part, part.visual.uv,
                              object_id)
-    return objects, furniture
+    return objects, furniture, lamps
 
 
 def _merged_meshes(surfaces: dict, furniture, textured: TexturedParts) -> dict:
