@@ -227,6 +227,16 @@ MUTANTS = [
     ("layout: furniture may wall off a pocket of standing room", "roomenv/scene/floor_plan.py",
      "        return ndimage.label(cells, structure=np.ones((3, 3), bool))[1] <= 1", "        return True",
      ["tests/test_procedural.py"]),
+    ("bake: split triangles take the ids in the wrong order", "roomenv/scene/light_bake.py",
+     "np.repeat(ids[long], 4)", "np.tile(ids[long], 4)", ["tests/test_light_bake.py"]),
+    ("bake: a surface's side flipped wherever the other side is more open", "roomenv/scene/light_bake.py",
+     "    flip = (openness[0] < CLOSED) & (openness[1] > openness[0])", "    flip = openness[1] > openness[0]",
+     ["tests/test_light_bake.py"]),
+    ("bake: a Sweet Home 3D light's power ignored", "roomenv/scene/light_bake.py",
+     'POWER["lamp"] * float(powers[obj.id]) / 0.5', 'POWER["lamp"]', ["tests/test_sh3d.py"]),
+    ("imported homes never baked", "roomenv/scene/sh3d/home.py",
+     "    if not bake_enabled():\n        return ImportedHome", "    if True:\n        return ImportedHome",
+     ["tests/test_sh3d.py"]),
 ]
 
 

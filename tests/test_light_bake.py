@@ -152,3 +152,31 @@ def test_a_generated_house_is_baked_and_renders_lit_with_exact_ids(tmp_path, mon
     assert np.array_equal(lit["semantic"], unlit["semantic"]) and np.array_equal(lit["depth"], unlit["depth"])
     reference = RayCaster(mesh).render(camera)
     assert np.mean(lit["semantic"] == reference["semantic"]) > 0.98
+
+
+def test_long_triangles_are_split_with_their_texture_coordinates_colours_and_ids():
+    """A 2 x 1 m quad of two triangles (ids 7 and 9) whose texture coordinate is (x / 2, y) and whose
+    red channel is 100 x + 20: split to 0.4 m, every edge is at most 0.4 m, every new vertex keeps
+    the same linear maps, the area is kept and each small face has the id of the triangle it came from."""
+    from roomenv.scene.light_bake import split_long_triangles
+
+    vertices = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0]], float)
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    quad = trimesh.Trimesh(vertices, faces, process=False)
+    quad.visual = trimesh.visual.TextureVisuals(uv=vertices[:, :2] / [2, 1])
+    split, ids = split_long_triangles(quad, np.array([7, 9]), 0.4)
+    corners = split.vertices[split.faces]
+    assert np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max() <= 0.4
+    np.testing.assert_allclose(split.visual.uv, split.vertices[:, :2] / [2, 1], atol=1e-12)
+    assert split.area == pytest.approx(2.0)
+    centroid = corners.mean(axis=1)
+    np.testing.assert_array_equal(ids, np.where(centroid[:, 1] < centroid[:, 0] / 2, 7, 9))   # below the diagonal: 7
+
+    coloured = trimesh.Trimesh(vertices, faces, process=False)
+    red = 100 * vertices[:, 0] + 20
+    coloured.visual = trimesh.visual.ColorVisuals(coloured, vertex_colors=np.column_stack(
+        [red, np.full(4, 50), np.full(4, 60), np.full(4, 255)]).astype(np.uint8))
+    split, ids = split_long_triangles(coloured, np.array([7, 9]), 0.4)
+    colours = np.asarray(split.visual.vertex_colors, float)
+    np.testing.assert_allclose(colours[:, 0], 100 * split.vertices[:, 0] + 20, atol=0.5)
+    assert (colours[:, 1:] == [50, 60, 255]).all()

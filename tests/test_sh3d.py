@@ -804,3 +804,48 @@ def test_import_every_debian_example(jar, tmp_path, capsys):
     assert len(scenes) == 9
     labelled = sum(len(load_scene(p).labelled_rooms()) for p in scenes)
     assert labelled >= 50
+
+
+def lamp_home(tmp_path, power: str):
+    """HOME (a 4 x 3 m kitchen, one wall) with its fridge replaced by a 20 cm lamp (a <light>) of
+    ``power`` hanging 1.5 m up in the middle of the room."""
+    home = HOME.format(extra="").replace(
+        "<pieceOfFurniture level='level0' name='Fridge' model='missing/fridge.obj' x='100' y='100' width='60' depth='60' height='180'/>",
+        f"<light level='level0' name='Lamp' model='0/cube.obj' x='200' y='150' elevation='150' width='20' depth='20' "
+        f"height='20' power='{power}'/>")
+    path = tmp_path / f"Lamp{power}.sh3d"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("Home.xml", home)
+        archive.writestr("0/cube.obj", CUBE_OBJ)
+        archive.writestr("0/cube.mtl", "newmtl red\nKd 1 1 1\n")
+    return path
+
+
+def test_a_home_is_baked_with_its_own_lights_by_their_power(tmp_path, monkeypatch):
+    """With the bake on (the default outside the test suite) an imported home gets the generated
+    houses' light: its <light> pieces by their power (Sweet Home 3D's 0.5 = a generated lamp), a
+    ceiling lamp in its room, every triangle split to 0.4 m; the floor is brighter under a lamp of
+    power 1 than of power 0. With the bake off, nothing is baked."""
+    from roomenv.scene.light_bake import LIGHT_CELL, POWER, light_path
+
+    monkeypatch.setenv("ROOMENV_BAKE_LIGHT", "1")
+    floors = {}
+    for power in ("0", "1"):
+        home = import_home(lamp_home(tmp_path, power), embedding=False)
+        assert sorted(round(light.power, 6) for light in home.lights) == \
+            sorted([POWER["ceiling"], round(POWER["lamp"] * float(power) / 0.5, 6)])
+        for mesh, _ in home.meshes.values():
+            corners = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]
+            assert np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max() <= LIGHT_CELL + 1e-9
+        directory = write_generated(home, tmp_path / f"out{power}")
+        light = np.load(light_path(directory / f"{home.scene.id}.glb"))
+        floor = home.meshes["sh3d_floors"][0]
+        offset = sum(len(m.vertices) for name, (m, _) in home.meshes.items() if name in ("sh3d_walls",))
+        floors[power] = light[offset:offset + len(floor.vertices)].astype(float).sum(axis=1)
+        clear_of_the_wall = np.asarray(floor.vertices)[:, 1] < -0.1   # plan y 0 is the wall's; world y = -plan y
+        assert clear_of_the_wall.sum() > 20 and floors[power][clear_of_the_wall].min() > 0.05   # lit from above
+    assert floors["1"].mean() > floors["0"].mean() * 1.05
+    monkeypatch.setenv("ROOMENV_BAKE_LIGHT", "0")
+    home = import_home(lamp_home(tmp_path, "1"), embedding=False)
+    assert home.lights is None
+    assert not light_path(write_generated(home, tmp_path / "unlit") / f"{home.scene.id}.glb").exists()
