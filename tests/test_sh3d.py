@@ -849,3 +849,12 @@ def test_a_home_is_baked_with_its_own_lights_by_their_power(tmp_path, monkeypatc
     home = import_home(lamp_home(tmp_path, "1"), embedding=False)
     assert home.lights is None
     assert not light_path(write_generated(home, tmp_path / "unlit") / f"{home.scene.id}.glb").exists()
+
+
+def test_a_light_s_bad_power_is_named_and_one_out_of_range_taken_to_the_range(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROOMENV_BAKE_LIGHT", "1")
+    with pytest.raises(HomeFormatError, match=r"<light> attribute 'power' = 'bright' is not a number"):
+        import_home(lamp_home(tmp_path, "bright"), embedding=False)
+    with pytest.warns(UserWarning, match=r"<light> 'Lamp' has power 3 \(Sweet Home 3D's is 0-1\): taken as 1"):
+        home = import_home(lamp_home(tmp_path, "3"), embedding=False)
+    assert max(light.power for light in home.lights if light.radius == 0.1) == pytest.approx(1.4)
