@@ -3,9 +3,11 @@ in docs/images/builtin_before_after.png.
 
     python scripts/before_after_views.py OLD_SET_DIR NEW_SET_DIR --out docs/images/builtin_before_after.png
 
-Both directories hold houses of the same seeds (``procedural_0000NN``); a house's floor plan comes
-first from its seed, so its rooms stand in the same place in every version and a pose means the
-same spot. Each row: one room type, its poses in the old set (left) and the new (right).
+Both directories hold the same scenes: built-in houses of the same seeds (``procedural_0000NN``,
+the test split's are used; a house's floor plan comes first from its seed, so its rooms stand in
+the same place in every version and a pose means the same spot), or the same imported homes (e.g.
+imported with ``ROOMENV_BAKE_LIGHT=0`` and without: unlit and baked). Each row: one room type, its
+poses in the old set (left) and the new (right).
 """
 
 from __future__ import annotations
@@ -32,8 +34,10 @@ def main(argv=None) -> int:
     parser.add_argument("--poses", type=int, default=2)
     args = parser.parse_args(argv)
     rows, found = [], set()
-    for seed in split_seeds("test"):
-        name = f"procedural_{seed:06d}"
+    test = {f"procedural_{seed:06d}" for seed in split_seeds("test")}
+    shared = sorted(p.name for p in args.new.iterdir() if (args.old / p.name).is_dir())
+    for index, name in enumerate(n for n in shared if n in test or not n.startswith("procedural_")):
+        seed = int(name.split("_")[1]) if name.startswith("procedural_") else index
         old, new = load_scene(args.old / name), load_scene(args.new / name)
         wanted = [r for r in new.labelled_rooms() if r.label in ROOM_TYPES and r.label not in found]
         if not wanted:
