@@ -180,3 +180,15 @@ def test_long_triangles_are_split_with_their_texture_coordinates_colours_and_ids
     colours = np.asarray(split.visual.vertex_colors, float)
     np.testing.assert_allclose(colours[:, 0], 100 * split.vertices[:, 0] + 20, atol=0.5)
     assert (colours[:, 1:] == [50, 60, 255]).all()
+
+
+def test_a_huge_floor_is_split_only_to_the_triangle_budget(monkeypatch):
+    from roomenv.scene import light_bake
+
+    monkeypatch.setattr(light_bake, "MAX_SPLIT_TRIANGLES", 1000)
+    floor = trimesh.Trimesh([[0, 0, 0], [5000, 0, 0], [5000, 5000, 0], [0, 5000, 0]], [[0, 1, 2], [0, 2, 3]],
+                            process=False)
+    floor.visual = trimesh.visual.TextureVisuals(uv=np.zeros((4, 2)))
+    with pytest.warns(UserWarning, match=r"a mesh of 512 triangles would pass 1,000 split to 0.4 m edges"):
+        split, ids = light_bake.split_long_triangles(floor, np.array([1, 2]))
+    assert len(split.faces) == len(ids) == 512 and split.area == pytest.approx(5000.0 ** 2)

@@ -51,6 +51,8 @@ OFFSET = 2e-3
 MIN_DISTANCE = 0.3
 #: metres: the longest edge of a triangle the bake lights (its resolution on walls, floors, ceilings)
 LIGHT_CELL = 0.4
+#: triangles a mesh is split into at most for the bake
+MAX_SPLIT_TRIANGLES = 4_000_000
 #: file beside a scene's mesh that holds its baked light (float16, one RGB per vertex of the glb)
 SUFFIX = "_light.npy"
 
@@ -133,7 +135,8 @@ def split_long_triangles(mesh: trimesh.Trimesh, ids: np.ndarray, max_edge: float
     again until none does (at most 8 rounds): the bake stores light per vertex, so a wall of two
     triangles would take one light over its whole length. Texture coordinates and vertex colours
     are interpolated at the new vertices, each new face keeps its triangle's id, the texture image
-    is kept."""
+    is kept. A mesh that would pass MAX_SPLIT_TRIANGLES stops short of it (with a warning): a
+    kilometre-wide floor is baked on larger triangles rather than exhausting memory."""
     vertices, faces, ids = np.asarray(mesh.vertices), np.asarray(mesh.faces), np.asarray(ids)
     textured = isinstance(mesh.visual, trimesh.visual.TextureVisuals) and mesh.visual.uv is not None
     attributes = {"uv": np.asarray(mesh.visual.uv, dtype=np.float64)} if textured else \
@@ -143,6 +146,10 @@ def split_long_triangles(mesh: trimesh.Trimesh, ids: np.ndarray, max_edge: float
         longest = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
         long = longest > max_edge
         if not long.any():
+            break
+        if len(faces) + 3 * int(long.sum()) > MAX_SPLIT_TRIANGLES:
+            warnings.warn(f"a mesh of {len(faces):,} triangles would pass {MAX_SPLIT_TRIANGLES:,} split to "
+                          f"{max_edge} m edges: its light is baked on triangles up to {longest.max():.1f} m", stacklevel=2)
             break
         vertices, new_faces, attributes = trimesh.remesh.subdivide(vertices, faces, np.nonzero(long)[0], attributes)
         ids = np.concatenate([ids[~long], np.repeat(ids[long], 4)])   # subdivide's order: kept faces, then 4 each
