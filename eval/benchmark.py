@@ -34,7 +34,9 @@ class BenchmarkError(RoomenvError, ValueError):
 @dataclass
 class BenchConfig:
     """One benchmark run; each field is the ``roomenv bench`` flag of the same name (``--train-views``
-    for ``train_views``), and a value out of range is refused when the config is made, by its flag."""
+    for ``train_views``), and a value out of range is refused when the config is made, by its flag.
+    ``env_options`` (Python only) are more options of the rendered envs, e.g. ``{"antialias": True}``
+    (README's options table; an unknown one is refused by the env)."""
 
     source: str = "builtin"           # the evaluation rooms' source (and the training rooms', by default)
     train: str | None = None          # rooms-jsonl: training file; mp3d: dataset directory; dsg: graph files
@@ -61,6 +63,7 @@ class BenchConfig:
     progress: bool = True
     workers: int = 0                   # > 0: rendering and scoring as Ray tasks on this many workers
     ray_address: str | None = None     # join this Ray cluster (default: start Ray on this machine)
+    env_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
         for name in ("views", "eval_stride", "train_views"):
@@ -75,6 +78,8 @@ class BenchConfig:
             raise ConfigError(f"--resolution must be within 8..4096 pixels, got {self.resolution}")
         if not isinstance(self.few_objects, int) or self.few_objects < 0:
             raise ConfigError(f"--few-objects must be 0 (off) or positive, got {self.few_objects}")
+        if not isinstance(self.env_options, dict) or not all(isinstance(k, str) for k in self.env_options):
+            raise ConfigError(f"env_options must be a dict of env option names to values, got {self.env_options!r}")
 
 
 def view_settings(config: BenchConfig, image_agents: bool) -> tuple[int, int]:
@@ -107,7 +112,7 @@ def env_kwargs(config: BenchConfig, which: str, view_keys=()) -> dict:
     if source not in LANGUAGE_SOURCES:   # rendered sources (mp3d scenes without meshes run language-only)
         views, stride = (config.train_views, 1) if which == "train" else view_settings(config, bool(view_keys))
         kwargs.update(resolution=config.resolution, views_per_room=views, view_stride=stride,
-                      view_cache=str(cache_dir("views")))
+                      view_cache=str(cache_dir("views")), **config.env_options)
         if view_keys:
             kwargs["obs_keys"] = tuple(dict.fromkeys([*DEFAULT_KEYS, *view_keys]))
     return kwargs

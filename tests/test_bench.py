@@ -297,8 +297,21 @@ def test_a_bench_config_out_of_range_is_refused_when_made():
                          ({"workers": -1}, "--workers must be 0 (no Ray) or a positive number of workers, got -1"),
                          ({"ray_address": "auto"}, "--ray-address needs --workers N"),
                          ({"resolution": 4}, "--resolution must be within 8..4096 pixels, got 4"),
-                         ({"few_objects": -2}, "--few-objects must be 0 (off) or positive, got -2")):
+                         ({"few_objects": -2}, "--few-objects must be 0 (off) or positive, got -2"),
+                         ({"env_options": ["antialias"]}, "env_options must be a dict of env option names")):
         with pytest.raises(ConfigError) as refused:
             BenchConfig(**fields)
         assert said in str(refused.value)
     assert BenchConfig(views=100, train_views=1, eval_stride=None, workers=2, ray_address="auto").views == 100
+
+
+def test_env_options_reach_the_rendered_envs_and_an_unknown_one_is_refused():
+    from eval.benchmark import BenchConfig, env_kwargs, make_env
+    from roomenv.errors import ConfigError
+
+    config = BenchConfig(agents=("cnn",), env_options={"antialias": True})
+    assert env_kwargs(config, "eval", ("rgb",))["antialias"] is True
+    language = BenchConfig(source="rooms-jsonl", eval="x.jsonl", env_options={"antialias": True})
+    assert "antialias" not in env_kwargs(language, "eval")    # nothing rendered
+    with pytest.raises(ConfigError, match="has no option 'shininess'"):
+        make_env(BenchConfig(env_options={"shininess": 1}), "eval", ("rgb",))
