@@ -237,6 +237,9 @@ MUTANTS = [
     ("imported homes never baked", "roomenv/scene/sh3d/home.py",
      "    if not bake_enabled():\n        return ImportedHome", "    if True:\n        return ImportedHome",
      ["tests/test_sh3d.py"]),
+    ("compass: a heading just under pi comes out as float32 pi", "roomenv/envs/active.py",
+     "np.clip(np.array([heading], dtype=np.float32), -_PI_BELOW, _PI_BELOW)", "np.array([heading], dtype=np.float32)",
+     ["tests/test_envs.py"]),
 ]
 
 

@@ -1,4 +1,5 @@
 import json
+import math
 import subprocess
 import sys
 
@@ -627,3 +628,18 @@ def test_active_env_observes_only_what_the_camera_has_shown():
     default.close()
     with pytest.raises(ValueError, match=r"has no \['objects'\] observations: the agent knows only what its camera"):
         gym.make("RoomClassifyActive-v0", obs_keys=("rgb", "objects"), **SMALL)
+
+
+def test_a_heading_just_under_pi_stays_under_pi_in_float32():
+    """(float32 rounds pi - 1e-9 up to 3.1415927, which is over pi.)"""
+    from roomenv.sim.freespace import Pose
+
+    env = gym.make("RoomClassifyActive-v0", obs_keys=("gps", "compass"), **SMALL)
+    env.reset(seed=0)
+    base = env.unwrapped
+    for turn in (math.pi - 1e-9, -math.pi, math.pi + 1e-9, 0.5):
+        base.start_pose = Pose(0.0, 0.0, 1.5, 0.0)
+        base.pose = Pose(0.0, 0.0, 1.5, turn)
+        heading = float(base.odometry()[1][0])
+        assert -math.pi <= heading < math.pi and math.cos(heading) == pytest.approx(math.cos(turn), abs=1e-6)
+    env.close()

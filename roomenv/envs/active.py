@@ -36,6 +36,10 @@ from roomenv.errors import EnvStateError
 FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(5)
 
 
+#: the largest float32 under pi: a heading in [-pi, pi) stays there once it is float32
+_PI_BELOW = np.nextafter(np.float32(math.pi), np.float32(0.0))
+
+
 class RoomClassifyActiveEnv(RoomEnvBase):
     """Active view selection: move in the room, then answer its label.
 
@@ -175,7 +179,8 @@ class RoomClassifyActiveEnv(RoomEnvBase):
         cos, sin = math.cos(start.yaw), math.sin(start.yaw)
         gps = np.array([cos * dx + sin * dy, -sin * dx + cos * dy], dtype=np.float32)
         heading = (pose.yaw - start.yaw + math.pi) % (2 * math.pi) - math.pi
-        return gps, np.array([heading], dtype=np.float32)
+        # in float32 a heading just under pi rounds up to float32(pi), above pi: kept just under it
+        return gps, np.clip(np.array([heading], dtype=np.float32), -_PI_BELOW, _PI_BELOW)
 
     @property
     def needs_visible(self) -> bool:
