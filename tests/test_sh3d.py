@@ -858,3 +858,21 @@ def test_a_light_s_bad_power_is_named_and_one_out_of_range_taken_to_the_range(tm
     with pytest.warns(UserWarning, match=r"<light> 'Lamp' has power 3 \(Sweet Home 3D's is 0-1\): taken as 1"):
         home = import_home(lamp_home(tmp_path, "3"), embedding=False)
     assert max(light.power for light in home.lights if light.radius == 0.1) == pytest.approx(1.4)
+
+
+def test_a_home_s_meshes_are_split_within_one_budget_together(monkeypatch):
+    """Two huge floors: the second gets what the first left of the budget, not a budget of its own."""
+    import trimesh
+
+    from roomenv.scene.sh3d import home
+
+    monkeypatch.setattr(home, "MAX_SPLIT_TRIANGLES", 1000)
+    floors = {}
+    for name in ("a", "b"):
+        floor = trimesh.Trimesh([[0, 0, 0], [5000, 0, 0], [5000, 5000, 0], [0, 5000, 0]], [[0, 1, 2], [0, 2, 3]],
+                                process=False)
+        floor.visual = trimesh.visual.TextureVisuals(uv=np.zeros((4, 2)))
+        floors[name] = (floor, np.array([1, 2]))
+    with pytest.warns(UserWarning, match="would pass"):
+        split = home._split_for_bake(floors)
+    assert [len(mesh.faces) for mesh, _ in split.values()] == [512, 128]

@@ -152,9 +152,10 @@ class RoomOccupancy:
     def _wall_conflict(self, p: Placement, z0: float, z1: float, skip_windows: bool = False) -> bool:
         """Whether the placement meets, on any wall it reaches, something already on that wall
         (a door, a window unless ``skip_windows``, a piece against it or hung on it)."""
-        windows = {(o.axis, o.coord, o.s0 - 0.05, o.s1 + 0.05) for o in self.openings if o.kind == "window"}
+        windows = {(o.axis, o.coord, o.s0 - 0.05, o.s1 + 0.05) for o in self.openings
+                   if o.kind == "window"} if skip_windows else set()
         return any(a == axis and abs(c - coord) < 1e-6 and s0 < t1 and t0 < s1 and z0 < w1 and w0 < z1
-                   and not (skip_windows and (a, c, t0, t1) in windows)
+                   and (a, c, t0, t1) not in windows
                    for axis, coord, s0, s1 in self._walls_reached(p)
                    for a, c, t0, t1, w0, w1 in self.wall_spans)
 

@@ -130,13 +130,16 @@ def _daylight(window, reach) -> list[Light]:
             for k in range(n)]
 
 
-def split_long_triangles(mesh: trimesh.Trimesh, ids: np.ndarray, max_edge: float = LIGHT_CELL):
+def split_long_triangles(mesh: trimesh.Trimesh, ids: np.ndarray, max_edge: float = LIGHT_CELL,
+                         max_triangles: int | None = None):
     """(mesh, per-face ids) with every triangle whose longest edge exceeds ``max_edge`` cut in four,
     again until none does (at most 8 rounds): the bake stores light per vertex, so a wall of two
     triangles would take one light over its whole length. Texture coordinates and vertex colours
     are interpolated at the new vertices, each new face keeps its triangle's id, the texture image
-    is kept. A mesh that would pass MAX_SPLIT_TRIANGLES stops short of it (with a warning): a
-    kilometre-wide floor is baked on larger triangles rather than exhausting memory."""
+    is kept. A mesh that would pass ``max_triangles`` (default MAX_SPLIT_TRIANGLES) stops short of
+    it (with a warning): a kilometre-wide floor is baked on larger triangles rather than exhausting
+    memory."""
+    limit = MAX_SPLIT_TRIANGLES if max_triangles is None else max_triangles
     vertices, faces, ids = np.asarray(mesh.vertices), np.asarray(mesh.faces), np.asarray(ids)
     textured = isinstance(mesh.visual, trimesh.visual.TextureVisuals) and mesh.visual.uv is not None
     attributes = {"uv": np.asarray(mesh.visual.uv, dtype=np.float64)} if textured else \
@@ -147,8 +150,8 @@ def split_long_triangles(mesh: trimesh.Trimesh, ids: np.ndarray, max_edge: float
         long = longest > max_edge
         if not long.any():
             break
-        if len(faces) + 3 * int(long.sum()) > MAX_SPLIT_TRIANGLES:
-            warnings.warn(f"a mesh of {len(faces):,} triangles would pass {MAX_SPLIT_TRIANGLES:,} split to "
+        if len(faces) + 3 * int(long.sum()) > limit:
+            warnings.warn(f"a mesh of {len(faces):,} triangles would pass {limit:,} split to "
                           f"{max_edge} m edges: its light is baked on triangles up to {longest.max():.1f} m", stacklevel=2)
             break
         vertices, new_faces, attributes = trimesh.remesh.subdivide(vertices, faces, np.nonzero(long)[0], attributes)

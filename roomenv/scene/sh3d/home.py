@@ -16,7 +16,7 @@ import trimesh
 
 from roomenv import labels
 from roomenv.name_mapping import NameMapper, place_room_name
-from roomenv.scene.light_bake import bake_enabled, scene_lights, split_long_triangles
+from roomenv.scene.light_bake import MAX_SPLIT_TRIANGLES, bake_enabled, scene_lights, split_long_triangles
 from roomenv.scene.model import Box, Object, OrientedBox, Room, Scene
 from roomenv.scene.mp3d import publish_scene
 from roomenv.scene.sh3d.archive import (EXAMPLES, HomeFormatError, HomeLevels, Piece, Resources, _float, _pieces,
@@ -75,8 +75,18 @@ def import_home(path: str | Path, resources=None, embedding: bool = True) -> Imp
     meshes = _merged_meshes({"walls": walls, **surfaces}, furniture, textured)
     if not bake_enabled():
         return ImportedHome(scene, meshes, summary)
-    meshes = {name: split_long_triangles(mesh, ids) for name, (mesh, ids) in meshes.items()}
-    return ImportedHome(scene, meshes, summary, scene_lights(scene, [(objects[i], power) for i, power in lamps]))
+    return ImportedHome(scene, _split_for_bake(meshes), summary,
+                        scene_lights(scene, [(objects[i], power) for i, power in lamps]))
+
+
+def _split_for_bake(meshes: dict) -> dict:
+    """The home's meshes split to the bake's resolution, all of them within one budget of
+    MAX_SPLIT_TRIANGLES (a hostile home with many huge surfaces cannot exhaust memory)."""
+    budget, split = MAX_SPLIT_TRIANGLES, {}
+    for name, (mesh, ids) in meshes.items():
+        split[name] = split_long_triangles(mesh, ids, max_triangles=max(budget, len(mesh.faces)))
+        budget -= len(split[name][0].faces)
+    return split
 
 
 def _import_rooms(root, where: str, levels: HomeLevels, resources: Resources, notes: Counter,
