@@ -109,6 +109,28 @@ def test_a_floor_with_open_sky_below_is_lit_from_its_room_side():
     assert light[_near(vertices[:n_floor], (0, 0, 0))] > light[_near(vertices[:n_floor], (1.9, 1.9, 0))]
 
 
+def test_a_surface_modelled_twice_is_lit_the_same_on_both_copies():
+    """Some furniture models carry a surface twice, millimetres apart and wound oppositely (a bed's
+    top: the box's own face up, and a copy 3 mm above it facing down). Both copies are drawn, so
+    both must take the outer side's light; judging each side at its twin gave the box's own top the
+    bed's inside (black), which z-fought with the lit copy."""
+    bed = _box([-0.5, -1.0, 0.0], [0.5, 1.0, 0.5])
+    twin = trimesh.Trimesh([[-0.5, -1.0, 0.503], [0.5, -1.0, 0.503], [0.5, 1.0, 0.503], [-0.5, 1.0, 0.503]],
+                           [[0, 2, 1], [0, 3, 2]])   # faces -z
+    assert twin.face_normals[0][2] < -0.99
+    vertices, faces, albedo = _mesh(bed, twin)
+    alone = _mesh(bed)[0]
+    light = bake_light(vertices, faces, albedo, [LAMP], seed=0).sum(axis=1)
+    reference = bake_light(*_mesh(bed), [LAMP], seed=0).sum(axis=1)
+    top = np.flatnonzero(alone[:, 2] > 0.499)
+    inner = np.abs(alone[top, :2]).max(axis=1) < 0.45   # away from the twin's open edges
+    assert reference[top][inner].min() > 0.3
+    np.testing.assert_allclose(light[top][inner], reference[top][inner], rtol=0.15)
+    copy = light[len(alone):]
+    copy_inner = np.abs(vertices[len(alone):, :2]).max(axis=1) < 0.45
+    np.testing.assert_allclose(copy[copy_inner], reference[top][inner].mean(), rtol=0.2)
+
+
 def test_the_bake_is_deterministic_and_its_file_checked(tmp_path):
     vertices, faces, albedo = _mesh(_box([-2, -2, -0.02], [2, 2, 0]), _box([-0.4, -0.4, 0.7], [0.4, 0.4, 0.75]))
     first = bake_light(vertices, faces, albedo, [LAMP], seed=3)

@@ -1,8 +1,8 @@
 """The built-in house set: a fixed, versioned set of procedural houses, split by house.
 
-``builtin-v5`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
+``builtin-v6`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
 Houses are generated (furnished, and their light baked) on first use into the cache
-(``$ROOMENV_CACHE/builtin-v5``), not shipped. A cache of an older set version is left alone and a
+(``$ROOMENV_CACHE/builtin-v6``), not shipped. A cache of an older set version is left alone and a
 line says that the set is generated anew.
 """
 
@@ -22,7 +22,7 @@ from roomenv.scene.light_bake import bake_enabled
 from roomenv.scene.mp3d import write_generated
 from roomenv.scene.procedural import GENERATOR_VERSION, generate_house
 
-VERSION = "v5"
+VERSION = "v6"
 N_HOUSES = 40
 SPLITS = {"train": range(0, 24), "val": range(24, 32), "test": range(32, 40)}
 SPLIT_NAMES = (*SPLITS, "all")
@@ -80,7 +80,7 @@ def ensure_split(split: str = "all", progress: bool = True) -> list[Path]:
     older = sorted(p.name for p in builtin_dir().parent.glob("builtin-v*")
                    if p.name != builtin_dir().name and not p.name.startswith(f"builtin-{VERSION}"))
     if missing and older and progress:
-        print(f"roomenv: the built-in house set is now {VERSION} (furnished as homes are, light baked; no piece hung over another, chairs facing their tables); "
+        print(f"roomenv: the built-in house set is now {VERSION} (furnished as homes are, light baked, floors and walls textured at their real size from miniworld's photographs); "
               f"generating it anew (the cache also holds {', '.join(older)}, which this roomenv no longer reads)",
               file=sys.stderr)
     if missing:

@@ -47,6 +47,9 @@ MARGIN = 0.5
 CLOSED = 0.25
 #: metres a ray starts off its surface
 OFFSET = 2e-3
+#: metres: a surface this close in front of a vertex and facing back at it is the model's second
+#: copy of the same surface (some models carry a surface twice, millimetres apart, wound oppositely)
+TWIN = 0.01
 #: a light's distance is never taken below this (no singular hot spots at a lamp's shade)
 MIN_DISTANCE = 0.3
 #: metres: the longest edge of a triangle the bake lights (its resolution on walls, floors, ceilings)
@@ -165,12 +168,13 @@ def split_long_triangles(mesh: trimesh.Trimesh, ids: np.ndarray, max_edge: float
     return split, ids
 
 
-def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    mesh = trimesh.Trimesh(vertices, faces, process=False)
+def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(vertex normals, face normals) of a triangle mesh."""
+    face_normals = np.asarray(trimesh.Trimesh(vertices, faces, process=False).face_normals)
     normals = np.zeros_like(vertices)
-    np.add.at(normals, faces.reshape(-1), np.repeat(mesh.face_normals, 3, axis=0))
+    np.add.at(normals, faces.reshape(-1), np.repeat(face_normals, 3, axis=0))
     length = np.linalg.norm(normals, axis=1, keepdims=True)
-    return np.where(length > 1e-9, normals / np.maximum(length, 1e-9), [0.0, 0.0, 1.0])
+    return np.where(length > 1e-9, normals / np.maximum(length, 1e-9), [0.0, 0.0, 1.0]), face_normals
 
 
 def _cosine_directions(normals: np.ndarray, rng: np.random.Generator, count: int) -> np.ndarray:
@@ -203,33 +207,23 @@ def bake_light(vertices: np.ndarray, faces: np.ndarray, albedo: np.ndarray, ligh
     rng = np.random.default_rng([int(seed), 7])
     intersector = rtcore_scene.EmbreeScene()
     mesh_construction.TriangleMesh(intersector, vertices.astype(np.float32), faces.astype(np.int32))
-    corner_normals = _vertex_normals(vertices, faces)
+    corner_normals, face_normals = _vertex_normals(vertices, faces)
     # the corners of neighbouring faces that coincide and face the same way share one result, so the
     # light varies smoothly across a surface instead of by the triangle
     key = np.concatenate([np.round(vertices, 4), np.round(corner_normals, 2)], axis=1)
     _, first, shared = np.unique(key, axis=0, return_index=True, return_inverse=True)
     shared = shared.ravel()
     points, normals = vertices[first], corner_normals[first]
-    direct = _direct_and_bounce(intersector, points, normals, faces, shared, albedo, lights, rng, bounce_rays)
+    direct = _direct_and_bounce(intersector, points, normals, faces, face_normals, shared, albedo, lights, rng,
+                                bounce_rays)
     return direct[shared].astype(np.float32)
 
 
-def _direct_and_bounce(intersector, vertices, normals, faces, shared, albedo, lights, rng, bounce_rays):
+def _direct_and_bounce(intersector, vertices, normals, faces, face_normals, shared, albedo, lights, rng, bounce_rays):
     """Irradiance at ``vertices`` (unique points with their ``normals``); ``faces`` index the
     corners, ``shared`` maps each corner to its point, ``albedo`` is per corner."""
-    # the vertex's open side: the side its surface faces, unless rays from there are soon stopped
-    # (mean distance under CLOSED: the inside of a model whose winding is the wrong way round) and
-    # the other side is more open; a ray that leaves the scene counts as open (a floor with open sky
-    # below it keeps its room side, though rays from there meet the walls)
-    probe = _cosine_directions(normals, rng, 4)
-    openness = []
-    for sign in (1.0, -1.0):
-        hit, distance = _cast(intersector, np.repeat(vertices + sign * OFFSET * normals, 4, axis=0),
-                              (sign * probe).reshape(-1, 3))
-        openness.append(np.where(hit < 0, 1.0, np.minimum(distance, 1.0)).reshape(-1, 4).mean(axis=1))
-    flip = (openness[0] < CLOSED) & (openness[1] > openness[0])
-    side = np.where(flip, -1.0, 1.0)[:, None] * normals
-    origins = vertices + OFFSET * side
+    side, start = _open_side(intersector, vertices, normals, face_normals, rng)
+    origins = vertices + start[:, None] * side
     direct = np.zeros((len(vertices), 3))
     for light in lights:
         position = np.asarray(light.position)
@@ -260,6 +254,39 @@ def _direct_and_bounce(intersector, vertices, normals, faces, shared, albedo, li
     gathered = np.where(((hit >= 0) & front)[:, None], face_light[np.maximum(hit, 0)], 0.0)
     bounce = gathered.reshape(len(vertices), bounce_rays, 3).mean(axis=1)
     return direct + bounce
+
+
+def _open_side(intersector, vertices, normals, face_normals, rng) -> tuple[np.ndarray, np.ndarray]:
+    """((V, 3) the normal of each vertex's open side, (V,) metres its rays start off the surface
+    there): the side its surface faces, unless rays from
+    there are soon stopped (mean distance under CLOSED: the inside of a model whose winding is the
+    wrong way round) and the other side is more open. A ray that leaves the scene counts as open (a
+    floor with open sky below it keeps its room side, though rays from there meet the walls).
+
+    Where the surface has a twin (most probe rays meet, within TWIN, a face turned back at it), both
+    sides are judged beyond the twin: the copy under a model's outer surface and the copy over it
+    then take the same, outer, side and get the same light (judged at the twin, the under copy
+    would take the model's inside and z-fight dark with the lit copy); their rays start beyond
+    the twin, which would otherwise shadow them."""
+    probe = _cosine_directions(normals, rng, 4)
+
+    def openness(start: float, rows: np.ndarray, sign: float):
+        hit, distance = _cast(intersector, np.repeat(vertices[rows] + sign * start * normals[rows], 4, axis=0),
+                              (sign * probe[rows]).reshape(-1, 3))
+        return hit, distance, np.where(hit < 0, 1.0, np.minimum(distance, 1.0)).reshape(-1, 4).mean(axis=1)
+
+    every = np.arange(len(vertices))
+    hit, distance, front = openness(OFFSET, every, 1.0)
+    back = openness(OFFSET, every, -1.0)[2]
+    flip = (front < CLOSED) & (back > front)
+    facing_back = np.einsum("ij,ij->i", face_normals[np.maximum(hit, 0)], np.repeat(normals, 4, axis=0)) < -0.9
+    twinned = np.flatnonzero(((hit >= 0) & (distance < TWIN) & facing_back).reshape(-1, 4).sum(axis=1) >= 3)
+    if len(twinned):
+        beyond_front, beyond_back = (openness(TWIN, twinned, sign)[2] for sign in (1.0, -1.0))
+        flip[twinned] = beyond_back > beyond_front
+    start = np.full(len(vertices), OFFSET)
+    start[twinned] = TWIN
+    return np.where(flip, -1.0, 1.0)[:, None] * normals, start
 
 
 def _cast(scene, origins, directions):

@@ -143,8 +143,7 @@ def write_generated(house, out_dir: str | Path) -> Path:
         if name in materials.MATERIALS:
             part.uv = np.asarray(mesh.visual.uv, dtype=np.float32)
             part.texture = materials.texture(name)
-            part.colors = np.tile(np.array([*materials.MATERIALS[name][1], 255], dtype=np.uint8),
-                                  (len(part.vertices), 1))
+            part.colors = np.tile(np.array(mean_colour(part.texture), dtype=np.uint8), (len(part.vertices), 1))
         elif isinstance(mesh.visual, trimesh.visual.TextureVisuals) and image is not None:
             # an imported home's textured surface: the semantic mesh gets the image's mean colour
             part.uv = np.asarray(mesh.visual.uv, dtype=np.float32)

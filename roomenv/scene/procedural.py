@@ -29,7 +29,7 @@ from roomenv.scene.floor_plan import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Pla
 from roomenv.scene.room_layout import RoomFurnishing
 from roomenv.scene.wall_openings import solid_spans
 
-GENERATOR_VERSION = "9"
+GENERATOR_VERSION = "10"
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres
 ROOM_SIZES = {
@@ -73,6 +73,9 @@ class HouseGenerator(RoomFurnishing):
     def __init__(self, seed: int, library: FurnitureLibrary | None = None):
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
+        #: the surfaces' materials have their own stream: the floor plan and the furnishing are the
+        #: same whatever materials there are to choose from
+        self.surface_rng = np.random.default_rng([self.seed, 13])
         self.library = library if library is not None else default_library()
         self.stats = room_statistics()
         self.rooms: list[PlanRoom] = []
@@ -138,10 +141,8 @@ class HouseGenerator(RoomFurnishing):
         self._add_windows()
 
     def _add_room(self, label, rect, level, z, height) -> PlanRoom:
-        (floors, p_floor), (walls, p_wall) = materials.room_materials(label)
         room = PlanRoom(len(self.rooms), label, tuple(round(v, 3) for v in rect), level, z, height,
-                        floors[int(self.rng.choice(len(floors), p=p_floor))],
-                        walls[int(self.rng.choice(len(walls), p=p_wall))])
+                        materials.choose_room_surfaces(label, self.surface_rng))
         self.rooms.append(room)
         return room
 
@@ -207,21 +208,28 @@ class HouseGenerator(RoomFurnishing):
             rooms.append(Room(room.index, room.level, labels.ROOM_LABEL_CODES[room.label], room.label,
                               box, box.center.round(4), room.height,
                               floor_polygon=np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])))
-            for raw, mesh, material in self._room_shell(room):
-                obj = self._object(len(objects), room.index, raw, mesh)
+            for raw, parts in self._room_shell(room):
+                obj = self._object(len(objects), room.index, raw, trimesh.util.concatenate([m for m, _ in parts]))
                 objects.append(obj)
-                arch.setdefault(material, []).append((mesh, obj.id))
-        colour_parts = []
+                for mesh, material in parts:
+                    arch.setdefault(material, []).append((mesh, obj.id))
+        colour_parts, pictures = [], {}
         attributions = {}
         for p in self.placements:
             room = self.rooms[p.room]
             mesh = self._mesh(p).copy()
+            painted = p.label == "picture" and p.entry is None
+            if painted:
+                mesh = _paint_picture(mesh, self.seed, len(objects))
             transform = trimesh.transformations.rotation_matrix(p.yaw, (0, 0, 1))
             transform[:3, 3] = (p.center[0], p.center[1], room.floor_z + p.z)
             mesh.apply_transform(transform)
             obj = self._object(len(objects), p.room, p.label, mesh, placement=p)
             objects.append(obj)
-            colour_parts.append((mesh, obj.id))
+            if painted:
+                pictures[f"picture_{obj.id:04d}"] = (mesh, np.full(len(mesh.faces), obj.id, dtype=np.int32))
+            else:
+                colour_parts.append((mesh, obj.id))
             if p.entry is not None:
                 attributions[p.entry.key] = p.entry.attribution()
         for obj in objects:
@@ -233,12 +241,14 @@ class HouseGenerator(RoomFurnishing):
             metadata={"source": "procedural", "generator_version": GENERATOR_VERSION, "seed": self.seed,
                       "furniture": "sweethome3d-furniture" if self.library and self.library.available
                       else "primitives",
-                      "attributions": [attributions[k] for k in sorted(attributions)]})
+                      "attributions": [attributions[k] for k in sorted(attributions)],
+                      "textures": _texture_sources(arch, pictures.values())})
         meshes = {}
         for material in sorted(arch):
             meshes[material] = _merge(arch[material], uv_scale=materials.texture_scale(material))
         if colour_parts:
             meshes["colour"] = _merge(colour_parts)
+        meshes.update(pictures)
         return GeneratedHouse(scene, meshes, scene_lights(scene) if bake_enabled() else None)
 
     def _portals(self) -> list[Portal]:
@@ -273,7 +283,8 @@ class HouseGenerator(RoomFurnishing):
         return Object(index, room, cat.index, cat.raw, cat.nyu_class, cat.mpcat40, obb)
 
     def _room_shell(self, room: PlanRoom):
-        """Floor, ceiling and walls (with door and window openings) of a room.
+        """Floor, ceiling and walls (with door and window openings) of a room: (label, [(mesh,
+        material)]) each; walls with a wainscot are two meshes, the band below WAINSCOT_HEIGHT apart.
 
         Floor and ceiling slabs (2 cm) cover the room inside its walls, plus a threshold in each
         doorway; walls run through the slabs' thickness. No two faces are coplanar and overlapping,
@@ -289,40 +300,81 @@ class HouseGenerator(RoomFurnishing):
 
         floor_parts = [slab(ix0, iy0, ix1, iy1, z - 0.02)]
         ceiling = slab(ix0, iy0, ix1, iy1, z + h)
-        pieces = []
+        pieces, band = [], []
+        surfaces = room.surfaces
+        cut = materials.WAINSCOT_HEIGHT if surfaces.wainscot else None
         for axis, coord, s0, s1 in self._walls(room):
             inward = 1.0 if coord == (y0 if axis == "y" else x0) else -1.0
             openings = [o for o in self.openings
                         if o.axis == axis and abs(o.coord - coord) < 1e-6 and o.s0 < s1 and s0 < o.s1
                         and self.rooms[o.rooms[0]].level == room.level]
             cuts = sorted((o.s0, o.s1, *o.z_range) for o in openings)
-            pieces.extend(_wall_pieces(axis, coord + inward * WALL / 2, s0, s1, z, h, cuts))
+            upper, lower = _wall_pieces(axis, coord + inward * WALL / 2, s0, s1, z, h, cuts, cut)
+            pieces += upper
+            band += lower
             inner = coord + inward * WALL
             for o in openings:
                 if o.kind == "door":
                     a, b = sorted((coord, inner))
                     floor_parts.append(slab(o.s0, a, o.s1, b, z - 0.02) if axis == "y"
                                        else slab(a, o.s0, b, o.s1, z - 0.02))
-        floor = trimesh.util.concatenate(floor_parts)
-        walls = trimesh.util.concatenate(pieces)
-        return [("floor", floor, room.floor_material), ("ceiling", ceiling, materials.CEILING_MATERIAL),
-                ("wall", walls, room.wall_material)]
+        walls = [(trimesh.util.concatenate(pieces), surfaces.wall)]
+        if band:   # the same wall object, its lower part in another material
+            walls.append((trimesh.util.concatenate(band), surfaces.wainscot))
+        return [("floor", [(trimesh.util.concatenate(floor_parts), surfaces.floor)]),
+                ("ceiling", [(ceiling, surfaces.ceiling)]), ("wall", walls)]
 
 
-def _wall_pieces(axis, coord, s0, s1, z, h, cuts):
-    """Boxes covering the wall from s0 to s1 except the openings ``cuts`` (s0, s1, z0, z1); a box that
-    meets the floor or the ceiling reaches through its slab."""
-    pieces = []
+def _texture_sources(arch, pictures) -> list[dict]:
+    """The image files the house's materials and pictures use, each once, with package and licence."""
+    sources = {}
+    for material in arch:
+        entry = materials.source(material)
+        if entry is not None:
+            sources[entry["texture"]] = entry
+    for mesh, _ in pictures:
+        entry = materials.painting_source(mesh.metadata["painting"])
+        sources[entry["texture"]] = entry
+    return [sources[name] for name in sorted(sources)]
+
+
+def _paint_picture(mesh: trimesh.Trimesh, seed: int, index: int) -> trimesh.Trimesh:
+    """A picture's box (its local frame, front facing -y) showing one of miniworld's paintings over
+    its front, cropped to the frame's shape; which painting follows from the house's seed and the
+    object's index alone (the layout's random stream is untouched)."""
+    names = materials.paintings()
+    name = names[int(np.random.default_rng([seed, index, 11]).integers(len(names)))]
+    v = np.asarray(mesh.vertices)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    size = np.maximum(hi - lo, 1e-6)
+    uv = np.stack([(v[:, 0] - lo[0]) / size[0], (hi[2] - v[:, 2]) / size[2]], axis=1)   # v = 0 at the top
+    image = materials.painting(name, float(size[0] / size[2]))
+    painted = trimesh.Trimesh(v, np.asarray(mesh.faces), process=False)
+    painted.visual = trimesh.visual.TextureVisuals(uv=uv, material=trimesh.visual.material.SimpleMaterial(image=image))
+    painted.metadata["painting"] = name
+    return painted
+
+
+def _wall_pieces(axis, coord, s0, s1, z, h, cuts, band_top=None):
+    """(boxes above band_top, boxes below it) covering the wall from s0 to s1 except the openings
+    ``cuts`` (s0, s1, z0, z1); a box that meets the floor or the ceiling reaches through its slab.
+    Without ``band_top`` every box is in the first list."""
+    upper, lower = [], []
     for a, b, bottom, top in solid_spans(s0, s1, h, cuts, min_size=1e-3):
-        bottom = bottom - 0.02 if bottom <= 0.0 else bottom   # through the floor slab
-        top = top + 0.02 if top >= h else top                 # through the ceiling slab
-        length, height = b - a, top - bottom
-        if axis == "y":
-            box = trimesh.creation.box((length, WALL, height)).apply_translation(((a + b) / 2, coord, z + (bottom + top) / 2))
-        else:
-            box = trimesh.creation.box((WALL, length, height)).apply_translation((coord, (a + b) / 2, z + (bottom + top) / 2))
-        pieces.append(box)
-    return pieces
+        spans = [(bottom, top)]
+        if band_top is not None and bottom < band_top < top:
+            spans = [(bottom, band_top), (band_top, top)]
+        for lo, hi in spans:
+            below = band_top is not None and hi <= band_top
+            lo = lo - 0.02 if lo <= 0.0 else lo   # through the floor slab
+            hi = hi + 0.02 if hi >= h else hi     # through the ceiling slab
+            length, height = b - a, hi - lo
+            if axis == "y":
+                box = trimesh.creation.box((length, WALL, height)).apply_translation(((a + b) / 2, coord, z + (lo + hi) / 2))
+            else:
+                box = trimesh.creation.box((WALL, length, height)).apply_translation((coord, (a + b) / 2, z + (lo + hi) / 2))
+            (lower if below else upper).append(box)
+    return upper, lower
 
 
 def _merge(parts: list[tuple[trimesh.Trimesh, int]], uv_scale: float | None = None):
