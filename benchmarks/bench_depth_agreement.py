@@ -6,8 +6,12 @@ a table; tests/test_sim.py runs the same check on a few houses).
 For each pose: the share of pixels where both hit the same object and their depths agree within
 1 cm, and the same with ties left out: pixels where the two name different objects at the same
 depth (within 1 mm), i.e. two surfaces that coincide (a mirror hung flush over a picture), which
-each renderer breaks its own way. Reports the worst poses, so a disagreement can be looked at
-(house, room, x, y, yaw).
+each renderer breaks its own way; and, at poses under 99%, the same with silhouette pixels left
+out: pixels whose centre lies within SUBPIXEL of a pixel's width of an object's outline, so that
+rays through the centre moved that little left, right, up or down do not all meet the same object
+at the same depth. There the two renderers' answers are float rounding (a door frame's side seen
+edge-on covers a column of pixel centres for the rasteriser and none for the rays), and neither is
+wrong. Reports the worst poses, so a disagreement can be looked at (house, room, x, y, yaw).
 """
 
 from __future__ import annotations
@@ -22,13 +26,43 @@ from roomenv.scene.mp3d import load_scene
 from roomenv.sim.simulator import Simulator
 
 
-def depth_agreement(raster: dict, rays: dict, ties: bool = True) -> float:
+def depth_agreement(raster: dict, rays: dict, ties: bool = True, leave_out: np.ndarray | None = None) -> float:
     """The share of pixels whose object and depth (within 1 cm) both renderers agree on; with
-    ``ties=False`` coinciding surfaces (other objects, depth within 1 mm) count as agreeing."""
+    ``ties=False`` coinciding surfaces (other objects, depth within 1 mm) count as agreeing; pixels
+    in ``leave_out`` are not counted."""
     same = raster["semantic"] == rays["semantic"]
     gap = np.abs(raster["depth"] - rays["depth"])
     agree = same & (gap <= 0.01)
-    return float(np.mean(agree if ties else agree | (~same & (gap <= 0.001))))
+    agree = agree if ties else agree | (~same & (gap <= 0.001))
+    if leave_out is not None:
+        return float(agree[~leave_out].mean()) if (~leave_out).any() else 1.0
+    return float(np.mean(agree))
+
+
+#: share of a pixel's width within which an outline makes the pixel's centre a tie
+SUBPIXEL = 0.05
+
+
+def silhouette_pixels(raycaster, camera) -> np.ndarray:
+    """(H, W) bool: pixels whose centre lies within SUBPIXEL of a pixel width of an outline (the
+    four rays through the centre moved that far along the image's axes do not all meet the same
+    object at depths within 1 cm)."""
+    right, up, forward = camera.axes()
+    grid_x, grid_y = camera.image_plane()
+    step_x = abs(grid_x[0, 1] - grid_x[0, 0]) if camera.width > 1 else 1.0
+    step_y = abs(grid_y[1, 0] - grid_y[0, 0]) if camera.height > 1 else 1.0
+    origins = np.broadcast_to(np.asarray(camera.position, dtype=np.float64), (grid_x.size, 3))
+    seen = []
+    for dx, dy in ((SUBPIXEL, 0), (-SUBPIXEL, 0), (0, SUBPIXEL), (0, -SUBPIXEL)):
+        rays = (grid_x + dx * step_x)[..., None] * right + (grid_y + dy * step_y)[..., None] * up + forward
+        triangles, distance = raycaster.cast(origins, rays.reshape(-1, 3))
+        ids = np.where(triangles >= 0, raycaster.face_ids[np.maximum(triangles, 0)], -1)
+        seen.append((ids, np.where(triangles >= 0, distance, 0.0)))
+    (ids0, depth0), others = seen[0], seen[1:]
+    unstable = np.zeros(grid_x.size, bool)
+    for ids, depth in others:
+        unstable |= (ids != ids0) | (np.abs(depth - depth0) > 0.01)
+    return unstable.reshape(grid_x.shape)
 
 
 def house_agreements(directory, resolution: int) -> list[tuple[float, str, int, tuple]]:
@@ -40,7 +74,12 @@ def house_agreements(directory, resolution: int) -> list[tuple[float, str, int, 
             for pose in simulator.sample_poses(room.id, np.random.default_rng(room.id), 100):
                 camera = simulator.camera(pose)
                 raster, rays = simulator.renderer.render(camera), simulator.raycaster.render(camera)
-                rows.append((depth_agreement(raster, rays, ties=False), depth_agreement(raster, rays), scene.id,
+                without_ties = depth_agreement(raster, rays, ties=False)
+                outlines = without_ties
+                if without_ties < 0.99:
+                    outlines = depth_agreement(raster, rays, ties=False,
+                                               leave_out=silhouette_pixels(simulator.raycaster, camera))
+                rows.append((without_ties, depth_agreement(raster, rays), outlines, scene.id,
                              room.id, (round(pose.x, 2), round(pose.y, 2), round(pose.yaw, 3))))
     finally:
         simulator.close()
@@ -55,13 +94,15 @@ def main(argv=None) -> int:
     rows = []
     for directory in tqdm(builtin.ensure_split(args.split), desc="houses"):
         rows += house_agreements(directory, args.resolution)
-    for column, what in ((1, "every pixel"), (0, "coinciding surfaces left out")):
+    for column, what in ((1, "every pixel"), (0, "coinciding surfaces left out"),
+                         (2, f"coinciding surfaces and pixels within {SUBPIXEL} px of an outline left out")):
         values = np.array([r[column] for r in rows])
         print(f"{len(rows)} poses of the {args.split} split at {args.resolution}x{args.resolution}, {what}: agreement "
               f"min {values.min():.3f}, median {np.median(values):.3f}; poses under 0.99: {int((values < 0.99).sum())}")
-    for agreement, with_ties, scene_id, room_id, pose in sorted(rows)[:5]:
-        print(f"  {agreement:.3f} ({with_ties:.3f} with ties)  {scene_id} room {room_id} pose (x, y, yaw) {pose}")
-    return 0
+    for agreement, with_ties, outlines, scene_id, room_id, pose in sorted(rows)[:5]:
+        print(f"  {agreement:.3f} ({with_ties:.3f} with ties, {outlines:.3f} without outlines)  "
+              f"{scene_id} room {room_id} pose (x, y, yaw) {pose}")
+    return 0 if min(r[2] for r in rows) >= 0.99 else 1
 
 
 if __name__ == "__main__":

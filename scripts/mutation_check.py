@@ -258,6 +258,8 @@ MUTANTS = [
      "            if not self._low_piece_leaves_standing_room(fp, z0):   # a chandelier hanging low",
      "            if False:   # a chandelier hanging low",
      ["tests/test_procedural.py"]),
+    ("depth benchmark: no pixel on an outline left out", "benchmarks/bench_depth_agreement.py",
+     "        unstable |= (ids != ids0) | (np.abs(depth - depth0) > 0.01)", "        pass", ["tests/test_sim.py"]),
     ("materials: textures one repeat a metre whatever their size", "roomenv/scene/procedural.py",
      "uv_scale=materials.texture_scale(material)", "uv_scale=1.0", ["tests/test_materials.py"]),
 ]

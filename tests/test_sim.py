@@ -453,3 +453,42 @@ def test_an_antialiased_env_blends_colour_only(small_dataset, tmp_path):
     assert len(list((tmp_path / "views").iterdir())) == 2                   # cached apart
     with pytest.raises(ValueError, match="antialias must be True or False, got 'yes'"):
         gym.make("RoomClassify-v0", source="mp3d", data_path=str(small_dataset), split="all", antialias="yes")
+
+
+def _bench_depth_agreement():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_depth_agreement.py"
+    spec = importlib.util.spec_from_file_location("bench_depth_agreement", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_depth_benchmark_s_outline_rule_marks_only_pixels_on_an_outline():
+    """The rule by which bench_depth_agreement leaves pixels out: a pixel whose centre lies on an
+    object's outline (within 1/20 of a pixel). A 4 x 4 camera (90 degrees: pixel centres 0.25 and
+    0.75 either side of the axis, one metre ahead) sees a plate 1 m ahead whose right edge passes
+    exactly through the third column's centres, and a wall behind: only that column is marked."""
+    from roomenv.scene.mesh import MeshPart, SceneMesh
+
+    bench = _bench_depth_agreement()
+    camera = Camera((0.0, 0.0, 1.5), 0.0, 0.0, 90.0, 4, 4)   # looks along +x; image right is -y
+    wall = np.array([[5, -9, -9], [5, 9, -9], [5, 9, 9], [5, -9, 9]], np.float32)
+    plate = np.array([[1, 2, -9], [1, -0.25, -9], [1, -0.25, 9], [1, 2, 9]], np.float32)
+    square = np.array([[0, 1, 2], [0, 2, 3]], np.int32)
+    mesh = SceneMesh([MeshPart(wall, square, np.array([1, 1], np.int32)),
+                      MeshPart(plate, square, np.array([2, 2], np.int32))])
+    caster = RayCaster(mesh)
+    marked = bench.silhouette_pixels(caster, camera)
+    np.testing.assert_array_equal(marked, np.tile([False, False, True, False], (4, 1)))
+    rays = caster.render(camera)
+    np.testing.assert_array_equal(rays["semantic"][:, [0, 1, 3]], np.tile([2, 2, 1], (4, 1)))
+    # agreement leaves the marked pixels out, and only them
+    wrong = {"semantic": rays["semantic"].copy(), "depth": rays["depth"].copy()}
+    wrong["semantic"][:, 2] = 7
+    assert bench.depth_agreement(wrong, rays) == pytest.approx(0.75)
+    assert bench.depth_agreement(wrong, rays, ties=False, leave_out=marked) == 1.0
+    wrong["depth"][0, 0] += 0.5
+    assert bench.depth_agreement(wrong, rays, ties=False, leave_out=marked) == pytest.approx(11 / 12)
