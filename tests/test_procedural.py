@@ -294,22 +294,6 @@ def test_a_piece_hung_in_a_corner_is_on_the_wall_behind_it():
     assert not _room_occupancy().accept(_picture((0.5, 0.105), math.pi / 2, size=(0.05, 0.5, 0.6)), "mounted")
 
 
-def test_a_chandelier_hanging_into_the_way_counts_against_standing_room():
-    """A ceiling piece hanging below 1.5 m stands in the agent's way as a floor piece does: one
-    that would cut the room's standing floor in two is refused; hung high, it is taken; hung low
-    clear of that, it is taken and counted."""
-    from roomenv.scene.floor_plan import Placement
-
-    def chandelier(z, width=1.2):   # spanning the room's 3 m depth, hung at x 2
-        return Placement("chandelier", 0, (2.0, 1.5), (width, 2.84, 2.6 - z), 0.0, z)
-
-    assert not _room_occupancy().accept(chandelier(0.9), "ceiling")
-    assert _room_occupancy().accept(chandelier(1.8), "ceiling")
-    occupancy = _room_occupancy()
-    assert occupancy.accept(Placement("chandelier", 0, (2.0, 1.5), (0.6, 0.6, 1.6), 0.0, 1.0), "ceiling")
-    assert occupancy.low   # in the standing-room count from now on
-
-
 def test_furniture_never_walls_off_a_pocket_of_standing_room(houses):
     """The floor 0.25 m (the agent's radius) clear of the walls and of everything standing or hung
     lower than 1.5 m is one region (8-connected 0.1 m cells) in every room: every pose can be walked

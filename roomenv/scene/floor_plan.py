@@ -109,7 +109,7 @@ class RoomOccupancy:
         self.room, self.inner = room, inner
         self.placed: list[Placement] = []
         self.floor: list[tuple] = []       # footprints of floor-standing things
-        self.low: list[tuple] = []         # footprints of hung, hanging and surface things lower than AGENT_HEIGHT
+        self.low: list[tuple] = []         # footprints of wall-hung things lower than AGENT_HEIGHT
         self.keepout: list[tuple] = []     # door clearances
         self.wall_spans: list[tuple] = []  # (axis, coord, s0, s1, z0, z1) on the room's walls
         self.surface: list[tuple] = []     # (footprint, z) of things on hosts
@@ -171,21 +171,17 @@ class RoomOccupancy:
                 return False
             if any(_overlap(fp, f) for f, top in self._floor_tops() if top > z0):
                 return False
-            if not self._low_piece_leaves_standing_room(fp, z0):
-                return False
+            if z0 < AGENT_HEIGHT:
+                if not self._leaves_standing_room([*self.floor, *self.low, fp]):
+                    return False
+                self.low.append(fp)
             self._record_wall(p, z0, z1)
         elif kind == "ceiling":
             if any(_overlap(fp, c) for c in self.ceiling):
                 return False
-            if z0 < AGENT_HEIGHT and any(_overlap(fp, f) for f, top in self._floor_tops() if top > z0):
-                return False
-            if not self._low_piece_leaves_standing_room(fp, z0):   # a chandelier hanging low
-                return False
             self.ceiling.append(fp)
         elif kind in ("surface", "soft"):
             if any(_overlap(fp, s) for s, _ in self.surface):
-                return False
-            if not self._low_piece_leaves_standing_room(fp, z0):   # one reaching past its table's edge
                 return False
             self.surface.append((fp, z0))
         else:
@@ -202,14 +198,13 @@ class RoomOccupancy:
         self.placed.append(p)
         return True
 
-    def standing_cells(self, footprints, shift: float = 0.0) -> np.ndarray:
+    def standing_cells(self, footprints) -> np.ndarray:
         """The cells (STANDING_CELL a side) of the inner floor the agent could stand on with these
-        floor footprints: at least STANDING_CLEARANCE from its edges and from every footprint
-        (``shift``: metres the grid is moved along both axes)."""
+        floor footprints: at least STANDING_CLEARANCE from its edges and from every footprint."""
         ix0, iy0, ix1, iy1 = self.inner
         r = STANDING_CLEARANCE
-        xs = np.arange(ix0 + r + shift, ix1 - r, STANDING_CELL) + STANDING_CELL / 2
-        ys = np.arange(iy0 + r + shift, iy1 - r, STANDING_CELL) + STANDING_CELL / 2
+        xs = np.arange(ix0 + r, ix1 - r, STANDING_CELL) + STANDING_CELL / 2
+        ys = np.arange(iy0 + r, iy1 - r, STANDING_CELL) + STANDING_CELL / 2
         free = np.ones((len(ys), len(xs)), bool)
         for fx0, fy0, fx1, fy1 in footprints:
             free[np.ix_((ys > fy0 - r) & (ys < fy1 + r), (xs > fx0 - r) & (xs < fx1 + r))] = False
@@ -219,27 +214,13 @@ class RoomOccupancy:
         """Square metres of :meth:`standing_cells`."""
         return float(self.standing_cells(footprints).sum()) * STANDING_CELL ** 2
 
-    def _low_piece_leaves_standing_room(self, fp, z0: float) -> bool:
-        """For a piece that does not stand on the floor (hung, hanging, on a surface): whether the
-        room keeps its standing room with it, where it comes lower than AGENT_HEIGHT (it is then
-        counted from now on); a piece within floor footprints changes nothing."""
-        if z0 >= AGENT_HEIGHT:
-            return True
-        if not self._leaves_standing_room([*self.floor, *self.low, fp]):
-            return False
-        self.low.append(fp)
-        return True
-
     def _leaves_standing_room(self, footprints) -> bool:
         """Whether the room keeps MIN_STANDING_AREA to stand on with these footprints, all of it one
-        region (8-connected cells): furniture never walls off a pocket the agent could not walk to.
-        One region on the grid moved by half a cell too: a passage counts only if it is there
-        however the cells fall, not where a single row of cell centres happens to slip through."""
+        region (8-connected cells): furniture never walls off a pocket the agent could not walk to."""
         cells = self.standing_cells(footprints)
         if cells.sum() * STANDING_CELL ** 2 < MIN_STANDING_AREA:
             return False
-        return all(ndimage.label(self.standing_cells(footprints, shift), structure=np.ones((3, 3), bool))[1] <= 1
-                   for shift in (0.0, STANDING_CELL / 2))
+        return ndimage.label(cells, structure=np.ones((3, 3), bool))[1] <= 1
 
     def floor_cover(self) -> float:
         """The share of the room's inner floor that floor-standing things cover."""

@@ -141,6 +141,7 @@ class HouseGenerator(RoomFurnishing):
         self._add_windows()
 
     def _add_room(self, label, rect, level, z, height) -> PlanRoom:
+        self.rng.random(2)   # the two draws sets v2-v5 made here for materials: a seed's rooms stay where they were
         room = PlanRoom(len(self.rooms), label, tuple(round(v, 3) for v in rect), level, z, height,
                         materials.choose_room_surfaces(label, self.surface_rng))
         self.rooms.append(room)
