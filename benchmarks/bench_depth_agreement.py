@@ -102,6 +102,9 @@ def main(argv=None) -> int:
     for agreement, with_ties, outlines, scene_id, room_id, pose in sorted(rows)[:5]:
         print(f"  {agreement:.3f} ({with_ties:.3f} with ties, {outlines:.3f} without outlines)  "
               f"{scene_id} room {room_id} pose (x, y, yaw) {pose}")
+    for agreement, with_ties, outlines, scene_id, room_id, pose in sorted(rows, key=lambda r: r[2])[:3]:
+        if outlines < 0.99:
+            print(f"  under 0.99 without outlines: {outlines:.3f}  {scene_id} room {room_id} pose (x, y, yaw) {pose}")
     return 0 if min(r[2] for r in rows) >= 0.99 else 1
 
 

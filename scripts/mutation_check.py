@@ -253,7 +253,7 @@ MUTANTS = [
      "(hi[2] - v[:, 2]) / size[2]", "(v[:, 2] - lo[2]) / size[2]", ["tests/test_materials.py"]),
     ("materials: the paintings' licences left out of the metadata", "roomenv/scene/procedural.py",
      '        entry = materials.painting_source(mesh.metadata["painting"])\n        sources[entry["texture"]] = entry\n',
-     "", ["tests/test_materials.py"]),
+     "        pass\n", ["tests/test_materials.py"]),
     ("depth benchmark: no pixel on an outline left out", "benchmarks/bench_depth_agreement.py",
      "        unstable |= (ids != ids0) | (np.abs(depth - depth0) > 0.01)", "        pass", ["tests/test_sim.py"]),
     ("materials: textures one repeat a metre whatever their size", "roomenv/scene/procedural.py",
