@@ -172,3 +172,16 @@ def test_a_painting_is_cropped_to_its_frame_about_its_middle(tmp_path, monkeypat
     finally:
         materials.painting.cache_clear()
     assert square[..., 1].min() > 200 and square[..., 0].max() < 40 and square[..., 2].max() < 40
+
+
+def test_a_texture_is_written_losslessly_into_the_glb(tmp_path):
+    """write_glb encodes textures as PNG at a fast zlib level: the pixels read back are the same."""
+    from roomenv.scene.mesh import MeshPart, read_glb, write_glb
+
+    image = materials.texture("marble")
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], np.float32)
+    part = MeshPart(square, np.array([[0, 1, 2], [0, 2, 3]], np.int32), np.zeros(2, np.int32), name="marble",
+                    uv=square[:, :2].copy(), texture=image)
+    write_glb(tmp_path / "a.glb", [part])
+    (back,) = read_glb(tmp_path / "a.glb")
+    np.testing.assert_array_equal(np.asarray(back.texture), np.asarray(image))

@@ -176,13 +176,23 @@ def write_glb(path: Path, parts: list[MeshPart]):
     for i, part in enumerate(parts):
         mesh = trimesh.Trimesh(part.vertices, part.faces, process=False)
         if part.texture is not None:
-            material = trimesh.visual.material.SimpleMaterial(image=part.texture)
+            material = trimesh.visual.material.SimpleMaterial(image=_fast_png(part.texture))
             mesh.visual = trimesh.visual.TextureVisuals(uv=part.uv, material=material)
         else:
             mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=part.colors)
         name = f"{i:03d}_{part.name}"
         scene.add_geometry(mesh, geom_name=name, node_name=name)
     scene.export(path)
+
+
+def _fast_png(image: Image.Image) -> Image.Image:
+    """A copy of ``image`` that trimesh's glTF export writes as PNG at zlib level 1: the same pixels
+    (PNG is lossless), 10% more bytes, a fifth of the time of the default level (a house's 20-50
+    photographic textures took 2 s to write)."""
+    image = image.copy()
+    save = image.save
+    image.save = lambda fp, format=None, **params: save(fp, format=format, **{"compress_level": 1, **params})
+    return image
 
 
 def read_glb(path: Path) -> list[MeshPart]:
