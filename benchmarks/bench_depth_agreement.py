@@ -6,12 +6,12 @@ a table; tests/test_sim.py runs the same check on a few houses).
 For each pose: the share of pixels where both hit the same object and their depths agree within
 1 cm, and the same with ties left out: pixels where the two name different objects at the same
 depth (within 1 mm), i.e. two surfaces that coincide (a mirror hung flush over a picture), which
-each renderer breaks its own way; and, at poses under 99%, the same with silhouette pixels left
-out: pixels whose centre lies within SUBPIXEL of a pixel's width of an object's outline, so that
-rays through the centre moved that little left, right, up or down do not all meet the same object
-at the same depth. There the two renderers' answers are float rounding (a door frame's side seen
-edge-on covers a column of pixel centres for the rasteriser and none for the rays), and neither is
-wrong. Reports the worst poses, so a disagreement can be looked at (house, room, x, y, yaw).
+each renderer breaks its own way; and, at poses under 99%, the same with rounding left out:
+disagreeing pixels where a ray through a point within SUBPIXEL (1/20) of a pixel's width of the
+centre meets what the rasteriser drew, at its depth. There the centre lies on an outline (a door
+frame's side seen edge-on covers a column of pixel centres for the rasteriser and none for the
+rays) or on a gap in a model narrower than that (a cabinet handle whose sides are not closed,
+0.02 px wide at 48 x 48), and the two renderers' answers are float rounding: neither is wrong. Reports the worst poses, so a disagreement can be looked at (house, room, x, y, yaw).
 """
 
 from __future__ import annotations
@@ -39,30 +39,43 @@ def depth_agreement(raster: dict, rays: dict, ties: bool = True, leave_out: np.n
     return float(np.mean(agree))
 
 
-#: share of a pixel's width within which an outline makes the pixel's centre a tie
+#: how far (a share of a pixel's width) from a pixel's centre the rasteriser's answer may be found
 SUBPIXEL = 0.05
+#: the probe points within SUBPIXEL of a centre, on a grid of 1/100 of a pixel (81 points)
+_PROBES = [(i / 100, j / 100) for i in range(-5, 6) for j in range(-5, 6) if i * i + j * j <= 25]
 
 
-def silhouette_pixels(raycaster, camera) -> np.ndarray:
-    """(H, W) bool: pixels whose centre lies within SUBPIXEL of a pixel width of an outline (the
-    four rays through the centre moved that far along the image's axes do not all meet the same
-    object at depths within 1 cm)."""
+def met_nearby(raycaster, camera, raster: dict, pixels: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the pixels of ``pixels`` (an (H, W) bool mask) where a ray through some point
+    within SUBPIXEL of a pixel's width of the centre meets the object the rasteriser drew there, at
+    the rasteriser's depth (within 1 cm). Such a disagreement is float rounding: the centre lies on
+    an outline, or on a gap in a model narrower than the probes' spacing on either side, and the
+    two renderers settle the tie their own ways."""
     right, up, forward = camera.axes()
     grid_x, grid_y = camera.image_plane()
     step_x = abs(grid_x[0, 1] - grid_x[0, 0]) if camera.width > 1 else 1.0
     step_y = abs(grid_y[1, 0] - grid_y[0, 0]) if camera.height > 1 else 1.0
-    origins = np.broadcast_to(np.asarray(camera.position, dtype=np.float64), (grid_x.size, 3))
-    seen = []
-    for dx, dy in ((SUBPIXEL, 0), (-SUBPIXEL, 0), (0, SUBPIXEL), (0, -SUBPIXEL)):
-        rays = (grid_x + dx * step_x)[..., None] * right + (grid_y + dy * step_y)[..., None] * up + forward
-        triangles, distance = raycaster.cast(origins, rays.reshape(-1, 3))
+    rows, columns = np.nonzero(pixels)
+    met = np.zeros(pixels.shape, bool)
+    if not len(rows):
+        return met
+    want_id, want_depth = raster["semantic"][rows, columns], raster["depth"][rows, columns]
+    found = np.zeros(len(rows), bool)
+    origins = np.broadcast_to(np.asarray(camera.position, dtype=np.float64), (len(rows), 3))
+    for dx, dy in _PROBES:
+        rays = ((grid_x[rows, columns] + dx * step_x)[:, None] * right
+                + (grid_y[rows, columns] + dy * step_y)[:, None] * up + forward)
+        triangles, distance = raycaster.cast(origins, rays)
         ids = np.where(triangles >= 0, raycaster.face_ids[np.maximum(triangles, 0)], -1)
-        seen.append((ids, np.where(triangles >= 0, distance, 0.0)))
-    (ids0, depth0), others = seen[0], seen[1:]
-    unstable = np.zeros(grid_x.size, bool)
-    for ids, depth in others:
-        unstable |= (ids != ids0) | (np.abs(depth - depth0) > 0.01)
-    return unstable.reshape(grid_x.shape)
+        depth = np.where(triangles >= 0, distance, 0.0)
+        found |= (ids == want_id) & (np.abs(depth - want_depth) <= 0.01)
+    met[rows, columns] = found
+    return met
+
+
+def disagreeing(raster: dict, rays: dict) -> np.ndarray:
+    """(H, W) bool: pixels where the two name different objects or depths more than 1 cm apart."""
+    return (raster["semantic"] != rays["semantic"]) | (np.abs(raster["depth"] - rays["depth"]) > 0.01)
 
 
 def house_agreements(directory, resolution: int) -> list[tuple[float, str, int, tuple]]:
@@ -75,11 +88,11 @@ def house_agreements(directory, resolution: int) -> list[tuple[float, str, int, 
                 camera = simulator.camera(pose)
                 raster, rays = simulator.renderer.render(camera), simulator.raycaster.render(camera)
                 without_ties = depth_agreement(raster, rays, ties=False)
-                outlines = without_ties
+                without_rounding = without_ties
                 if without_ties < 0.99:
-                    outlines = depth_agreement(raster, rays, ties=False,
-                                               leave_out=silhouette_pixels(simulator.raycaster, camera))
-                rows.append((without_ties, depth_agreement(raster, rays), outlines, scene.id,
+                    rounding = met_nearby(simulator.raycaster, camera, raster, disagreeing(raster, rays))
+                    without_rounding = depth_agreement(raster, rays, ties=False, leave_out=rounding)
+                rows.append((without_ties, depth_agreement(raster, rays), without_rounding, scene.id,
                              room.id, (round(pose.x, 2), round(pose.y, 2), round(pose.yaw, 3))))
     finally:
         simulator.close()
@@ -95,16 +108,16 @@ def main(argv=None) -> int:
     for directory in tqdm(builtin.ensure_split(args.split), desc="houses"):
         rows += house_agreements(directory, args.resolution)
     for column, what in ((1, "every pixel"), (0, "coinciding surfaces left out"),
-                         (2, f"coinciding surfaces and pixels within {SUBPIXEL} px of an outline left out")):
+                         (2, f"coinciding surfaces and rounding (the raster's answer met within {SUBPIXEL} px) left out")):
         values = np.array([r[column] for r in rows])
         print(f"{len(rows)} poses of the {args.split} split at {args.resolution}x{args.resolution}, {what}: agreement "
               f"min {values.min():.3f}, median {np.median(values):.3f}; poses under 0.99: {int((values < 0.99).sum())}")
-    for agreement, with_ties, outlines, scene_id, room_id, pose in sorted(rows)[:5]:
-        print(f"  {agreement:.3f} ({with_ties:.3f} with ties, {outlines:.3f} without outlines)  "
+    for agreement, with_ties, without_rounding, scene_id, room_id, pose in sorted(rows)[:5]:
+        print(f"  {agreement:.3f} ({with_ties:.3f} with ties, {without_rounding:.3f} without rounding)  "
               f"{scene_id} room {room_id} pose (x, y, yaw) {pose}")
-    for agreement, with_ties, outlines, scene_id, room_id, pose in sorted(rows, key=lambda r: r[2])[:3]:
-        if outlines < 0.99:
-            print(f"  under 0.99 without outlines: {outlines:.3f}  {scene_id} room {room_id} pose (x, y, yaw) {pose}")
+    for agreement, with_ties, without_rounding, scene_id, room_id, pose in sorted(rows, key=lambda r: r[2])[:3]:
+        if without_rounding < 0.99:
+            print(f"  under 0.99 without rounding: {without_rounding:.3f}  {scene_id} room {room_id} pose (x, y, yaw) {pose}")
     return 0 if min(r[2] for r in rows) >= 0.99 else 1
 
 

@@ -106,9 +106,19 @@ def test_textures_and_their_licences_travel_into_the_metadata(houses, tmp_path):
         photographs = sorted([f"{stem}.png" for stem in used if stem not in materials.DRAWN]
                              + list({f"portraits/{mesh.metadata['painting']}" for name, (mesh, _) in house.meshes.items()
                                      if name.startswith("picture_")}))
+        models = sorted(mesh.metadata["texture"] for name, (mesh, _) in house.meshes.items()
+                        if name.startswith("model_texture_"))
+        assert models, "every test house has furniture drawn with its own textures"
         listed = house.scene.metadata["textures"]
-        assert [entry["texture"] for entry in listed] == photographs
-        assert all(entry["package"] == "miniworld" and entry["license"] == "Apache-2.0" for entry in listed)
+        assert [entry["texture"] for entry in listed] == sorted(photographs + models)
+        for entry in listed:
+            if entry["texture"] in models:   # a furniture model's image: its catalogue's licence
+                collection = entry["texture"].split("/")[0]
+                licence = {"BlendSwap-CC-0": "CC0-1.0", "BlendSwap-CC-BY": "CC-BY-3.0", "KatorLegaz": "CC-BY-3.0-US",
+                           "Scopia": "CC-BY-3.0"}[collection]
+                assert (entry["package"], entry["license"]) == ("sweethome3d-furniture", licence)
+            else:
+                assert (entry["package"], entry["license"]) == ("miniworld", "Apache-2.0")
     written = write_generated(houses[0], tmp_path)
     metadata = json.loads((written / f"{written.name}_roomenv.json").read_text())
     assert metadata["textures"] == houses[0].scene.metadata["textures"] and metadata["textures"]

@@ -157,6 +157,63 @@ def test_catalogue_uses_only_free_collections():
     assert len(bed.faces) <= 3 * furniture.MAX_FACES
 
 
+def test_decimation_keeps_each_vertex_s_texture_coordinates_with_its_surface():
+    """A flat 41 x 41 grid whose texture coordinates are its x and y: decimated to a tenth, every
+    kept vertex still lies on the plane and carries the coordinates of where it is, to within the
+    grid's spacing (its coordinates are an original vertex's near it)."""
+    n = 41
+    y, x = np.mgrid[0:n, 0:n] / (n - 1)
+    vertices = np.column_stack([x.ravel(), y.ravel(), np.zeros(n * n)])
+    index = np.arange(n * n).reshape(n, n)
+    a, b, c, d = index[:-1, :-1].ravel(), index[:-1, 1:].ravel(), index[1:, 1:].ravel(), index[1:, :-1].ravel()
+    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    uv = vertices[:, :2].copy()
+    kept, kept_faces, kept_uv = furniture._decimate(vertices, faces, len(faces) // 10, uv)
+    assert len(kept_faces) <= len(faces) // 10 + 4 and len(kept) < len(vertices) // 5
+    assert kept_uv.shape == (len(kept), 2)
+    np.testing.assert_allclose(kept[:, 2], 0.0, atol=1e-6)
+    assert np.abs(kept_uv - kept[:, :2]).max() <= 1.5 / (n - 1)
+    # without texture coordinates, or within the budget, nothing changes shape
+    assert furniture._decimate(vertices, faces, len(faces))[0] is vertices
+    assert furniture._decimate(vertices, faces, 100)[2] is None
+
+
+def test_a_catalogue_model_keeps_its_own_texture():
+    """'Table with tablecloth' (BlendSwap CC-0) draws its cloth with a red-checked image: the model
+    keeps it, downsized to TEXTURE_PIXELS, mapped by coordinates for each of its vertices, and the
+    model, textured faces included, fills the catalogue's size."""
+    library = furniture.FurnitureLibrary()
+    entry = next(e for e in library.candidates("table") if e.name == "Table with tablecloth")
+    model = library.model(entry)
+    key = f"{entry.collection}/{entry.model.rsplit('/', 1)[0]}/red_checked.jpg"
+    assert key in model.textured
+    cloth = model.textured[key]
+    image = cloth.visual.material.image
+    assert max(image.size) <= furniture.TEXTURE_PIXELS and image.mode == "RGB"
+    pixels = np.asarray(image, dtype=np.float64)
+    assert pixels[..., 0].mean() > pixels[..., 2].mean() + 30 and pixels.std(axis=(0, 1)).max() > 30   # red checks
+    assert len(cloth.visual.uv) == len(cloth.vertices)
+    np.testing.assert_allclose(model.extents, entry.size, rtol=1e-3)
+    assert furniture.texture_source(key) == {"texture": key, "package": "sweethome3d-furniture", "license": "CC0-1.0"}
+    # one mesh with every face in colours, the cloth's in its image's mean colour
+    merged = library.mesh(entry)
+    assert len(merged.faces) == sum(len(m.faces) for m in model.meshes())
+
+
+def test_a_texture_s_transparent_pixels_take_its_opaque_pixels_mean_colour():
+    from PIL import Image
+
+    rgba = np.zeros((2, 2, 4), np.uint8)
+    rgba[0] = (200, 100, 0, 255)     # the top row opaque orange
+    rgba[1] = (0, 0, 0, 0)           # the bottom row transparent (black underneath)
+    rgba[1, 1] = (100, 0, 200, 255)  # but for one opaque purple pixel
+    opaque = np.asarray(furniture._opaque(Image.fromarray(rgba, "RGBA")))
+    np.testing.assert_array_equal(opaque[0], [[200, 100, 0]] * 2)
+    np.testing.assert_array_equal(opaque[1], [[167, 67, 67], [100, 0, 200]])
+    plain = Image.new("RGB", (2, 2), (5, 6, 7))
+    np.testing.assert_array_equal(np.asarray(furniture._opaque(plain)), np.asarray(plain))
+
+
 # --- the layout rules, read from the generated scene's object boxes (not from the layout code) ---
 SHELL = {"wall", "floor", "ceiling"}
 TABLES = {"table", "desk", "coffee table", "pool table", "kitchen island", "counter"}

@@ -466,29 +466,71 @@ def _bench_depth_agreement():
     return module
 
 
-def test_the_depth_benchmark_s_outline_rule_marks_only_pixels_on_an_outline():
-    """The rule by which bench_depth_agreement leaves pixels out: a pixel whose centre lies on an
-    object's outline (within 1/20 of a pixel). A 4 x 4 camera (90 degrees: pixel centres 0.25 and
-    0.75 either side of the axis, one metre ahead) sees a plate 1 m ahead whose right edge passes
-    exactly through the third column's centres, and a wall behind: only that column is marked."""
+def test_the_depth_benchmark_s_rounding_rule_excuses_only_answers_met_within_a_twentieth_of_a_pixel():
+    """The rule by which bench_depth_agreement leaves pixels out: the rasteriser's answer is met by
+    a ray through a point within 1/20 of a pixel of the centre. A 4 x 4 camera (90 degrees: pixel
+    centres 0.25 and 0.75 either side of the axis, one metre ahead, a pixel 0.5 m wide) sees a plate
+    1 m ahead whose right edge passes 0.02 px right of the third column's centres, and a wall 5 m
+    ahead behind it."""
     from roomenv.scene.mesh import MeshPart, SceneMesh
 
     bench = _bench_depth_agreement()
     camera = Camera((0.0, 0.0, 1.5), 0.0, 0.0, 90.0, 4, 4)   # looks along +x; image right is -y
     wall = np.array([[5, -9, -9], [5, 9, -9], [5, 9, 9], [5, -9, 9]], np.float32)
-    plate = np.array([[1, 2, -9], [1, -0.25, -9], [1, -0.25, 9], [1, 2, 9]], np.float32)
+    plate = np.array([[1, 2, -9], [1, -0.26, -9], [1, -0.26, 9], [1, 2, 9]], np.float32)
     square = np.array([[0, 1, 2], [0, 2, 3]], np.int32)
     mesh = SceneMesh([MeshPart(wall, square, np.array([1, 1], np.int32)),
                       MeshPart(plate, square, np.array([2, 2], np.int32))])
     caster = RayCaster(mesh)
-    marked = bench.silhouette_pixels(caster, camera)
-    np.testing.assert_array_equal(marked, np.tile([False, False, True, False], (4, 1)))
     rays = caster.render(camera)
-    np.testing.assert_array_equal(rays["semantic"][:, [0, 1, 3]], np.tile([2, 2, 1], (4, 1)))
-    # agreement leaves the marked pixels out, and only them
-    wrong = {"semantic": rays["semantic"].copy(), "depth": rays["depth"].copy()}
-    wrong["semantic"][:, 2] = 7
-    assert bench.depth_agreement(wrong, rays) == pytest.approx(0.75)
-    assert bench.depth_agreement(wrong, rays, ties=False, leave_out=marked) == 1.0
-    wrong["depth"][0, 0] += 0.5
-    assert bench.depth_agreement(wrong, rays, ties=False, leave_out=marked) == pytest.approx(11 / 12)
+    np.testing.assert_array_equal(rays["semantic"], np.tile([2, 2, 2, 1], (4, 1)))
+    everywhere = np.ones((4, 4), bool)
+    # a rasteriser that drew the wall on the edge column: met 0.03 px right of the centre
+    raster = {"semantic": rays["semantic"].copy(), "depth": rays["depth"].copy()}
+    raster["semantic"][:, 2], raster["depth"][:, 2] = 1, 5.0
+    np.testing.assert_array_equal(bench.met_nearby(caster, camera, raster, everywhere), np.ones((4, 4), bool))
+    np.testing.assert_array_equal(bench.disagreeing(raster, rays)[:, [0, 1, 3]], np.zeros((4, 3), bool))
+    # ... but not an object nobody sees there, the wall inside the plate, or the right object at a
+    # depth 2 cm off
+    raster["semantic"][0, 2] = 7
+    raster["semantic"][1, 0], raster["depth"][1, 0] = 1, 5.0
+    raster["depth"][2, 1] += 0.02
+    met = bench.met_nearby(caster, camera, raster, everywhere)
+    assert not met[0, 2] and not met[1, 0] and not met[2, 1]
+    assert met.sum() == 13
+    # pixels outside the mask are never marked; agreement leaves the marked pixels out, and only them
+    assert not bench.met_nearby(caster, camera, raster, np.zeros((4, 4), bool)).any()
+    wrong = bench.disagreeing(raster, rays)
+    assert wrong.sum() == 6
+    assert bench.depth_agreement(raster, rays) == pytest.approx(10 / 16)
+    assert bench.depth_agreement(raster, rays, ties=False, leave_out=wrong & met) == pytest.approx(10 / 13)
+
+
+def test_a_double_sided_textured_part_shows_its_back_and_keeps_the_flag_through_a_glb(tmp_path):
+    """With back-face culling of textured parts on (roomenv's own houses), a textured square seen
+    from behind is culled, unless it is double-sided (a furniture model, which need not be closed);
+    glTF's doubleSided flag carries that through a written and read GLB."""
+    from PIL import Image
+
+    from roomenv.scene.mesh import MeshPart, SceneMesh, read_glb, write_glb
+    from roomenv.sim.renderer import Renderer
+
+    # a square in the plane x = 2 facing +x (counter-clockwise seen from +x), so its back faces a
+    # camera at the origin looking along +x
+    square = np.array([[2, -1, 0.5], [2, 1, 0.5], [2, 1, 2.5], [2, -1, 2.5]], np.float32)
+    faces = np.array([[0, 1, 2], [0, 2, 3]], np.int32)
+    camera = Camera((0.0, 0.0, 1.5), 0.0, 0.0, 60.0, 16, 16)
+    seen = {}
+    for double_sided in (False, True):
+        part = MeshPart(square, faces, np.array([3, 3], np.int32), uv=np.zeros((4, 2), np.float32),
+                        texture=Image.new("RGB", (4, 4), (200, 30, 30)), double_sided=double_sided)
+        write_glb(tmp_path / f"{double_sided}.glb", [part])
+        read = read_glb(tmp_path / f"{double_sided}.glb")
+        assert [p.double_sided for p in read] == [double_sided]
+        read[0].face_ids = part.face_ids
+        renderer = Renderer(SceneMesh(read), 16, 16, cull_textured=True)
+        seen[double_sided] = renderer.render(camera)
+        renderer.close()
+    assert (seen[False]["semantic"] == -1).all()
+    assert (seen[True]["semantic"][4:12, 4:12] == 3).all()
+    np.testing.assert_allclose(seen[True]["depth"][4:12, 4:12], 2.0, atol=1e-4)

@@ -22,7 +22,7 @@ from roomenv.scene.light_bake import bake_enabled
 from roomenv.scene.mp3d import write_generated
 from roomenv.scene.procedural import GENERATOR_VERSION, generate_house
 
-VERSION = "v6"
+VERSION = "v7"
 N_HOUSES = 40
 SPLITS = {"train": range(0, 24), "val": range(24, 32), "test": range(32, 40)}
 SPLIT_NAMES = (*SPLITS, "all")

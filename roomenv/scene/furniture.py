@@ -2,7 +2,9 @@
 mapped to nyuClass labels, with simple primitive shapes for labels that have no model.
 
 Every model is converted to metres, z up, its footprint centred on the origin, its base at z = 0 and
-its front facing -y; it is decimated to a small triangle budget with one colour per part.
+its front facing -y; it is decimated to a small triangle budget. A part the model draws with a
+texture keeps it (its texture coordinates follow the decimation), downsized to TEXTURE_PIXELS; the
+other parts keep one colour each.
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from PIL import Image
 
 from roomenv.cache import cache_dir, write_file_atomically
+from roomenv.errors import RoomenvError
 
 FURNITURE_DIR = Path("/usr/share/sweethome3d/furniture")
 #: The only collections used (never the GPL default catalogue, never Reallusion's terms).
@@ -29,6 +33,8 @@ COLLECTIONS = {
     "Scopia": "CC-BY-3.0",
 }
 MAX_FACES = 1500  # triangle budget of the largest decimated model; small things get fewer
+TEXTURE_PIXELS = 256  # a model's texture images are kept at most this many pixels a side
+PACKAGE = "sweethome3d-furniture"
 
 
 def face_budget(size: tuple[float, float, float]) -> int:
@@ -171,6 +177,60 @@ def parse_catalogue(path: Path) -> list[CatalogueEntry]:
     return entries
 
 
+@dataclass
+class FurnitureModel:
+    """A model in its local frame: its coloured faces as one mesh (face colours), and the faces of
+    each texture it draws with as one more mesh each (texture coordinates and the image), keyed by
+    the texture's :func:`texture_key`."""
+
+    coloured: trimesh.Trimesh | None
+    textured: dict[str, trimesh.Trimesh]
+
+    def meshes(self) -> list[trimesh.Trimesh]:
+        return ([self.coloured] if self.coloured is not None else []) + [self.textured[k] for k in sorted(self.textured)]
+
+    @property
+    def extents(self) -> np.ndarray:
+        points = np.concatenate([np.asarray(m.vertices) for m in self.meshes()])
+        return points.max(axis=0) - points.min(axis=0)
+
+    def copy(self) -> "FurnitureModel":
+        return FurnitureModel(None if self.coloured is None else self.coloured.copy(),
+                              {k: m.copy() for k, m in self.textured.items()})
+
+    def apply_transform(self, transform: np.ndarray) -> "FurnitureModel":
+        for mesh in self.meshes():
+            mesh.apply_transform(transform)
+        return self
+
+    def scaled(self, factors) -> "FurnitureModel":
+        model = self.copy()
+        for mesh in model.meshes():
+            mesh.vertices = np.asarray(mesh.vertices) * np.asarray(factors)
+        return model
+
+    def merged(self) -> trimesh.Trimesh:
+        """Every face as one mesh with face colours (a texture's faces in the image's mean colour)."""
+        meshes = [] if self.coloured is None else [self.coloured]
+        for mesh in self.textured.values():
+            flat = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+            flat.visual = trimesh.visual.ColorVisuals(flat, face_colors=np.tile(_image_mean(mesh.visual.material.image),
+                                                                                (len(mesh.faces), 1)))
+            meshes.append(flat)
+        return trimesh.util.concatenate(meshes)
+
+
+def texture_key(entry: "CatalogueEntry", member: str) -> str:
+    """A model texture's name: its collection and its path inside the collection's archive."""
+    return f"{entry.collection}/{member}"
+
+
+def texture_source(key: str) -> dict:
+    """The metadata entry of a model texture: its file, package and licence."""
+    collection = key.split("/", 1)[0]
+    return {"texture": key, "package": PACKAGE, "license": COLLECTIONS[collection]}
+
+
 class FurnitureLibrary:
     """Models by nyuClass label, loaded lazily from the catalogues and cached once decimated."""
 
@@ -202,9 +262,17 @@ class FurnitureLibrary:
     def candidates(self, label: str) -> list[CatalogueEntry]:
         return self.entries.get(label, [])
 
-    def mesh(self, entry: CatalogueEntry) -> trimesh.Trimesh:
-        """The decimated model in its local frame, with per-face colours."""
+    def model(self, entry: CatalogueEntry) -> FurnitureModel:
+        """The decimated model in its local frame, its textures kept."""
         return _load_model(self, entry).copy()
+
+    def mesh(self, entry: CatalogueEntry) -> trimesh.Trimesh:
+        """The decimated model in its local frame as one mesh with per-face colours."""
+        return _load_model(self, entry).merged()
+
+    def texture(self, key: str) -> Image.Image:
+        """A model texture by its :func:`texture_key`, RGB, at most TEXTURE_PIXELS a side."""
+        return _model_texture(self, key)
 
     def _archive(self, collection: str) -> zipfile.ZipFile:
         if collection not in self._archives:
@@ -218,21 +286,66 @@ class FurnitureLibrary:
 
 
 @functools.lru_cache(maxsize=512)
-def _load_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.Trimesh:
+def _load_model(library: FurnitureLibrary, entry: CatalogueEntry) -> FurnitureModel:
     """Decimated model, from the on-disk model cache when it was converted before."""
-    path = cache_dir("models") / f"{entry.collection}_{entry.index}_{face_budget(entry.size)}.npz"
+    path = cache_dir("models") / f"{entry.collection}_{entry.index}_{face_budget(entry.size)}_textured.npz"
     if path.is_file():
-        data = np.load(path)
-        mesh = trimesh.Trimesh(data["vertices"], data["faces"], process=False)
-        mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=data["colors"])
-        return mesh
-    mesh = _convert_model(library, entry)
-    write_file_atomically(path, lambda out: np.savez_compressed(
-        out, vertices=mesh.vertices, faces=mesh.faces, colors=np.asarray(mesh.visual.face_colors, dtype=np.uint8)))
+        with np.load(path) as data:
+            return _model_from_arrays(library, dict(data))
+    model = _convert_model(library, entry)
+    arrays = _model_arrays(model)
+    write_file_atomically(path, lambda out: np.savez_compressed(out, **arrays))
+    return model
+
+
+def _model_arrays(model: FurnitureModel) -> dict[str, np.ndarray]:
+    arrays = {}
+    if model.coloured is not None:
+        arrays.update(vertices=model.coloured.vertices, faces=model.coloured.faces,
+                      colors=np.asarray(model.coloured.visual.face_colors, dtype=np.uint8))
+    keys = sorted(model.textured)
+    arrays["texture_keys"] = np.array(keys, dtype=str)
+    for i, key in enumerate(keys):
+        mesh = model.textured[key]
+        arrays.update({f"t{i}_vertices": mesh.vertices, f"t{i}_faces": mesh.faces,
+                       f"t{i}_uv": np.asarray(mesh.visual.uv, dtype=np.float32)})
+    return arrays
+
+
+def _model_from_arrays(library: FurnitureLibrary, data: dict) -> FurnitureModel:
+    coloured = None
+    if "vertices" in data:
+        coloured = trimesh.Trimesh(data["vertices"], data["faces"], process=False)
+        coloured.visual = trimesh.visual.ColorVisuals(coloured, face_colors=data["colors"])
+    textured = {}
+    for i, key in enumerate(str(k) for k in data["texture_keys"]):
+        textured[key] = _textured_mesh(data[f"t{i}_vertices"], data[f"t{i}_faces"], data[f"t{i}_uv"],
+                                       library.texture(key))
+    return FurnitureModel(coloured, textured)
+
+
+def _textured_mesh(vertices, faces, uv, image: Image.Image) -> trimesh.Trimesh:
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    mesh.visual = trimesh.visual.TextureVisuals(uv=uv, material=trimesh.visual.material.SimpleMaterial(image=image))
     return mesh
 
 
-def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.Trimesh:
+@functools.lru_cache(maxsize=256)
+def _model_texture(library: FurnitureLibrary, key: str) -> Image.Image:
+    collection, member = key.split("/", 1)
+    try:
+        with Image.open(io.BytesIO(library._archive(collection).read(member))) as image:
+            image = _opaque(image)
+    except (KeyError, OSError) as error:
+        raise RoomenvError(f"{library.directory / (collection + '.sh3f')}: model texture {member!r} cannot be read "
+                           f"({error}); reinstall sweethome3d-furniture") from None
+    if max(image.size) > TEXTURE_PIXELS:
+        scale = TEXTURE_PIXELS / max(image.size)
+        image = image.resize((max(1, round(image.width * scale)), max(1, round(image.height * scale))), Image.LANCZOS)
+    return image
+
+
+def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> FurnitureModel:
     archive = library._archive(entry.collection)
     folder = entry.model.rsplit("/", 1)[0]
     resources = {n: io.BytesIO(archive.read(n)) for n in archive.namelist()
@@ -243,34 +356,85 @@ def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> trimesh.
     parts = [g for _, g in sorted(loaded.geometry.items()) if len(g.faces)]
     total = sum(len(g.faces) for g in parts)
     target = face_budget(entry.size)
-    meshes = []
+    coloured, textured = [], {}
     for part in parts:
-        colour = _part_colour(part)
         budget = max(8, int(target * len(part.faces) / total))
+        member = _texture_member(part, folder, archive)
+        uv = getattr(part.visual, "uv", None)
         vertices, faces = np.asarray(part.vertices, dtype=np.float64), np.asarray(part.faces)
-        if len(faces) > budget:
-            import fast_simplification
-
-            vertices, faces = fast_simplification.simplify(
-                vertices.astype(np.float32), faces.astype(np.int32),
-                target_reduction=1.0 - budget / len(faces))
+        if member is not None and uv is not None and len(uv) == len(vertices):
+            vertices, faces, uv = _decimate(vertices, faces, budget, np.asarray(uv, dtype=np.float64))
+            textured.setdefault(texture_key(entry, member), []).append((vertices, faces, uv))
+            continue
+        vertices, faces, _ = _decimate(vertices, faces, budget)
         mesh = trimesh.Trimesh(vertices, faces, process=False)
-        mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=np.tile(colour, (len(faces), 1)))
-        meshes.append(mesh)
-    mesh = trimesh.util.concatenate(meshes)
-    if len(mesh.faces) > 1.5 * target:  # many tiny parts resist decimation: cluster vertices
-        mesh = _cluster_vertices(mesh, target)
-    if entry.rotation:
-        rot = np.array(entry.rotation).reshape(3, 3)
-        mesh.vertices = mesh.vertices @ rot.T
-    # OBJ is y up with the front towards +z: local frame is x right, -y front, z up.
-    v = np.asarray(mesh.vertices)
-    mesh.vertices = np.column_stack([v[:, 0], -v[:, 2], v[:, 1]])
-    lo, hi = mesh.bounds
-    extent = np.maximum(hi - lo, 1e-6)
-    scale = np.array(entry.size) / extent
-    mesh.vertices = (mesh.vertices - [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]) * scale
-    return mesh
+        mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=np.tile(_part_colour(part), (len(faces), 1)))
+        coloured.append(mesh)
+    n_faces = sum(len(m.faces) for m in coloured) + sum(len(f) for pieces in textured.values() for _, f, _ in pieces)
+    textured = {key: _join_textured(pieces, library.texture(key)) for key, pieces in textured.items()}
+    model = FurnitureModel(trimesh.util.concatenate(coloured) if coloured else None, textured)
+    if n_faces > 1.5 * target:  # many tiny parts resist decimation: cluster vertices (in colours only)
+        model = FurnitureModel(_cluster_vertices(model.merged(), target), {})
+    return _to_local_frame(model, entry)
+
+
+def _texture_member(part, folder: str, archive: zipfile.ZipFile) -> str | None:
+    """The archive path of the image a model part is drawn with (its MTL ``map_Kd``), or None."""
+    image = getattr(getattr(part.visual, "material", None), "image", None)
+    name = image.info.get("file_path") if image is not None else None   # trimesh keeps the map_Kd path
+    if not isinstance(name, str):
+        return None
+    member = f"{folder}/{name.strip().replace(chr(92), '/')}"
+    return member if member in set(archive.namelist()) else None
+
+
+def _decimate(vertices, faces, budget: int, uv=None):
+    """Quadric decimation to about ``budget`` faces; texture coordinates follow each kept vertex (the
+    coordinates of the original vertex nearest to where the vertex it collapsed into ends up)."""
+    if len(faces) <= budget:
+        return vertices, faces, uv
+    import fast_simplification
+
+    points, triangles = vertices.astype(np.float32), faces.astype(np.int32)
+    if uv is None:
+        new_points, new_faces = fast_simplification.simplify(points, triangles, target_reduction=1.0 - budget / len(faces))
+        return new_points, new_faces, None
+    _, _, collapses = fast_simplification.simplify(points, triangles, target_reduction=1.0 - budget / len(faces),
+                                                   return_collapses=True)
+    new_points, new_faces, mapping = fast_simplification.replay_simplification(points, triangles, collapses)
+    distance = np.linalg.norm(vertices - new_points[mapping], axis=1)
+    order = np.lexsort((distance, mapping))            # by new vertex, nearest original first
+    first = order[np.r_[True, mapping[order][1:] != mapping[order][:-1]]]
+    new_uv = np.zeros((len(new_points), 2))
+    new_uv[mapping[first]] = uv[first]
+    return new_points, new_faces, new_uv
+
+
+def _join_textured(pieces, image: Image.Image) -> trimesh.Trimesh:
+    vertices, faces, uvs, offset = [], [], [], 0
+    for v, f, uv in pieces:
+        vertices.append(v)
+        faces.append(np.asarray(f) + offset)
+        uvs.append(uv)
+        offset += len(v)
+    return _textured_mesh(np.concatenate(vertices), np.concatenate(faces), np.concatenate(uvs).astype(np.float32), image)
+
+
+def _to_local_frame(model: FurnitureModel, entry: CatalogueEntry) -> FurnitureModel:
+    """Turned by the entry's ``modelRotation``, OBJ's y up and +z front to z up and -y front, the
+    footprint centred on the origin, the base at z = 0, scaled to the entry's size."""
+    meshes = model.meshes()
+    for mesh in meshes:
+        v = np.asarray(mesh.vertices, dtype=np.float64)
+        if entry.rotation:
+            v = v @ np.array(entry.rotation).reshape(3, 3).T
+        mesh.vertices = np.column_stack([v[:, 0], -v[:, 2], v[:, 1]])
+    points = np.concatenate([np.asarray(m.vertices) for m in meshes])
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    scale = np.array(entry.size) / np.maximum(hi - lo, 1e-6)
+    for mesh in meshes:
+        mesh.vertices = (np.asarray(mesh.vertices) - [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]) * scale
+    return model
 
 
 def _cluster_vertices(mesh: trimesh.Trimesh, target: int) -> trimesh.Trimesh:
@@ -298,14 +462,31 @@ def _cluster_vertices(mesh: trimesh.Trimesh, target: int) -> trimesh.Trimesh:
     raise AssertionError("unreachable")
 
 
+def _opaque(image: Image.Image) -> Image.Image:
+    """RGB: an image with transparent pixels (a chair's cane weave, a plant's leaves on a clear
+    ground) gets its opaque pixels' mean colour where it is transparent. The renderers draw every
+    surface opaque, so holes become that colour rather than black."""
+    if image.mode not in ("RGBA", "LA", "PA") and not (image.mode == "P" and "transparency" in image.info):
+        return image.convert("RGB")
+    rgba = np.asarray(image.convert("RGBA"), dtype=np.float64)
+    alpha = rgba[..., 3:] / 255.0
+    weight = float(alpha.sum())
+    ground = (rgba[..., :3] * alpha).reshape(-1, 3).sum(axis=0) / weight if weight > 0 else np.full(3, 180.0)
+    return Image.fromarray(np.round(rgba[..., :3] * alpha + ground * (1 - alpha)).astype(np.uint8), "RGB")
+
+
+def _image_mean(image: Image.Image) -> np.ndarray:
+    pixels = np.asarray(_opaque(image).resize((16, 16))).reshape(-1, 3)
+    return np.append(pixels.mean(axis=0), 255).astype(np.uint8)
+
+
 def _part_colour(part: trimesh.Trimesh) -> np.ndarray:
     """One RGBA colour for a model part: its texture's mean colour or its material colour."""
     visual = part.visual
     material = getattr(visual, "material", None)
     image = getattr(material, "image", None)
     if image is not None:
-        pixels = np.asarray(image.convert("RGB").resize((16, 16))).reshape(-1, 3)
-        return np.append(pixels.mean(axis=0), 255).astype(np.uint8)
+        return _image_mean(image)
     for attr in ("main_color", "diffuse"):
         colour = getattr(material, attr, None)
         if colour is not None:

@@ -28,6 +28,7 @@ class MeshPart:
     texture: Image.Image | None = None
     name: str = ""
     light: np.ndarray | None = None    # (N, 3) float32 baked linear irradiance (roomenv/scene/light_bake.py)
+    double_sided: bool = False         # glTF's doubleSided: back faces show (a model that is not closed)
 
 
 @dataclass
@@ -176,7 +177,8 @@ def write_glb(path: Path, parts: list[MeshPart]):
     for i, part in enumerate(parts):
         mesh = trimesh.Trimesh(part.vertices, part.faces, process=False)
         if part.texture is not None:
-            material = trimesh.visual.material.SimpleMaterial(image=_fast_png(part.texture))
+            material = trimesh.visual.material.PBRMaterial(baseColorTexture=_fast_png(part.texture),
+                                                           doubleSided=part.double_sided or None)
             mesh.visual = trimesh.visual.TextureVisuals(uv=part.uv, material=material)
         else:
             mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=part.colors)
@@ -232,6 +234,7 @@ def _glb_parts(scene, path: Path) -> list[MeshPart]:
             if image is not None:
                 part.uv = np.asarray(visual.uv, dtype=np.float32)
                 part.texture = image.convert("RGB")
+                part.double_sided = bool(getattr(visual.material, "doubleSided", False))
         if part.texture is None:
             colour_visual = visual if isinstance(visual, trimesh.visual.ColorVisuals) else visual.to_color()
             part.colors = np.asarray(colour_visual.vertex_colors, dtype=np.uint8)

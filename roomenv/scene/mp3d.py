@@ -145,9 +145,11 @@ def write_generated(house, out_dir: str | Path) -> Path:
             part.texture = materials.texture(name)
             part.colors = np.tile(np.array(mean_colour(part.texture), dtype=np.uint8), (len(part.vertices), 1))
         elif isinstance(mesh.visual, trimesh.visual.TextureVisuals) and image is not None:
-            # an imported home's textured surface: the semantic mesh gets the image's mean colour
+            # an imported home's textured surface, a picture or a furniture model's texture: the
+            # semantic mesh gets the image's mean colour
             part.uv = np.asarray(mesh.visual.uv, dtype=np.float32)
             part.texture = image.convert("RGB")
+            part.double_sided = bool(mesh.metadata.get("double_sided"))
             part.colors = np.tile(np.array(mean_colour(part.texture), dtype=np.uint8), (len(part.vertices), 1))
         else:
             part.colors = np.asarray(mesh.visual.vertex_colors, dtype=np.uint8)

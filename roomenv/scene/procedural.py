@@ -23,13 +23,14 @@ import trimesh
 from roomenv import labels
 from roomenv.scene import materials
 from roomenv.scene.light_bake import LIGHT_CELL, bake_enabled, scene_lights
+from roomenv.scene import furniture
 from roomenv.scene.furniture import FurnitureLibrary
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 from roomenv.scene.floor_plan import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Placement, PlanRoom
 from roomenv.scene.room_layout import RoomFurnishing
 from roomenv.scene.wall_openings import solid_spans
 
-GENERATOR_VERSION = "10"
+GENERATOR_VERSION = "11"
 
 #: room label -> ((min width, max width), (min depth, max depth)) in metres
 ROOM_SIZES = {
@@ -214,23 +215,24 @@ class HouseGenerator(RoomFurnishing):
                 objects.append(obj)
                 for mesh, material in parts:
                     arch.setdefault(material, []).append((mesh, obj.id))
-        colour_parts, pictures = [], {}
+        colour_parts, pictures, model_textures = [], {}, {}
         attributions = {}
         for p in self.placements:
             room = self.rooms[p.room]
-            mesh = self._mesh(p).copy()
-            painted = p.label == "picture" and p.entry is None
-            if painted:
-                mesh = _paint_picture(mesh, self.seed, len(objects))
+            model = self._mesh(p)
             transform = trimesh.transformations.rotation_matrix(p.yaw, (0, 0, 1))
             transform[:3, 3] = (p.center[0], p.center[1], room.floor_z + p.z)
-            mesh.apply_transform(transform)
-            obj = self._object(len(objects), p.room, p.label, mesh, placement=p)
+            obj = self._object(len(objects), p.room, p.label, None, placement=p)
             objects.append(obj)
-            if painted:
+            if p.label == "picture" and p.entry is None:
+                mesh = _paint_picture(model.coloured, self.seed, obj.id).apply_transform(transform)
                 pictures[f"picture_{obj.id:04d}"] = (mesh, np.full(len(mesh.faces), obj.id, dtype=np.int32))
             else:
-                colour_parts.append((mesh, obj.id))
+                model.apply_transform(transform)
+                if model.coloured is not None:
+                    colour_parts.append((model.coloured, obj.id))
+                for key, mesh in model.textured.items():
+                    model_textures.setdefault(key, []).append((mesh, obj.id))
             if p.entry is not None:
                 attributions[p.entry.key] = p.entry.attribution()
         for obj in objects:
@@ -243,13 +245,16 @@ class HouseGenerator(RoomFurnishing):
                       "furniture": "sweethome3d-furniture" if self.library and self.library.available
                       else "primitives",
                       "attributions": [attributions[k] for k in sorted(attributions)],
-                      "textures": _texture_sources(arch, pictures.values())})
+                      "textures": _texture_sources(arch, pictures.values(), model_textures)})
         meshes = {}
         for material in sorted(arch):
             meshes[material] = _merge(arch[material], uv_scale=materials.texture_scale(material))
         if colour_parts:
             meshes["colour"] = _merge(colour_parts)
         meshes.update(pictures)
+        for i, key in enumerate(sorted(model_textures)):   # a model texture's faces, all its pieces, as one part
+            meshes[f"model_texture_{i:03d}"] = _merge_textured(model_textures[key], self.library.texture(key))
+            meshes[f"model_texture_{i:03d}"][0].metadata["texture"] = key
         return GeneratedHouse(scene, meshes, scene_lights(scene) if bake_enabled() else None)
 
     def _portals(self) -> list[Portal]:
@@ -269,7 +274,7 @@ class HouseGenerator(RoomFurnishing):
             portals.append(Portal(len(portals), a, b, "stairs", box))
         return portals
 
-    def _object(self, index: int, room: int, label: str, mesh: trimesh.Trimesh,
+    def _object(self, index: int, room: int, label: str, mesh: trimesh.Trimesh | None,
                 placement: Placement | None = None) -> Object:
         cat = labels.category_for_label(label)
         if placement is not None:
@@ -326,9 +331,13 @@ class HouseGenerator(RoomFurnishing):
                 ("ceiling", [(ceiling, surfaces.ceiling)]), ("wall", walls)]
 
 
-def _texture_sources(arch, pictures) -> list[dict]:
-    """The image files the house's materials and pictures use, each once, with package and licence."""
+def _texture_sources(arch, pictures, model_textures=()) -> list[dict]:
+    """The image files the house's materials, pictures and furniture models use, each once, with
+    package and licence."""
     sources = {}
+    for key in model_textures:
+        entry = furniture.texture_source(key)
+        sources[entry["texture"]] = entry
     for material in arch:
         entry = materials.source(material)
         if entry is not None:
@@ -404,6 +413,20 @@ def _merge(parts: list[tuple[trimesh.Trimesh, int]], uv_scale: float | None = No
     else:
         merged.visual = trimesh.visual.TextureVisuals(uv=planar_uv(merged, uv_scale))
     return merged, np.concatenate(ids)
+
+
+def _merge_textured(parts: list[tuple[trimesh.Trimesh, int]], image) -> tuple[trimesh.Trimesh, np.ndarray]:
+    """Concatenate meshes drawn with one texture (their own texture coordinates) with one vertex per
+    face corner; returns (mesh, per-face object ids). The mesh is marked double-sided: a furniture
+    model need not be closed, so its back faces may show."""
+    vertices = np.concatenate([np.asarray(m.vertices)[np.asarray(m.faces)].reshape(-1, 3) for m, _ in parts])
+    uv = np.concatenate([np.asarray(m.visual.uv)[np.asarray(m.faces)].reshape(-1, 2) for m, _ in parts])
+    ids = np.concatenate([np.full(len(m.faces), obj_id, dtype=np.int32) for m, obj_id in parts])
+    merged = trimesh.Trimesh(np.round(vertices, 5), np.arange(len(vertices)).reshape(-1, 3), process=False)
+    merged.visual = trimesh.visual.TextureVisuals(uv=uv.astype(np.float32),
+                                                  material=trimesh.visual.material.SimpleMaterial(image=image))
+    merged.metadata["double_sided"] = True
+    return merged, ids
 
 
 def planar_uv(mesh: trimesh.Trimesh, scale: float) -> np.ndarray:

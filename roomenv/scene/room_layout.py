@@ -16,7 +16,7 @@ import trimesh
 from roomenv import labels
 from roomenv.scene.floor_plan import (CORRIDOR, DOOR_HEIGHT, WALL, WINDOW_SILL, WINDOW_TOP, Placement, PlanRoom,
                                       RoomOccupancy, _along, _front)
-from roomenv.scene.furniture import CatalogueEntry, primitive_mesh, primitive_size
+from roomenv.scene.furniture import CatalogueEntry, FurnitureModel, primitive_mesh, primitive_size
 
 FILL_FLOOR_COVER = 0.45   # more of a room's furniture stops once this share of its floor is covered
 STRUCTURAL = {"door", "window", "wall", "floor", "ceiling", "stairs", "banister", "railing",
@@ -112,13 +112,15 @@ class RoomFurnishing:
             return entry, entry.size
         return None, primitive_size(label)
 
-    def _mesh(self, p: Placement) -> trimesh.Trimesh:
+    def _mesh(self, p: Placement) -> FurnitureModel:
+        """The placement's model in its local frame (a copy: free to transform)."""
         if p.mesh is not None:
-            return p.mesh
+            return FurnitureModel(p.mesh.copy(), {})
         if p.entry is not None:
-            mesh = self.library.mesh(p.entry)
-            return mesh if p.label != "curtain" else _fit(mesh, p.size)
-        return primitive_mesh(p.label, p.size)
+            model = self.library.model(p.entry)
+            # a curtain is stretched to the window it hangs at
+            return model if p.label != "curtain" else model.scaled(np.array(p.size) / np.maximum(model.extents, 1e-6))
+        return FurnitureModel(primitive_mesh(p.label, p.size), {})
 
     def furnish(self, room: PlanRoom):
         x0, y0, x1, y1 = room.rect
@@ -393,14 +395,6 @@ class RoomFurnishing:
             self.placements.append(placement)
 
     # ------------------------------------------------------------------ output
-
-
-def _fit(mesh: trimesh.Trimesh, size) -> trimesh.Trimesh:
-    """Scale a local-frame model (footprint centred, base at z = 0) to the given size."""
-    mesh = mesh.copy()
-    extent = np.maximum(mesh.extents, 1e-6)
-    mesh.vertices = np.asarray(mesh.vertices) * (np.array(size) / extent)
-    return mesh
 
 
 def _door_frame(size) -> trimesh.Trimesh:

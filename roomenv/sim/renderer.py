@@ -145,8 +145,8 @@ class Renderer:
         self.width, self.height = width, height
         self.chunk_size = chunk_size
         self.occlusion_culling = occlusion_culling
-        # back-face culling of textured parts: on for roomenv's own houses (closed boxes), off for
-        # other meshes (Matterport3D's are not closed)
+        # back-face culling of textured parts but double-sided ones (furniture models): on for
+        # roomenv's own houses (closed boxes), off for other meshes (Matterport3D's are not closed)
         self.cull_textured = bool(cull_textured) if cull_textured is not None else False
         self._own_ctx = ctx is None
         self.ctx = ctx or create_egl_context()
@@ -205,13 +205,17 @@ class Renderer:
             records.append(data.reshape(-1, 3))
             corners_all.append(corners)
             cell = np.floor(corners.mean(axis=1)[:, :2] / self.chunk_size).astype(np.int64)
-            group = np.full((len(faces), 1), int(part.texture is not None))
+            # 0: colour; 1: textured; 2: textured and double-sided (never culled)
+            group = np.full((len(faces), 1), 0 if part.texture is None else 2 if part.double_sided else 1)
             chunks.append(np.hstack([group, cell]))
         records, corners = np.concatenate(records), np.concatenate(corners_all)
         keys, chunk = np.unique(_row_keys(np.concatenate(chunks)), return_inverse=True)
         chunk = chunk.ravel()
+        groups = np.concatenate([c[:, 0] for c in chunks])
         self.chunk_textured = np.zeros(len(keys), bool)   # chunks sort colour first, then textured
-        self.chunk_textured[chunk[np.flatnonzero(np.concatenate([c[:, 0] for c in chunks]))]] = True
+        self.chunk_textured[chunk[groups > 0]] = True
+        self.chunk_double_sided = np.zeros(len(keys), bool)
+        self.chunk_double_sided[chunk[groups == 2]] = True
         order = np.argsort(chunk, kind="stable")
         chunk, records, corners = chunk[order], records[order].reshape(-1), corners[order]
         unique, first_use, index = _unique_records(records)
@@ -284,8 +288,9 @@ class Renderer:
         self.program["textured"].value = True
         if self.cull_textured:
             self.ctx.enable(moderngl.CULL_FACE)
-        drawn = self._draw(visible & self.chunk_textured)
+        drawn = self._draw(visible & self.chunk_textured & ~self.chunk_double_sided)
         self.ctx.disable(moderngl.CULL_FACE)
+        drawn += self._draw(visible & self.chunk_double_sided)
         self.program["textured"].value = False
         colour = visible & ~self.chunk_textured
         gap = np.maximum(self.chunk_boxes[:, 0] - camera.position, camera.position - self.chunk_boxes[:, 1])
