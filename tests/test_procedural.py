@@ -173,8 +173,12 @@ def test_decimation_keeps_each_vertex_s_texture_coordinates_with_its_surface():
     assert kept_uv.shape == (len(kept), 2)
     np.testing.assert_allclose(kept[:, 2], 0.0, atol=1e-6)
     assert np.abs(kept_uv - kept[:, :2]).max() <= 1.5 / (n - 1)
-    # without texture coordinates, or within the budget, nothing changes shape
-    assert furniture._decimate(vertices, faces, len(faces))[0] is vertices
+    # within the budget nothing changes but that a vertex no face uses is dropped
+    loose = np.vstack([[5.0, 5.0, 5.0], vertices])
+    same, same_faces, same_uv = furniture._decimate(loose, faces + 1, len(faces), np.vstack([[9, 9], uv]))
+    np.testing.assert_array_equal(same, vertices)
+    np.testing.assert_array_equal(same_faces, faces)
+    np.testing.assert_array_equal(same_uv, uv)
     assert furniture._decimate(vertices, faces, 100)[2] is None
 
 
@@ -198,6 +202,20 @@ def test_a_catalogue_model_keeps_its_own_texture():
     # one mesh with every face in colours, the cloth's in its image's mean colour
     merged = library.mesh(entry)
     assert len(merged.faces) == sum(len(m.faces) for m in model.meshes())
+
+
+def test_every_model_s_faces_fill_its_catalogue_size_with_no_loose_vertices():
+    """The faces of each plant and cabinet model (some lose vertices to decimation, some texture
+    their parts) span the catalogue's width, depth and height, from z = 0 up; no vertex is left
+    that no face uses."""
+    library = furniture.FurnitureLibrary()
+    for entry in library.candidates("plant") + library.candidates("cabinet"):
+        meshes = library.model(entry).meshes()
+        for mesh in meshes:
+            assert len(np.unique(mesh.faces)) == len(mesh.vertices), entry.name
+        used = np.concatenate([np.asarray(m.vertices)[np.asarray(m.faces).ravel()] for m in meshes])
+        np.testing.assert_allclose(used.max(axis=0) - used.min(axis=0), entry.size, rtol=1e-3, err_msg=entry.name)
+        assert abs(used[:, 2].min()) < 1e-6
 
 
 def test_a_texture_s_transparent_pixels_take_its_opaque_pixels_mean_colour():

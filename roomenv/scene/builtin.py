@@ -1,8 +1,8 @@
 """The built-in house set: a fixed, versioned set of procedural houses, split by house.
 
-``builtin-v6`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
+``builtin-v7`` is 40 houses from seeds 0..39; houses 0-23 are train, 24-31 val, 32-39 test.
 Houses are generated (furnished, and their light baked) on first use into the cache
-(``$ROOMENV_CACHE/builtin-v6``), not shipped. A cache of an older set version is left alone and a
+(``$ROOMENV_CACHE/builtin-v7``), not shipped. A cache of an older set version is left alone and a
 line says that the set is generated anew.
 """
 

@@ -35,6 +35,7 @@ COLLECTIONS = {
 MAX_FACES = 1500  # triangle budget of the largest decimated model; small things get fewer
 TEXTURE_PIXELS = 256  # a model's texture images are kept at most this many pixels a side
 PACKAGE = "sweethome3d-furniture"
+MODEL_FORMAT = "t2"   # the on-disk model cache's format: a new one when conversion changes
 
 
 def face_budget(size: tuple[float, float, float]) -> int:
@@ -189,10 +190,15 @@ class FurnitureModel:
     def meshes(self) -> list[trimesh.Trimesh]:
         return ([self.coloured] if self.coloured is not None else []) + [self.textured[k] for k in sorted(self.textured)]
 
+    def bounds(self) -> np.ndarray:
+        """(2, 3): the corners of the box around the vertices the faces use."""
+        points = np.concatenate([np.asarray(m.vertices)[np.unique(np.asarray(m.faces))] for m in self.meshes()])
+        return np.stack([points.min(axis=0), points.max(axis=0)])
+
     @property
     def extents(self) -> np.ndarray:
-        points = np.concatenate([np.asarray(m.vertices) for m in self.meshes()])
-        return points.max(axis=0) - points.min(axis=0)
+        lo, hi = self.bounds()
+        return hi - lo
 
     def copy(self) -> "FurnitureModel":
         return FurnitureModel(None if self.coloured is None else self.coloured.copy(),
@@ -288,7 +294,7 @@ class FurnitureLibrary:
 @functools.lru_cache(maxsize=512)
 def _load_model(library: FurnitureLibrary, entry: CatalogueEntry) -> FurnitureModel:
     """Decimated model, from the on-disk model cache when it was converted before."""
-    path = cache_dir("models") / f"{entry.collection}_{entry.index}_{face_budget(entry.size)}_textured.npz"
+    path = cache_dir("models") / f"{entry.collection}_{entry.index}_{face_budget(entry.size)}_{MODEL_FORMAT}.npz"
     if path.is_file():
         with np.load(path) as data:
             return _model_from_arrays(library, dict(data))
@@ -390,15 +396,27 @@ def _texture_member(part, folder: str, archive: zipfile.ZipFile) -> str | None:
 
 def _decimate(vertices, faces, budget: int, uv=None):
     """Quadric decimation to about ``budget`` faces; texture coordinates follow each kept vertex (the
-    coordinates of the original vertex nearest to where the vertex it collapsed into ends up)."""
-    if len(faces) <= budget:
-        return vertices, faces, uv
+    coordinates of the original vertex nearest to where the vertex it collapsed into ends up).
+    Vertices no face uses are dropped (decimation leaves some, and a model may hold some): they
+    would count in the model's size."""
+    if len(faces) > budget:
+        vertices, faces, uv = _simplify(vertices, faces, budget, uv)
+    return _compact(vertices, faces, uv)
+
+
+def _compact(vertices, faces, uv=None):
+    """The vertices (and texture coordinates) the faces use, the faces renumbered."""
+    used, faces = np.unique(np.asarray(faces), return_inverse=True)
+    return vertices[used], faces.reshape(-1, 3), None if uv is None else uv[used]
+
+
+def _simplify(vertices, faces, budget: int, uv=None):
     import fast_simplification
 
     points, triangles = vertices.astype(np.float32), faces.astype(np.int32)
     if uv is None:
         new_points, new_faces = fast_simplification.simplify(points, triangles, target_reduction=1.0 - budget / len(faces))
-        return new_points, new_faces, None
+        return np.asarray(new_points, dtype=np.float64), new_faces, None
     _, _, collapses = fast_simplification.simplify(points, triangles, target_reduction=1.0 - budget / len(faces),
                                                    return_collapses=True)
     new_points, new_faces, mapping = fast_simplification.replay_simplification(points, triangles, collapses)
@@ -407,7 +425,7 @@ def _decimate(vertices, faces, budget: int, uv=None):
     first = order[np.r_[True, mapping[order][1:] != mapping[order][:-1]]]
     new_uv = np.zeros((len(new_points), 2))
     new_uv[mapping[first]] = uv[first]
-    return new_points, new_faces, new_uv
+    return np.asarray(new_points, dtype=np.float64), new_faces, new_uv
 
 
 def _join_textured(pieces, image: Image.Image) -> trimesh.Trimesh:
@@ -429,8 +447,7 @@ def _to_local_frame(model: FurnitureModel, entry: CatalogueEntry) -> FurnitureMo
         if entry.rotation:
             v = v @ np.array(entry.rotation).reshape(3, 3).T
         mesh.vertices = np.column_stack([v[:, 0], -v[:, 2], v[:, 1]])
-    points = np.concatenate([np.asarray(m.vertices) for m in meshes])
-    lo, hi = points.min(axis=0), points.max(axis=0)
+    lo, hi = model.bounds()
     scale = np.array(entry.size) / np.maximum(hi - lo, 1e-6)
     for mesh in meshes:
         mesh.vertices = (np.asarray(mesh.vertices) - [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]) * scale
@@ -456,7 +473,7 @@ def _cluster_vertices(mesh: trimesh.Trimesh, target: int) -> trimesh.Trimesh:
         _, first = np.unique(np.sort(new_faces[keep], axis=1), axis=0, return_index=True)
         first = np.sort(first)
         if len(first) <= 1.5 * target or cells == 8:
-            result = trimesh.Trimesh(snapped, new_faces[keep][first], process=False)
+            result = trimesh.Trimesh(*_compact(snapped, new_faces[keep][first])[:2], process=False)
             result.visual = trimesh.visual.ColorVisuals(result, face_colors=colors[keep][first])
             return result
     raise AssertionError("unreachable")

@@ -21,10 +21,9 @@ import numpy as np
 import trimesh
 
 from roomenv import labels
-from roomenv.scene import materials
-from roomenv.scene.light_bake import LIGHT_CELL, bake_enabled, scene_lights
-from roomenv.scene import furniture
+from roomenv.scene import furniture, materials
 from roomenv.scene.furniture import FurnitureLibrary
+from roomenv.scene.light_bake import LIGHT_CELL, bake_enabled, scene_lights
 from roomenv.scene.model import Box, Level, Object, OrientedBox, Portal, Room, Scene
 from roomenv.scene.floor_plan import DOOR_HEIGHT, DOOR_WIDTH, WALL, Opening, Placement, PlanRoom
 from roomenv.scene.room_layout import RoomFurnishing
@@ -253,8 +252,7 @@ class HouseGenerator(RoomFurnishing):
             meshes["colour"] = _merge(colour_parts)
         meshes.update(pictures)
         for i, key in enumerate(sorted(model_textures)):   # a model texture's faces, all its pieces, as one part
-            meshes[f"model_texture_{i:03d}"] = _merge_textured(model_textures[key], self.library.texture(key))
-            meshes[f"model_texture_{i:03d}"][0].metadata["texture"] = key
+            meshes[f"model_texture_{i:03d}"] = _merge_textured(model_textures[key], key, self.library.texture(key))
         return GeneratedHouse(scene, meshes, scene_lights(scene) if bake_enabled() else None)
 
     def _portals(self) -> list[Portal]:
@@ -415,17 +413,17 @@ def _merge(parts: list[tuple[trimesh.Trimesh, int]], uv_scale: float | None = No
     return merged, np.concatenate(ids)
 
 
-def _merge_textured(parts: list[tuple[trimesh.Trimesh, int]], image) -> tuple[trimesh.Trimesh, np.ndarray]:
-    """Concatenate meshes drawn with one texture (their own texture coordinates) with one vertex per
-    face corner; returns (mesh, per-face object ids). The mesh is marked double-sided: a furniture
-    model need not be closed, so its back faces may show."""
+def _merge_textured(parts: list[tuple[trimesh.Trimesh, int]], key: str, image) -> tuple[trimesh.Trimesh, np.ndarray]:
+    """Concatenate meshes drawn with the model texture ``key`` (their own texture coordinates) with
+    one vertex per face corner; returns (mesh, per-face object ids). The mesh is marked double-sided:
+    a furniture model need not be closed, so its back faces may show."""
     vertices = np.concatenate([np.asarray(m.vertices)[np.asarray(m.faces)].reshape(-1, 3) for m, _ in parts])
     uv = np.concatenate([np.asarray(m.visual.uv)[np.asarray(m.faces)].reshape(-1, 2) for m, _ in parts])
     ids = np.concatenate([np.full(len(m.faces), obj_id, dtype=np.int32) for m, obj_id in parts])
     merged = trimesh.Trimesh(np.round(vertices, 5), np.arange(len(vertices)).reshape(-1, 3), process=False)
     merged.visual = trimesh.visual.TextureVisuals(uv=uv.astype(np.float32),
                                                   material=trimesh.visual.material.SimpleMaterial(image=image))
-    merged.metadata["double_sided"] = True
+    merged.metadata.update(double_sided=True, texture=key)
     return merged, ids
 
 
