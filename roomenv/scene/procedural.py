@@ -192,9 +192,9 @@ class HouseGenerator(RoomFurnishing):
             self.furnish(room)
         return self._build()
 
-    def _build(self) -> GeneratedHouse:
-        scene_id = f"procedural_{self.seed:06d}"
-        rooms, objects, levels = [], [], []
+    def _levels(self) -> list[Level]:
+        """Each level's box: its rooms' extent, from its floor to its ceiling."""
+        levels = []
         for level in sorted({r.level for r in self.rooms}):
             members = [r for r in self.rooms if r.level == level]
             lo = np.array([min(r.rect[0] for r in members), min(r.rect[1] for r in members),
@@ -202,6 +202,11 @@ class HouseGenerator(RoomFurnishing):
             hi = np.array([max(r.rect[2] for r in members), max(r.rect[3] for r in members),
                            members[0].floor_z + members[0].height])
             levels.append(Level(level, Box(lo, hi)))
+        return levels
+
+    def _build(self) -> GeneratedHouse:
+        scene_id = f"procedural_{self.seed:06d}"
+        rooms, objects, levels = [], [], self._levels()
         arch: dict[str, list[tuple[trimesh.Trimesh, int]]] = {}
         for room in self.rooms:
             x0, y0, x1, y1 = room.rect
