@@ -11,7 +11,8 @@ disagreeing pixels where a ray through a point within SUBPIXEL (1/20) of a pixel
 centre meets what the rasteriser drew, at its depth. There the centre lies on an outline (a door
 frame's side seen edge-on covers a column of pixel centres for the rasteriser and none for the
 rays) or on a gap in a model narrower than that (a cabinet handle whose sides are not closed,
-0.02 px wide at 48 x 48), and the two renderers' answers are float rounding: neither is wrong. Reports the worst poses, so a disagreement can be looked at (house, room, x, y, yaw).
+0.02 px wide at 48 x 48), and the two renderers' answers are float rounding: neither is wrong.
+Reports the worst poses, so a disagreement can be looked at (house, room, x, y, yaw).
 """
 
 from __future__ import annotations

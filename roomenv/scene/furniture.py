@@ -363,9 +363,10 @@ def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> Furnitur
     total = sum(len(g.faces) for g in parts)
     target = face_budget(entry.size)
     coloured, textured = [], {}
+    members = set(archive.namelist())
     for part in parts:
         budget = max(8, int(target * len(part.faces) / total))
-        member = _texture_member(part, folder, archive)
+        member = _texture_member(part, folder, members)
         uv = getattr(part.visual, "uv", None)
         vertices, faces = np.asarray(part.vertices, dtype=np.float64), np.asarray(part.faces)
         if member is not None and uv is not None and len(uv) == len(vertices):
@@ -384,14 +385,14 @@ def _convert_model(library: FurnitureLibrary, entry: CatalogueEntry) -> Furnitur
     return _to_local_frame(model, entry)
 
 
-def _texture_member(part, folder: str, archive: zipfile.ZipFile) -> str | None:
+def _texture_member(part, folder: str, members: set[str]) -> str | None:
     """The archive path of the image a model part is drawn with (its MTL ``map_Kd``), or None."""
     image = getattr(getattr(part.visual, "material", None), "image", None)
     name = image.info.get("file_path") if image is not None else None   # trimesh keeps the map_Kd path
     if not isinstance(name, str):
         return None
     member = f"{folder}/{name.strip().replace(chr(92), '/')}"
-    return member if member in set(archive.namelist()) else None
+    return member if member in members else None
 
 
 def _decimate(vertices, faces, budget: int, uv=None):

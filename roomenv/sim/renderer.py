@@ -3,8 +3,9 @@
 Runs on Mesa's llvmpipe on a CPU-only machine and on an NVIDIA GPU where its EGL driver is present.
 Triangles are grouped into spatial chunks and each frame draws only the chunks inside the view
 frustum, so million-triangle Matterport3D meshes stay usable. A frame first draws the occluders -
-the textured parts (a generated house's walls, floors and ceilings) and the chunks within 3 m of the
-camera - reads their depth back, and skips every other chunk whose bounding box lies wholly behind
+the textured parts (a generated house's walls, floors, ceilings, pictures and textured furniture;
+back faces culled but for double-sided parts) and the chunks within 3 m of the camera - reads their
+depth back, and skips every other chunk whose bounding box lies wholly behind
 that depth (occlusion culling: furniture and rooms behind walls). Both cullings skip only
 triangles that could not pass the depth test, so the image is the same as drawing everything.
 
