@@ -62,6 +62,30 @@ def test_occlusion_culling_changes_no_pixel(scene, simulator):
     assert np.mean(drawn[True]) < 0.8 * np.mean(drawn[False])
 
 
+def test_walls_of_rooms_behind_walls_are_culled_too(scene, simulator, monkeypatch):
+    """The textured architecture is occlusion-culled like furniture: chunks are drawn nearest first,
+    ring by ring, and a far wall hidden behind the room's own walls is skipped."""
+    from roomenv.sim import renderer as renderer_module
+
+    renderer = simulator.renderer
+    drawn_chunks = []
+    draw = renderer_module.Renderer._draw
+    monkeypatch.setattr(renderer_module.Renderer, "_draw",
+                        lambda self, chunks: drawn_chunks.append(chunks.copy()) or draw(self, chunks))
+    textured_drawn, textured_in_view = 0, 0
+    for room in scene.rooms:
+        for pose in simulator.sample_poses(room.id, np.random.default_rng(room.id), 3):
+            camera = simulator.camera(pose)
+            drawn_chunks.clear()
+            renderer.render(camera)
+            drawn = np.any(drawn_chunks, axis=0)
+            in_view = renderer_module._in_frustum(renderer.chunk_corners @ (
+                camera.projection_matrix() @ camera.view_matrix()).T)
+            textured_drawn += int(np.count_nonzero(drawn & renderer.chunk_textured))
+            textured_in_view += int(np.count_nonzero(in_view & renderer.chunk_textured))
+    assert textured_drawn < 0.8 * textured_in_view
+
+
 def test_occlusion_test_hides_only_boxes_wholly_behind_the_depth():
     from roomenv.sim.renderer import _CORNER_SIGNS, _behind
 

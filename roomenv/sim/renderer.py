@@ -2,12 +2,13 @@
 
 Runs on Mesa's llvmpipe on a CPU-only machine and on an NVIDIA GPU where its EGL driver is present.
 Triangles are grouped into spatial chunks and each frame draws only the chunks inside the view
-frustum, so million-triangle Matterport3D meshes stay usable. A frame first draws the occluders -
-the textured parts (a generated house's walls, floors, ceilings, pictures and textured furniture;
-back faces culled but for double-sided parts) and the chunks within 3 m of the camera - reads their
-depth back, and skips every other chunk whose bounding box lies wholly behind
-that depth (occlusion culling: furniture and rooms behind walls). Both cullings skip only
-triangles that could not pass the depth test, so the image is the same as drawing everything.
+frustum, so million-triangle Matterport3D meshes stay usable. Chunks are drawn nearest first, in
+rings of 2, 4 and 8 m from the camera and beyond. Before each ring after the first the depth drawn so
+far is read back, and every chunk of the ring whose bounding box lies wholly behind that depth is
+skipped (occlusion culling: walls, furniture and rooms behind nearer walls). Back faces of textured
+parts are culled in roomenv's own houses (closed boxes), but for double-sided parts (furniture
+models). Both cullings skip only triangles that could not pass the depth test, so the image is the
+same as drawing everything.
 
 With ``samples`` (multisampling, e.g. 4) colour is the mean of the samples in each pixel (smooth
 edges), while depth and ids are written as integers and resolved to one sample's value, so they
@@ -26,7 +27,7 @@ from roomenv.errors import ConfigError, RoomenvError
 
 EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1"
 CHUNK_SIZE = 1.0
-OCCLUDER_RADIUS = 3.0     # metres: colour chunks this near the camera are drawn in the occluder pass
+OCCLUDER_RINGS = (2.0, 4.0, 8.0, np.inf)   # metres from the camera: chunks are drawn ring by ring, nearest first
 OCCLUSION_TILE = 4        # pixels per side of the occluder depth tiles
 OCCLUSION_MARGIN = 1e-3   # a box is hidden when farther than the occluders' depth by this fraction
 MAX_TEXTURE_BYTES = 256 * 2**20   # the texture array with its mipmaps; more layers get smaller ones
@@ -283,28 +284,22 @@ class Renderer:
             self.textures.use(0)
             self.program["tex"].value = 0
         clip = self.chunk_corners @ mvp.T                # (chunks, 8, 4) clip coordinates
-        visible = _in_frustum(clip)
-        # first pass, the occluders: textured parts (the architecture: closed, outward-facing
-        # boxes, whose back faces are hidden) and the colour chunks near the camera
-        self.program["textured"].value = True
-        if self.cull_textured:
-            self.ctx.enable(moderngl.CULL_FACE)
-        drawn = self._draw(visible & self.chunk_textured & ~self.chunk_double_sided)
-        self.ctx.disable(moderngl.CULL_FACE)
-        drawn += self._draw(visible & self.chunk_double_sided)
-        self.program["textured"].value = False
-        colour = visible & ~self.chunk_textured
+        pending = _in_frustum(clip)
         gap = np.maximum(self.chunk_boxes[:, 0] - camera.position, camera.position - self.chunk_boxes[:, 1])
-        near = colour & (np.linalg.norm(np.maximum(gap, 0.0), axis=1) <= OCCLUDER_RADIUS)
-        drawn += self._draw(near)
-        # second pass: the other colour chunks, less those wholly behind the first pass's depth
-        rest = colour & ~near
+        distance = np.linalg.norm(np.maximum(gap, 0.0), axis=1)   # from the camera to each chunk's box
+        # nearest first, ring by ring: each ring after the first skips the chunks wholly behind the
+        # depth drawn so far (occlusion culling: furniture, walls and rooms behind nearer walls)
+        drawn = 0
+        for radius in OCCLUDER_RINGS:
+            ring = pending & (distance <= radius)
+            pending &= ~ring
+            if self.occlusion_culling and drawn and ring.any():
+                occluder = self._read_depth_ids()[..., 0].view(np.float32)
+                candidates = np.flatnonzero(ring)
+                ring[candidates[_behind(clip[candidates], occluder)]] = False
+            drawn += self._draw_ring(ring)
+        self.last_drawn = drawn
         shape = (self.height, self.width)
-        if self.occlusion_culling and drawn and rest.any():
-            occluder = self._read_depth_ids()[..., 0].view(np.float32)
-            candidates = np.flatnonzero(rest)
-            rest[candidates[_behind(clip[candidates], occluder)]] = False
-        self.last_drawn = drawn + self._draw(rest)
         depth_ids = self._read_depth_ids()[::-1]
         rgb = np.frombuffer(self._read(0, 3, "f1"), np.uint8).reshape(*shape, 3)
         return {"rgb": rgb[::-1].copy(), "depth": depth_ids[..., 0].view(np.float32).copy(),
@@ -323,6 +318,20 @@ class Renderer:
         """(H, W, 2) uint32, rows bottom up: the linear depth's float bits and the object id + 1."""
         data = np.frombuffer(self._read(1, 2, "u4"), np.uint32)
         return data.reshape(self.height, self.width, 2)
+
+    def _draw_ring(self, chunks: np.ndarray) -> int:
+        """Draw the chosen chunks: textured ones (back faces culled but for double-sided parts), then
+        colour ones; triangles drawn."""
+        import moderngl
+
+        self.program["textured"].value = True
+        if self.cull_textured:
+            self.ctx.enable(moderngl.CULL_FACE)
+        drawn = self._draw(chunks & self.chunk_textured & ~self.chunk_double_sided)
+        self.ctx.disable(moderngl.CULL_FACE)
+        drawn += self._draw(chunks & self.chunk_double_sided)
+        self.program["textured"].value = False
+        return drawn + self._draw(chunks & ~self.chunk_textured)
 
     def _draw(self, chunks: np.ndarray) -> int:
         """Draw the chosen chunks (a boolean mask), merged into contiguous runs; triangles drawn."""
