@@ -10,7 +10,7 @@ import pytest
 
 from eval.cli import main
 from roomenv.errors import MissingFileError
-from roomenv.scene.mp3d import load_scene, write_generated
+from roomenv.scene.mp3d import load_mesh, load_scene, write_generated
 from roomenv.scene.sh3d import EXAMPLES, HomeFormatError, debian_jar, import_home, summary_lines
 
 pytestmark = pytest.mark.slow
@@ -570,7 +570,12 @@ def test_a_model_s_texture_is_mapped_where_it_has_texture_coordinates(tmp_path):
     assert len(mesh.faces) == 12 and set(ids) == {0}
     assert imported.summary["textures"] == [{"image": "0/paint.png", "faces": 12}]
     assert np.allclose(mesh.bounds, [[1.5, -2.0, 0.0], [2.5, -1.0, 1.0]])
-    simulator = Simulator(load_scene(write_generated(imported, tmp_path / "out")), 96, 96)
+    scene = load_scene(write_generated(imported, tmp_path / "out"))
+    # the model's textured part is double-sided (a model need not be closed); the walls are not
+    sides = [part.double_sided for part in load_mesh(scene).parts if part.texture is not None]
+    assert sides == [True]
+    assert not imported.meshes["sh3d_walls"][0].metadata.get("double_sided")
+    simulator = Simulator(scene, 96, 96)
     try:   # from 1.2 m in front of the cube, looking at it
         view = simulator.renderer.render(Camera(np.array([2.0, -0.2, 1.0]), -math.pi / 2, -0.4, 90.0, 96, 96))
     finally:

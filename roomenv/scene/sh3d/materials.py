@@ -182,7 +182,10 @@ class TexturedParts:
                                    np.concatenate([faces + offset for (_, faces, _, _), offset in zip(pieces, offsets)]),
                                    process=False)
             mesh.visual = trimesh.visual.TextureVisuals(uv=np.concatenate([uv for _, _, uv, _ in pieces]), image=image)
-            out.append((mesh, np.concatenate([ids for _, _, _, ids in pieces])))
+            ids = np.concatenate([ids for _, _, _, ids in pieces])
+            # furniture models need not be closed: their back faces show (glTF's doubleSided)
+            mesh.metadata["double_sided"] = bool(np.any(ids >= 0))
+            out.append((mesh, ids))
         return out
 
 
