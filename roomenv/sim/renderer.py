@@ -289,12 +289,13 @@ class Renderer:
         distance = np.linalg.norm(np.maximum(gap, 0.0), axis=1)   # from the camera to each chunk's box
         # nearest first, ring by ring: each ring after the first skips the chunks wholly behind the
         # depth drawn so far (occlusion culling: furniture, walls and rooms behind nearer walls)
-        drawn = 0
+        drawn, occluder, read_at = 0, None, 0
         for radius in OCCLUDER_RINGS:
             ring = pending & (distance <= radius)
             pending &= ~ring
             if self.occlusion_culling and drawn and ring.any():
-                occluder = self._read_depth_ids()[..., 0].view(np.float32)
+                if read_at != drawn:   # read back only when something was drawn since the last read
+                    occluder, read_at = self._read_depth_ids()[..., 0].view(np.float32), drawn
                 candidates = np.flatnonzero(ring)
                 ring[candidates[_behind(clip[candidates], occluder)]] = False
             drawn += self._draw_ring(ring)
