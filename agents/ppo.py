@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import CheckpointCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -181,6 +182,8 @@ def train_ppo(belief_agent, out: str | Path | PolicyRun, timesteps: int = DEFAUL
     try:
         model = cls(policy, vec, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs or None, **settings)
         model.roomenv_mirror = mirror   # saved in the zip: PPOPolicy acts in the same frame
+        # a logger that writes nothing: SB3's default makes an empty folder in the temp dir per run
+        model.set_logger(Logger(folder=None, output_formats=[]))
         record_spaces(model)
         every = max(settings["n_steps"], timesteps // max(1, checkpoints) // n_envs)
         model.learn(total_timesteps=timesteps, progress_bar=progress,

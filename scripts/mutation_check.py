@@ -280,6 +280,10 @@ MUTANTS = [
     ("materials: the furniture textures' licences left out of the metadata", "roomenv/scene/procedural.py",
      '        entry = furniture.texture_source(key)\n        sources[entry["texture"]] = entry\n', "        pass\n",
      ["tests/test_materials.py"]),
+    ("bake: open_sides gives the mesh's own normals, not the sides the bake lights", "roomenv/scene/light_bake.py",
+     "    return side[shared]\n", "    return normals[first][shared]\n", ["tests/test_light_bake.py"]),
+    ("ppo: SB3's default logger, an empty folder in the temp dir per run", "agents/ppo.py",
+     "        model.set_logger(Logger(folder=None, output_formats=[]))\n", "", ["tests/test_policies.py"]),
 ]
 
 

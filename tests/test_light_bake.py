@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from roomenv.scene.light_bake import Light, bake_light, read_light, write_light
+from roomenv.scene.light_bake import Light, bake_light, open_sides, read_light, write_light
 
 pytest.importorskip("embreex")
 
@@ -129,6 +129,26 @@ def test_a_surface_modelled_twice_is_lit_the_same_on_both_copies():
     copy = light[len(alone):]
     copy_inner = np.abs(vertices[len(alone):, :2]).max(axis=1) < 0.45
     np.testing.assert_allclose(copy[copy_inner], reference[top][inner].mean(), rtol=0.2)
+
+
+def test_open_sides_are_the_sides_the_bake_lights():
+    """A small box wound inside out (a careless model: its normals point in, and rays from its
+    inside stop within CLOSED) hung in the open is lit on its outside, and open_sides says so,
+    for the path tracers of benchmarks/bench_baker.py; a floor with open sky below keeps its room
+    side."""
+    box = _box([-0.1, -0.1, 0.4], [0.1, 0.1, 0.6])
+    box.invert()
+    floor = trimesh.Trimesh([[-3, -3, -0.01], [3, -3, -0.01], [3, 3, -0.01], [-3, 3, -0.01]], [[0, 1, 2], [0, 2, 3]])
+    vertices, faces, albedo = _mesh(box, floor)
+    n_box = len(_mesh(box)[0])
+    sides = open_sides(vertices, faces, seed=3)
+    np.testing.assert_allclose(np.linalg.norm(sides, axis=1), 1.0, atol=1e-9)
+    outward = vertices[:n_box] - [0.0, 0.0, 0.5]
+    assert (np.einsum("ij,ij->i", sides[:n_box], outward) > 0).all()
+    assert (sides[n_box:, 2] > 0.99).all()
+    # the bake lights those sides: the box's outside facing the lamp is lit
+    light = bake_light(vertices, faces, albedo, [Light((2.0, 0.0, 0.5), (1, 1, 1), 2.0, 0.05)], seed=3).sum(axis=1)
+    assert light[:n_box][sides[:n_box, 0] > 0.99].min() > 0.3
 
 
 def test_the_bake_is_deterministic_and_its_file_checked(tmp_path):

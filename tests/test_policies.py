@@ -3,6 +3,7 @@
 import csv
 import hashlib
 import json
+import tempfile
 import warnings
 
 import gymnasium as gym
@@ -478,8 +479,12 @@ def test_short_ppo_run_saves_loads_and_acts_deterministically(belief_agent, tmp_
 
     # every update reads the same number of env steps, split over the envs
     assert [ppo_settings(n)["n_steps"] for n in (1, 2, 8)] == [1024, 512, 128]
+    scratch = tmp_path / "tmp"   # the temp dir, where SB3's default logger would leave an empty folder
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     summary = train_ppo(belief_agent, tmp_path / "ppo", timesteps=256, n_envs=1, seed=0, split="test",
                         progress=False, checkpoints=1, resolution=32, rollout_steps=256)
+    assert not list(scratch.glob("SB3-*"))
     assert (tmp_path / "ppo" / "model.zip").is_file() and (tmp_path / "ppo" / "training.json").is_file()
     assert summary["curve"] and summary["curve"][-1]["timesteps"] >= 1 and summary["ppo"]["n_steps"] == 256
     assert summary["ppo"]["learning_rate"] == 3e-4 and summary["ppo"]["clip_range"] == 0.2   # constant

@@ -200,23 +200,38 @@ def bake_light(vertices: np.ndarray, faces: np.ndarray, albedo: np.ndarray, ligh
                seed: int = 0, bounce_rays: int = BOUNCE_RAYS) -> np.ndarray:
     """(V, 3) float32 linear irradiance at each vertex of the triangle mesh (``albedo``: (V, 3)
     linear reflectance, for the bounce)."""
+    vertices, faces, intersector, normals, face_normals, first, shared = _surface(vertices, faces)
+    rng = np.random.default_rng([int(seed), 7])
+    direct = _direct_and_bounce(intersector, vertices[first], normals[first], faces, face_normals, shared, albedo,
+                                lights, rng, bounce_rays)
+    return direct[shared].astype(np.float32)
+
+
+def open_sides(vertices: np.ndarray, faces: np.ndarray, seed: int = 0) -> np.ndarray:
+    """(V, 3) the unit normal of the side of the surface that :func:`bake_light` lights at each vertex
+    (the same for the same seed): a path tracer given these sides computes the same quantity
+    (benchmarks/bench_baker.py)."""
+    vertices, faces, intersector, normals, face_normals, first, shared = _surface(vertices, faces)
+    side, _ = _open_side(intersector, vertices[first], normals[first], face_normals,
+                         np.random.default_rng([int(seed), 7]))
+    return side[shared]
+
+
+def _surface(vertices, faces):
+    """(vertices, faces, embree scene, vertex normals, face normals, first, shared) of a mesh: its
+    corners that coincide and face the same way share one result (``first``: the corner standing for
+    each such point, ``shared``: each corner's point), so the light varies smoothly across a surface
+    instead of by the triangle."""
     from embreex import mesh_construction, rtcore_scene
 
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     faces = np.ascontiguousarray(faces, dtype=np.int64)
-    rng = np.random.default_rng([int(seed), 7])
     intersector = rtcore_scene.EmbreeScene()
     mesh_construction.TriangleMesh(intersector, vertices.astype(np.float32), faces.astype(np.int32))
     corner_normals, face_normals = _vertex_normals(vertices, faces)
-    # the corners of neighbouring faces that coincide and face the same way share one result, so the
-    # light varies smoothly across a surface instead of by the triangle
     key = np.concatenate([np.round(vertices, 4), np.round(corner_normals, 2)], axis=1)
     _, first, shared = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    shared = shared.ravel()
-    points, normals = vertices[first], corner_normals[first]
-    direct = _direct_and_bounce(intersector, points, normals, faces, face_normals, shared, albedo, lights, rng,
-                                bounce_rays)
-    return direct[shared].astype(np.float32)
+    return vertices, faces, intersector, corner_normals, face_normals, first, shared.ravel()
 
 
 def _direct_and_bounce(intersector, vertices, normals, faces, face_normals, shared, albedo, lights, rng, bounce_rays):

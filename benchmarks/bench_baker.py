@@ -1,0 +1,224 @@
+"""Light bakers compared on built-in houses, on quality and time (prints a table; not a test).
+
+    pip install --target /tmp/bpy bpy==5.0.1          # Blender's Cycles as a Python module (374 MB)
+    python benchmarks/bench_baker.py --bpy /tmp/bpy --houses 33 --images docs/images/baker_comparison.png
+
+Each house's light is baked to its vertices three ways, from the same mesh, albedos and lights
+(roomenv/scene/light_bake.py's ``scene_lights``): roomenv's bake on the embree ray-caster, and
+Blender Cycles' DIFFUSE bake (direct and one diffuse bounce, as roomenv's) at a few sample
+counts, in its own process (benchmarks/cycles_bake_worker.py). The reference is Cycles with many
+samples. Per baker: the time, and its irradiance against the reference's over the house's surface
+(area-weighted, on luminance): the overall scale, the share of the surface within 25% of the
+reference, the median relative error, and the correlation of log luminance. ``--images`` renders
+a few views of the house lit by each bake side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from roomenv.scene.builtin import ensure_house, split_seeds
+from roomenv.scene.light_bake import COLOURS, POWER, bake_light, open_sides, scene_lights, srgb_to_linear
+from roomenv.scene.mesh import mean_colour
+from roomenv.sim.simulator import Simulator
+
+WORKERS = {name: Path(__file__).with_name(f"{name}_bake_worker.py") for name in ("cycles", "mitsuba")}
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+#: irradiance under which relative error is taken against this floor (a dark corner's 0.01 against
+#: 0.02 is not a 100% error that matters)
+DARK = 0.03
+
+
+def house_inputs(sim: Simulator):
+    """(vertices, faces, linear albedo per vertex, area per vertex, cached embree light) of a scene."""
+    vertices, faces, albedo, light, offset = [], [], [], [], 0
+    for part in sim.mesh.parts:
+        vertices.append(part.vertices)
+        faces.append(part.faces + offset)
+        offset += len(part.vertices)
+        colours = np.tile(mean_colour(part.texture), (len(part.vertices), 1)) if part.texture is not None \
+            else part.colors
+        albedo.append(srgb_to_linear(np.asarray(colours[:, :3], dtype=np.float64) / 255.0))
+        light.append(part.light)
+    vertices, faces = np.concatenate(vertices).astype(np.float64), np.concatenate(faces)
+    corners = vertices[faces]
+    face_area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1) / 2
+    area = np.zeros(len(vertices))
+    np.add.at(area, faces.reshape(-1), np.repeat(face_area / 3, 3))
+    return vertices, faces, np.concatenate(albedo), area, np.concatenate(light).astype(np.float64)
+
+
+def window_panes(scene) -> dict[str, np.ndarray]:
+    """Each window's pane (centre, facing, horizontal axis, width and height), as _daylight lights it."""
+    rows = []
+    for obj in scene.objects:
+        if obj.nyu_class != "window":
+            continue
+        obb = obj.obb
+        axes = np.stack([obb.axis0, obb.axis1, np.cross(obb.axis0, obb.axis1)])
+        thin = int(np.argmin(obb.radii))
+        along = int(np.argmax(np.where(np.arange(3) == 2, -1, obb.radii)))
+        rows.append((obb.center, axes[thin], axes[along], (2 * obb.radii[along], 2 * obb.radii[2])))
+    return {"window_center": np.array([r[0] for r in rows]).reshape(-1, 3),
+            "window_facing": np.array([r[1] for r in rows]).reshape(-1, 3),
+            "window_along": np.array([r[2] for r in rows]).reshape(-1, 3),
+            "window_size": np.array([r[3] for r in rows]).reshape(-1, 2),
+            "window_colour": np.tile(COLOURS["daylight"], (len(rows), 1)),
+            "window_power": np.full(len(rows), POWER["daylight"])}
+
+
+def facing_sides(vertices: np.ndarray, faces: np.ndarray, sides: np.ndarray) -> np.ndarray:
+    """``faces`` with the winding of each turned, where needed, to face the side roomenv's bake
+    lights at its corners (``sides``, from ``open_sides``): Cycles bakes a face on the side its
+    normal points to, so it then lights the same sides (a model wound inside out would otherwise
+    be baked from its inside, black)."""
+    corners = vertices[faces]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    turned = np.einsum("ij,ij->i", normals, sides[faces].sum(axis=1)) < 0
+    return np.where(turned[:, None], faces[:, ::-1], faces)
+
+
+def worker_bake(renderer: str, scene_npz: Path, samples: int, path: str, out_dir: Path) -> tuple[np.ndarray, float]:
+    """(light, seconds) of a bake by benchmarks/{renderer}_bake_worker.py in its own process, with
+    ``path`` (where bpy or mitsuba was installed) first on its module path."""
+    out = out_dir / f"{renderer}_{samples}.npy"
+    env = dict(os.environ, PYTHONPATH=path)
+    start = time.perf_counter()
+    result = subprocess.run([sys.executable, str(WORKERS[renderer]), str(scene_npz), str(out), str(samples)], env=env,
+                            capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    if result.returncode != 0 or not out.is_file():
+        raise SystemExit(f"the {renderer} worker failed ({result.returncode}):\n{result.stderr[-3000:]}")
+    print("  " + result.stdout.strip().splitlines()[-1])
+    return np.load(out).astype(np.float64), seconds
+
+
+def agreement(light: np.ndarray, reference: np.ndarray, area: np.ndarray) -> dict[str, float]:
+    """A bake's luminance against the reference's, weighted by surface area, over the surface that
+    either lights (above DARK: the insides of walls and the tops of ceilings, half of a house's
+    area, are black in both and left out)."""
+    y, y_ref = light @ LUMINANCE, reference @ LUMINANCE
+    lit = (y > DARK) | (y_ref > DARK)
+    y, y_ref, area = y[lit], y_ref[lit], area[lit]
+    weights = area / area.sum()
+    relative = np.abs(y - y_ref) / np.maximum(y_ref, DARK)
+    order = np.argsort(relative)
+    median = float(relative[order][np.searchsorted(np.cumsum(weights[order]), 0.5)])
+    log, log_ref = np.log(y + 0.01), np.log(y_ref + 0.01)
+    mean, mean_ref = weights @ log, weights @ log_ref
+    covariance = weights @ ((log - mean) * (log_ref - mean_ref))
+    correlation = covariance / np.sqrt((weights @ (log - mean) ** 2) * (weights @ (log_ref - mean_ref) ** 2))
+    return {"scale": float(weights @ y / (weights @ y_ref)), "within_25pct": float(weights @ (relative <= 0.25)),
+            "median_error": median, "log_correlation": float(correlation)}
+
+
+def side_by_side(sim: Simulator, lights: dict[str, np.ndarray], out: Path, views: int = 4, seed: int = 0):
+    """``views`` poses of the house (rooms in turn), a column per bake, as one PNG."""
+    from PIL import Image, ImageDraw
+
+    from roomenv.sim.renderer import Renderer
+
+    rng = np.random.default_rng(seed)
+    rooms = [room.id for room in sim.scene.rooms]
+    poses = [sim.sample_poses(rooms[k % len(rooms)], rng, max_poses=1)[0] for k in range(views)]
+    columns = []
+    for name, light in lights.items():
+        offset = 0
+        for part in sim.mesh.parts:
+            part.light = light[offset:offset + len(part.vertices)].astype(np.float32)
+            offset += len(part.vertices)
+        renderer = Renderer(sim.mesh, 224, 224, cull_textured=True)
+        column = np.concatenate([renderer.render(sim.camera(pose))["rgb"] for pose in poses], axis=0)
+        renderer.close()
+        image = Image.fromarray(column)
+        ImageDraw.Draw(image).text((4, 4), name, fill=(255, 255, 0))
+        columns.append(np.asarray(image))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(np.concatenate(columns, axis=1)).save(out)
+    print(f"wrote {out}")
+
+
+def write_scene(path: Path, sim: Simulator, vertices, faces, albedo, lights):
+    """The workers' input (benchmarks/cycles_bake_worker.py describes it): each face turned to the
+    side roomenv's bake lights, with those sides as ``normals``."""
+    sides = open_sides(vertices, faces, sim.scene.metadata.get("seed", 0))
+    lamps = [light for light in lights if light.facing is None]
+    np.savez(path, vertices=vertices, faces=facing_sides(vertices, faces, sides), albedo=albedo, normals=sides,
+             lamp_position=np.array([lamp.position for lamp in lamps]).reshape(-1, 3),
+             lamp_colour=np.array([lamp.colour for lamp in lamps]).reshape(-1, 3),
+             lamp_power=np.array([lamp.power for lamp in lamps]),
+             lamp_radius=np.array([lamp.radius for lamp in lamps]), **window_panes(sim.scene))
+
+
+def compare_house(seed: int, args) -> list[tuple]:
+    """(house, baker, seconds, agreement with the reference) of every bake of one built-in house."""
+    sim = Simulator(ensure_house(seed))
+    vertices, faces, albedo, area, cached = house_inputs(sim)
+    lights = scene_lights(sim.scene)
+    print(f"house {seed}: {len(vertices):,} vertices, {len(faces):,} triangles, {len(lights)} lights")
+    start = time.perf_counter()
+    embree = bake_light(vertices, faces, albedo, lights, sim.scene.metadata.get("seed", 0))
+    bakes = {"embree (roomenv)": (embree, time.perf_counter() - start)}
+    print(f"  embree: {bakes['embree (roomenv)'][1]:.1f} s, the cached bake reproduced to "
+          f"{np.abs(embree - cached).max():.3g} (float16)")
+    paths = {"cycles": args.bpy, "mitsuba": args.mitsuba}
+    reference_name = f"{args.reference} {args.reference_samples} spp (reference)"
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp) if args.keep is None else args.keep / f"house_{seed}"
+        work.mkdir(parents=True, exist_ok=True)
+        write_scene(work / "scene.npz", sim, vertices, faces, albedo, lights)
+        reference = worker_bake(args.reference, work / "scene.npz", args.reference_samples, paths[args.reference], work)
+        for renderer, path in paths.items():
+            for samples in args.samples if path else ():
+                bakes[f"{renderer} {samples} spp"] = worker_bake(renderer, work / "scene.npz", samples, path, work)
+        if args.keep is not None:
+            np.save(work / "embree.npy", embree)
+    bakes[reference_name] = reference
+    if args.images is not None:   # roomenv's, the reference renderer at the most samples timed, the reference
+        shown = ["embree (roomenv)", f"{args.reference} {max(args.samples)} spp", reference_name]
+        side_by_side(sim, {name: bakes[name][0] for name in shown}, args.images)
+    sim.close()
+    return [(seed, name, seconds, agreement(light, reference[0], area)) for name, (light, seconds) in bakes.items()]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--bpy", help="directory holding bpy (pip install --target DIR bpy==5.0.1)")
+    parser.add_argument("--houses", type=int, nargs="+", default=[split_seeds("test")[1]],
+                        help="built-in house seeds (default: the test split's second, its smallest)")
+    parser.add_argument("--mitsuba", help="directory holding mitsuba (pip install --target DIR mitsuba==3.9.1); "
+                        "its LLVM variant needs LLVM >= 16: apt-get install libllvm19, and DRJIT_LIBLLVM_PATH set "
+                        "to /usr/lib/x86_64-linux-gnu/libLLVM-19.so")
+    parser.add_argument("--samples", type=int, nargs="+", default=[16, 64, 128],
+                        help="sample counts timed, for Cycles and for Mitsuba")
+    parser.add_argument("--reference", choices=("cycles", "mitsuba"), default="cycles",
+                        help="the path tracer whose many-sample bake is the reference (default: cycles, whose light "
+                        "tree samples a house's many lights with far less noise)")
+    parser.add_argument("--reference-samples", type=int, default=512)
+    parser.add_argument("--images", type=Path, help="PNG of views lit by each bake, side by side")
+    parser.add_argument("--keep", type=Path, help="folder to keep each house's inputs and bakes in (.npz, .npy)")
+    args = parser.parse_args(argv)
+    if not (args.bpy or args.mitsuba):
+        parser.error("give --bpy or --mitsuba (or both): the bakers roomenv's is compared with")
+    if not {"cycles": args.bpy, "mitsuba": args.mitsuba}[args.reference]:
+        parser.error(f"the reference is {args.reference}: give --{'bpy' if args.reference == 'cycles' else 'mitsuba'}")
+    rows = [row for seed in args.houses for row in compare_house(seed, args)]
+    print("\n| house | baker | seconds | scale | surface within 25% | median error | log-luminance correlation |")
+    print("|---|---|---|---|---|---|---|")
+    for seed, name, seconds, score in rows:
+        print(f"| {seed} | {name} | {seconds:.1f} | {score['scale']:.2f} | {score['within_25pct']:.1%} "
+              f"| {score['median_error']:.1%} | {score['log_correlation']:.3f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
