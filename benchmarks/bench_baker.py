@@ -1,16 +1,22 @@
 """Light bakers compared on built-in houses, on quality and time (prints a table; not a test).
 
-    pip install --target /tmp/bpy bpy==5.0.1          # Blender's Cycles as a Python module (374 MB)
-    python benchmarks/bench_baker.py --bpy /tmp/bpy --houses 33 --images docs/images/baker_comparison.png
+    pip install --target /tmp/bpy bpy==5.0.1          # Blender's Cycles as a Python module (374 MB wheel)
+    pip install --target /tmp/mitsuba mitsuba==3.9.1  # optional; its LLVM variant needs LLVM >= 16:
+    apt-get install libllvm19 && export DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM-19.so
+    python benchmarks/bench_baker.py --bpy /tmp/bpy --mitsuba /tmp/mitsuba --houses 33 \
+        --images docs/images/baker_comparison.png
 
-Each house's light is baked to its vertices three ways, from the same mesh, albedos and lights
-(roomenv/scene/light_bake.py's ``scene_lights``): roomenv's bake on the embree ray-caster, and
-Blender Cycles' DIFFUSE bake (direct and one diffuse bounce, as roomenv's) at a few sample
-counts, in its own process (benchmarks/cycles_bake_worker.py). The reference is Cycles with many
-samples. Per baker: the time, and its irradiance against the reference's over the house's surface
-(area-weighted, on luminance): the overall scale, the share of the surface within 25% of the
-reference, the median relative error, and the correlation of log luminance. ``--images`` renders
-a few views of the house lit by each bake side by side.
+Each house's light is baked to its vertices from the same mesh, albedos and lights
+(roomenv/scene/light_bake.py's ``scene_lights``): by roomenv's bake on the embree ray-caster, by
+Blender Cycles' DIFFUSE bake (direct and one diffuse bounce, as roomenv's) and by the same estimate
+on Mitsuba 3 (which has no bake of its own), at a few sample counts, each in its own process
+(benchmarks/cycles_bake_worker.py, benchmarks/mitsuba_bake_worker.py). Every face is turned to
+the side roomenv's bake lights, so all light the same sides. The reference is a path tracer with
+many samples (Cycles by default). Per baker: the time, and its irradiance against the
+reference's over the lit surface (area-weighted, on luminance): the overall scale, the share of
+the surface within 25% of the reference, the median relative error, and the correlation of log
+luminance. ``--images`` renders a few views of the house lit by roomenv's bake and the reference
+renderer's, side by side. docs/results.md ("The light baker") has the numbers and the choice.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ DARK = 0.03
 
 
 def house_inputs(sim: Simulator):
-    """(vertices, faces, linear albedo per vertex, area per vertex, cached embree light) of a scene."""
+    """(vertices, faces, linear albedo per vertex, area per vertex, cached embree light or None) of a scene."""
     vertices, faces, albedo, light, offset = [], [], [], [], 0
     for part in sim.mesh.parts:
         vertices.append(part.vertices)
@@ -48,12 +54,13 @@ def house_inputs(sim: Simulator):
             else part.colors
         albedo.append(srgb_to_linear(np.asarray(colours[:, :3], dtype=np.float64) / 255.0))
         light.append(part.light)
+    cached = None if any(part is None for part in light) else np.concatenate(light).astype(np.float64)
     vertices, faces = np.concatenate(vertices).astype(np.float64), np.concatenate(faces)
     corners = vertices[faces]
     face_area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1) / 2
     area = np.zeros(len(vertices))
     np.add.at(area, faces.reshape(-1), np.repeat(face_area / 3, 3))
-    return vertices, faces, np.concatenate(albedo), area, np.concatenate(light).astype(np.float64)
+    return vertices, faces, np.concatenate(albedo), area, cached
 
 
 def window_panes(scene) -> dict[str, np.ndarray]:
@@ -167,8 +174,8 @@ def compare_house(seed: int, args) -> list[tuple]:
     start = time.perf_counter()
     embree = bake_light(vertices, faces, albedo, lights, sim.scene.metadata.get("seed", 0))
     bakes = {"embree (roomenv)": (embree, time.perf_counter() - start)}
-    print(f"  embree: {bakes['embree (roomenv)'][1]:.1f} s, the cached bake reproduced to "
-          f"{np.abs(embree - cached).max():.3g} (float16)")
+    print(f"  embree: {bakes['embree (roomenv)'][1]:.1f} s" + ("" if cached is None else
+          f", the cached bake reproduced to {np.abs(embree - cached).max():.3g} (float16)"))
     paths = {"cycles": args.bpy, "mitsuba": args.mitsuba}
     reference_name = f"{args.reference} {args.reference_samples} spp (reference)"
     with tempfile.TemporaryDirectory() as tmp:

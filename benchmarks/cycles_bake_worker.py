@@ -9,7 +9,9 @@ per vertex), the point lights (``lamp_position``, ``lamp_colour``, ``lamp_power`
 roomenv's ``Light`` with its irradiance at 1 m as the intensity) and the windows (``window_center``,
 ``window_facing``, ``window_along``, ``window_size`` (width, height), ``window_colour``,
 ``window_power``: daylight emitted to both sides, its intensity straight through the pane
-``window_power * width``). LIGHT.npy gets (V, 3) float32 linear irradiance, as roomenv's bake
+``window_power * width``) and ``normals``, the side of the surface roomenv's bake lights at each
+vertex (Cycles bakes a face on the side it faces, so bench_baker.py turns the faces to them; the
+Mitsuba worker reads them). LIGHT.npy gets (V, 3) float32 linear irradiance, as roomenv's bake
 stores it. Cycles' DIFFUSE bake without its colour pass gives irradiance / pi; a point light of
 ``energy`` watts has intensity energy / (4 pi), an area light's is energy / pi straight ahead
 (both checked against the inverse-square law on a single quad). One diffuse bounce, as roomenv's.
