@@ -127,6 +127,45 @@ def agreement(light: np.ndarray, reference: np.ndarray, area: np.ndarray) -> dic
             "median_error": median, "log_correlation": float(correlation)}
 
 
+def surface_classes(sim: Simulator, sides: np.ndarray, lights) -> dict[str, np.ndarray]:
+    """Masks over the vertices: the floors, ceilings and walls (the architecture's materials, by the
+    side lit), the furniture (everything else), and the surface by its distance to the nearest lamp."""
+    from roomenv.scene.materials import MATERIALS
+
+    architecture = np.concatenate([np.full(len(part.vertices), part.name.split("_", 1)[-1] in MATERIALS)
+                                   for part in sim.mesh.parts])
+    vertices = np.concatenate([part.vertices for part in sim.mesh.parts]).astype(np.float64)
+    lamps = np.array([light.position for light in lights if light.facing is None]).reshape(-1, 3)
+    nearest = np.min(np.linalg.norm(vertices[:, None] - lamps[None], axis=2), axis=1) if len(lamps) else \
+        np.full(len(vertices), np.inf)
+    return {"floors": architecture & (sides[:, 2] > 0.9), "ceilings": architecture & (sides[:, 2] < -0.9),
+            "walls": architecture & (np.abs(sides[:, 2]) < 0.1), "furniture": ~architecture,
+            "< 0.5 m from a lamp": nearest < 0.5, "0.5-2 m": (nearest >= 0.5) & (nearest < 2.0), "> 2 m": nearest >= 2.0}
+
+
+def breakdown(light: np.ndarray, reference: np.ndarray, area: np.ndarray, classes: dict) -> dict[str, float]:
+    """A bake's scale against the reference (area-weighted luminance over the lit surface) on each class."""
+    y, y_ref = light @ LUMINANCE, reference @ LUMINANCE
+    weights = area * ((y > DARK) | (y_ref > DARK))
+    return {name: float(weights[mask] @ y[mask] / max(weights[mask] @ y_ref[mask], 1e-12))
+            for name, mask in classes.items()}
+
+
+def embree_variants(vertices, faces, albedo, lights, seed: int) -> dict[str, tuple[np.ndarray, float]]:
+    """roomenv's bake with more shadow points, its lights reaching every room, and more bounce rays."""
+    import dataclasses
+
+    everywhere = [dataclasses.replace(light, reach=None) for light in lights]
+    variants = {}
+    for name, shadow, reach_all, bounce in (("8 shadow points", 8, False, 16), ("lights reach every room", 2, True, 16),
+                                            ("both", 8, True, 16), ("both, 64 bounce rays", 8, True, 64)):
+        start = time.perf_counter()
+        light = bake_light(vertices, faces, albedo, everywhere if reach_all else lights, seed, bounce_rays=bounce,
+                           shadow_rays=shadow)
+        variants[f"embree: {name}"] = (light, time.perf_counter() - start)
+    return variants
+
+
 def side_by_side(sim: Simulator, lights: dict[str, np.ndarray], out: Path, views: int = 4, seed: int = 0):
     """``views`` poses of the house (rooms in turn), a column per bake, as one PNG."""
     from PIL import Image, ImageDraw
@@ -153,10 +192,9 @@ def side_by_side(sim: Simulator, lights: dict[str, np.ndarray], out: Path, views
     print(f"wrote {out}")
 
 
-def write_scene(path: Path, sim: Simulator, vertices, faces, albedo, lights):
+def write_scene(path: Path, sim: Simulator, vertices, faces, albedo, lights, sides):
     """The workers' input (benchmarks/cycles_bake_worker.py describes it): each face turned to the
-    side roomenv's bake lights, with those sides as ``normals``."""
-    sides = open_sides(vertices, faces, sim.scene.metadata.get("seed", 0))
+    side roomenv's bake lights (``sides``), with those sides as ``normals``."""
     lamps = [light for light in lights if light.facing is None]
     np.savez(path, vertices=vertices, faces=facing_sides(vertices, faces, sides), albedo=albedo, normals=sides,
              lamp_position=np.array([lamp.position for lamp in lamps]).reshape(-1, 3),
@@ -166,34 +204,40 @@ def write_scene(path: Path, sim: Simulator, vertices, faces, albedo, lights):
 
 
 def compare_house(seed: int, args) -> list[tuple]:
-    """(house, baker, seconds, agreement with the reference) of every bake of one built-in house."""
+    """(house, baker, seconds, agreement with the reference, scale by surface) of every bake of one
+    built-in house."""
     sim = Simulator(ensure_house(seed))
     vertices, faces, albedo, area, cached = house_inputs(sim)
-    lights = scene_lights(sim.scene)
+    lights, bake_seed = scene_lights(sim.scene), sim.scene.metadata.get("seed", 0)
     print(f"house {seed}: {len(vertices):,} vertices, {len(faces):,} triangles, {len(lights)} lights")
     start = time.perf_counter()
-    embree = bake_light(vertices, faces, albedo, lights, sim.scene.metadata.get("seed", 0))
+    embree = bake_light(vertices, faces, albedo, lights, bake_seed)
     bakes = {"embree (roomenv)": (embree, time.perf_counter() - start)}
     print(f"  embree: {bakes['embree (roomenv)'][1]:.1f} s" + ("" if cached is None else
           f", the cached bake reproduced to {np.abs(embree - cached).max():.3g} (float16)"))
+    sides = open_sides(vertices, faces, bake_seed)
     paths = {"cycles": args.bpy, "mitsuba": args.mitsuba}
     reference_name = f"{args.reference} {args.reference_samples} spp (reference)"
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp) if args.keep is None else args.keep / f"house_{seed}"
         work.mkdir(parents=True, exist_ok=True)
-        write_scene(work / "scene.npz", sim, vertices, faces, albedo, lights)
+        write_scene(work / "scene.npz", sim, vertices, faces, albedo, lights, sides)
         reference = worker_bake(args.reference, work / "scene.npz", args.reference_samples, paths[args.reference], work)
         for renderer, path in paths.items():
             for samples in args.samples if path else ():
                 bakes[f"{renderer} {samples} spp"] = worker_bake(renderer, work / "scene.npz", samples, path, work)
         if args.keep is not None:
             np.save(work / "embree.npy", embree)
+    if args.variants:
+        bakes.update(embree_variants(vertices, faces, albedo, lights, bake_seed))
     bakes[reference_name] = reference
     if args.images is not None:   # roomenv's, the reference renderer at the most samples timed, the reference
         shown = ["embree (roomenv)", f"{args.reference} {max(args.samples)} spp", reference_name]
         side_by_side(sim, {name: bakes[name][0] for name in shown}, args.images)
+    classes = surface_classes(sim, sides, lights)
     sim.close()
-    return [(seed, name, seconds, agreement(light, reference[0], area)) for name, (light, seconds) in bakes.items()]
+    return [(seed, name, seconds, agreement(light, reference[0], area), breakdown(light, reference[0], area, classes))
+            for name, (light, seconds) in bakes.items()]
 
 
 def main(argv=None) -> int:
@@ -212,6 +256,8 @@ def main(argv=None) -> int:
                         "tree samples a house's many lights with far less noise)")
     parser.add_argument("--reference-samples", type=int, default=512)
     parser.add_argument("--images", type=Path, help="PNG of views lit by each bake, side by side")
+    parser.add_argument("--variants", action="store_true",
+                        help="also bake roomenv's way with more shadow points, lights reaching every room, more bounce rays")
     parser.add_argument("--keep", type=Path, help="folder to keep each house's inputs and bakes in (.npz, .npy)")
     args = parser.parse_args(argv)
     if not (args.bpy or args.mitsuba):
@@ -221,9 +267,15 @@ def main(argv=None) -> int:
     rows = [row for seed in args.houses for row in compare_house(seed, args)]
     print("\n| house | baker | seconds | scale | surface within 25% | median error | log-luminance correlation |")
     print("|---|---|---|---|---|---|---|")
-    for seed, name, seconds, score in rows:
+    for seed, name, seconds, score, _ in rows:
         print(f"| {seed} | {name} | {seconds:.1f} | {score['scale']:.2f} | {score['within_25pct']:.1%} "
               f"| {score['median_error']:.1%} | {score['log_correlation']:.3f} |")
+    names = list(rows[0][4])
+    print("\nscale against the reference, by surface (area-weighted luminance over the lit surface):\n")
+    print("| house | baker | " + " | ".join(names) + " |")
+    print("|---|---|" + "---|" * len(names))
+    for seed, name, _, _, scales in rows:
+        print(f"| {seed} | {name} | " + " | ".join(f"{scales[k]:.2f}" for k in names) + " |")
     return 0
 
 

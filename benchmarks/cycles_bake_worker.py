@@ -34,6 +34,9 @@ def build(data):
     scene.cycles.max_bounces = scene.cycles.diffuse_bounces = 1
     scene.cycles.glossy_bounces = scene.cycles.transmission_bounces = scene.cycles.volume_bounces = 0
     scene.cycles.transparent_max_bounces = 0
+    # unbiased: Blender's defaults clamp indirect samples at 10 and skip lights under 0.01
+    scene.cycles.sample_clamp_direct = scene.cycles.sample_clamp_indirect = 0.0
+    scene.cycles.light_sampling_threshold = 0.0
     vertices, faces = data["vertices"].astype(np.float32), data["faces"].astype(np.int32)
     mesh = bpy.data.meshes.new("scene")
     mesh.vertices.add(len(vertices))

@@ -197,13 +197,13 @@ def _cosine_directions(normals: np.ndarray, rng: np.random.Generator, count: int
 
 
 def bake_light(vertices: np.ndarray, faces: np.ndarray, albedo: np.ndarray, lights: list[Light],
-               seed: int = 0, bounce_rays: int = BOUNCE_RAYS) -> np.ndarray:
+               seed: int = 0, bounce_rays: int = BOUNCE_RAYS, shadow_rays: int = SHADOW_RAYS) -> np.ndarray:
     """(V, 3) float32 linear irradiance at each vertex of the triangle mesh (``albedo``: (V, 3)
     linear reflectance, for the bounce)."""
     vertices, faces, intersector, normals, face_normals, first, shared = _surface(vertices, faces)
     rng = np.random.default_rng([int(seed), 7])
     direct = _direct_and_bounce(intersector, vertices[first], normals[first], faces, face_normals, shared, albedo,
-                                lights, rng, bounce_rays)
+                                lights, rng, bounce_rays, shadow_rays)
     return direct[shared].astype(np.float32)
 
 
@@ -234,7 +234,8 @@ def _surface(vertices, faces):
     return vertices, faces, intersector, corner_normals, face_normals, first, shared.ravel()
 
 
-def _direct_and_bounce(intersector, vertices, normals, faces, face_normals, shared, albedo, lights, rng, bounce_rays):
+def _direct_and_bounce(intersector, vertices, normals, faces, face_normals, shared, albedo, lights, rng, bounce_rays,
+                       shadow_rays):
     """Irradiance at ``vertices`` (unique points with their ``normals``); ``faces`` index the
     corners, ``shared`` maps each corner to its point, ``albedo`` is per corner."""
     side, start = _open_side(intersector, vertices, normals, face_normals, rng)
@@ -248,7 +249,7 @@ def _direct_and_bounce(intersector, vertices, normals, faces, face_normals, shar
         near = np.flatnonzero(within)
         if not len(near):
             continue
-        for _ in range(SHADOW_RAYS):   # points spread over the light: soft shadows
+        for _ in range(shadow_rays):   # points spread over the light: soft shadows
             target = position + rng.normal(size=3) * light.radius / 2   # the same point for all vertices
             offset = target - origins[near]
             distance = np.linalg.norm(offset, axis=1)
@@ -257,7 +258,7 @@ def _direct_and_bounce(intersector, vertices, normals, faces, face_normals, shar
             if light.facing is not None:   # a window shines through its pane, little along it
                 cosine *= np.abs(direction @ np.asarray(light.facing))
             visible = ~_occluded(intersector, origins[near], direction, distance - 0.05)
-            amount = light.power * cosine * visible / np.maximum(distance, MIN_DISTANCE) ** 2 / SHADOW_RAYS
+            amount = light.power * cosine * visible / np.maximum(distance, MIN_DISTANCE) ** 2 / shadow_rays
             direct[near] += amount[:, None] * np.asarray(light.colour)
     # one bounce: what the cosine-weighted rays meet gives back its albedo times its direct light
     rays = _cosine_directions(side, rng, bounce_rays).reshape(-1, 3)
