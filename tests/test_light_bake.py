@@ -58,6 +58,9 @@ def test_light_falls_off_with_the_square_of_the_distance():
     vertices, faces, albedo = _mesh(floor)
     lamp = Light((0.0, 0.0, 1.0), (1.0, 1.0, 1.0), 1.0, 0.0)
     light = bake_light(vertices, faces, albedo, [lamp], seed=0, bounce_rays=1)[:, 0]
+    # a point light (radius 0): more shadow points on it give the same light
+    np.testing.assert_allclose(bake_light(vertices, faces, albedo, [lamp], seed=0, bounce_rays=1, shadow_rays=8)[:, 0],
+                               light, rtol=1e-5)
     for x in (1.0, 2.0, 3.0):
         index = _near(vertices, (x, 0.0, 0.0))
         offset = np.array([0.0, 0.0, 1.0]) - vertices[index]
