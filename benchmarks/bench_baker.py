@@ -240,6 +240,46 @@ def compare_house(seed: int, args) -> list[tuple]:
             for name, (light, seconds) in bakes.items()]
 
 
+def closed_room(args, samples: int = 512):
+    """The bakers in one closed 4 x 4 x 2.6 m room with a 1 m table and one ceiling lamp (grey
+    surfaces, albedo 0.5): the mean light of its floor, walls, ceiling and the table's top and
+    underside, where no house's complexity comes between them."""
+    import trimesh
+
+    from roomenv.scene.light_bake import Light
+
+    def box(lo, hi):
+        mesh = trimesh.creation.box(extents=np.subtract(hi, lo))
+        mesh.apply_translation(np.add(lo, hi) / 2)
+        return trimesh.Trimesh(*trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, 0.25), process=False)
+
+    room, table = box([-2, -2, 0], [2, 2, 2.6]), box([-0.5, -0.5, 0.72], [0.5, 0.5, 0.75])
+    room.invert()   # seen from inside
+    mesh = trimesh.util.concatenate([room, table])
+    vertices, faces = np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces)
+    albedo = np.full((len(vertices), 3), 0.5)
+    lamp = Light((0.0, 0.0, 2.35), (1.0, 1.0, 1.0), 2.2, 0.25)
+    sides = open_sides(vertices, faces)
+    bakes = {"embree (roomenv)": bake_light(vertices, faces, albedo, [lamp])}
+    with tempfile.TemporaryDirectory() as tmp:
+        np.savez(Path(tmp) / "room.npz", vertices=vertices, faces=facing_sides(vertices, faces, sides), albedo=albedo,
+                 normals=sides, lamp_position=np.array([lamp.position]), lamp_colour=np.array([lamp.colour]),
+                 lamp_power=np.array([lamp.power]), lamp_radius=np.array([lamp.radius]),
+                 **window_panes(type("NoWindows", (), {"objects": []})))
+        for renderer, path in (("cycles", args.bpy), ("mitsuba", args.mitsuba)):
+            if path:
+                bakes[f"{renderer} {samples} spp"] = worker_bake(renderer, Path(tmp) / "room.npz", samples, path,
+                                                                 Path(tmp))[0]
+    up, down, z = sides[:, 2] > 0.9, sides[:, 2] < -0.9, vertices[:, 2]
+    places = {"floor": up & (z < 0.01), "walls": np.abs(sides[:, 2]) < 0.1, "ceiling": down & (z > 2.59),
+              "table top": up & (z > 0.7), "table underside": down & (z < 1.0)}
+    print("\n| closed room, mean light | " + " | ".join(places) + " |")
+    print("|---|" + "---|" * len(places))
+    for name, light in bakes.items():
+        y = light @ LUMINANCE
+        print(f"| {name} | " + " | ".join(f"{y[mask].mean():.3f}" for mask in places.values()) + " |")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -258,12 +298,17 @@ def main(argv=None) -> int:
     parser.add_argument("--images", type=Path, help="PNG of views lit by each bake, side by side")
     parser.add_argument("--variants", action="store_true",
                         help="also bake roomenv's way with more shadow points, lights reaching every room, more bounce rays")
+    parser.add_argument("--closed-room", action="store_true",
+                        help="instead of houses, compare the bakers in one closed room with a table and a ceiling lamp")
     parser.add_argument("--keep", type=Path, help="folder to keep each house's inputs and bakes in (.npz, .npy)")
     args = parser.parse_args(argv)
     if not (args.bpy or args.mitsuba):
         parser.error("give --bpy or --mitsuba (or both): the bakers roomenv's is compared with")
     if not {"cycles": args.bpy, "mitsuba": args.mitsuba}[args.reference]:
         parser.error(f"the reference is {args.reference}: give --{'bpy' if args.reference == 'cycles' else 'mitsuba'}")
+    if args.closed_room:
+        closed_room(args)
+        return 0
     rows = [row for seed in args.houses for row in compare_house(seed, args)]
     print("\n| house | baker | seconds | scale | surface within 25% | median error | log-luminance correlation |")
     print("|---|---|---|---|---|---|---|")
