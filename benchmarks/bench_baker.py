@@ -13,7 +13,7 @@ on Mitsuba 3 (which has no bake of its own), at a few sample counts, each in its
 (benchmarks/cycles_bake_worker.py, benchmarks/mitsuba_bake_worker.py). Every face is turned to
 the side roomenv's bake lights, so all light the same sides. The reference is a path tracer with
 many samples (Cycles by default). Per baker: the time, and its irradiance against the
-reference's over the lit surface (area-weighted, on luminance): the overall scale, the share of
+reference's over the lit surface (area-weighted, on luminance): the median ratio, the share of
 the surface within 25% of the reference, the median relative error, and the correlation of log
 luminance. ``--images`` renders a few views of the house lit by roomenv's bake and the reference
 renderer's, side by side. docs/results.md ("The light baker") has the numbers and the choice.
@@ -108,23 +108,29 @@ def worker_bake(renderer: str, scene_npz: Path, samples: int, path: str, out_dir
     return np.load(out).astype(np.float64), seconds
 
 
+def weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
+    order = np.argsort(values)
+    cumulative = np.cumsum(weights[order])
+    return float(values[order][np.searchsorted(cumulative, cumulative[-1] / 2)])
+
+
 def agreement(light: np.ndarray, reference: np.ndarray, area: np.ndarray) -> dict[str, float]:
     """A bake's luminance against the reference's, weighted by surface area, over the surface that
     either lights (above DARK: the insides of walls and the tops of ceilings, half of a house's
-    area, are black in both and left out)."""
+    area, are black in both and left out). ``scale`` is the median ratio (a mean would be ruled by
+    the few square centimetres a lamp touches)."""
     y, y_ref = light @ LUMINANCE, reference @ LUMINANCE
     lit = (y > DARK) | (y_ref > DARK)
     y, y_ref, area = y[lit], y_ref[lit], area[lit]
     weights = area / area.sum()
     relative = np.abs(y - y_ref) / np.maximum(y_ref, DARK)
-    order = np.argsort(relative)
-    median = float(relative[order][np.searchsorted(np.cumsum(weights[order]), 0.5)])
     log, log_ref = np.log(y + 0.01), np.log(y_ref + 0.01)
     mean, mean_ref = weights @ log, weights @ log_ref
     covariance = weights @ ((log - mean) * (log_ref - mean_ref))
     correlation = covariance / np.sqrt((weights @ (log - mean) ** 2) * (weights @ (log_ref - mean_ref) ** 2))
-    return {"scale": float(weights @ y / (weights @ y_ref)), "within_25pct": float(weights @ (relative <= 0.25)),
-            "median_error": median, "log_correlation": float(correlation)}
+    return {"scale": weighted_median(np.maximum(y, DARK) / np.maximum(y_ref, DARK), weights),
+            "within_25pct": float(weights @ (relative <= 0.25)), "median_error": weighted_median(relative, weights),
+            "log_correlation": float(correlation)}
 
 
 def surface_classes(sim: Simulator, sides: np.ndarray, lights) -> dict[str, np.ndarray]:
@@ -144,10 +150,11 @@ def surface_classes(sim: Simulator, sides: np.ndarray, lights) -> dict[str, np.n
 
 
 def breakdown(light: np.ndarray, reference: np.ndarray, area: np.ndarray, classes: dict) -> dict[str, float]:
-    """A bake's scale against the reference (area-weighted luminance over the lit surface) on each class."""
+    """A bake's median ratio to the reference (area-weighted, over the lit surface) on each class."""
     y, y_ref = light @ LUMINANCE, reference @ LUMINANCE
-    weights = area * ((y > DARK) | (y_ref > DARK))
-    return {name: float(weights[mask] @ y[mask] / max(weights[mask] @ y_ref[mask], 1e-12))
+    lit = (y > DARK) | (y_ref > DARK)
+    ratio = np.maximum(y, DARK) / np.maximum(y_ref, DARK)
+    return {name: weighted_median(ratio[mask & lit], area[mask & lit]) if (mask & lit).any() else float("nan")
             for name, mask in classes.items()}
 
 
@@ -310,13 +317,13 @@ def main(argv=None) -> int:
         closed_room(args)
         return 0
     rows = [row for seed in args.houses for row in compare_house(seed, args)]
-    print("\n| house | baker | seconds | scale | surface within 25% | median error | log-luminance correlation |")
+    print("\n| house | baker | seconds | median ratio | surface within 25% | median error | log-luminance correlation |")
     print("|---|---|---|---|---|---|---|")
     for seed, name, seconds, score, _ in rows:
         print(f"| {seed} | {name} | {seconds:.1f} | {score['scale']:.2f} | {score['within_25pct']:.1%} "
               f"| {score['median_error']:.1%} | {score['log_correlation']:.3f} |")
     names = list(rows[0][4])
-    print("\nscale against the reference, by surface (area-weighted luminance over the lit surface):\n")
+    print("\nmedian ratio to the reference, by surface (area-weighted, over the lit surface):\n")
     print("| house | baker | " + " | ".join(names) + " |")
     print("|---|---|" + "---|" * len(names))
     for seed, name, _, _, scales in rows:

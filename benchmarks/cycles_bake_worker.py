@@ -62,10 +62,21 @@ def build(data):
     mesh.materials.append(material)
     obj = bpy.data.objects.new("scene", mesh)
     scene.collection.objects.link(obj)
+    add_lights(scene, data)
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    return mesh, light
+
+
+def add_lights(scene, data):
+    """The lamps as sphere lights, each window as an area light on both sides of its pane."""
     for k, (position, colour, power, radius) in enumerate(zip(data["lamp_position"], data["lamp_colour"],
                                                              data["lamp_power"], data["lamp_radius"])):
         lamp = bpy.data.lights.new(f"lamp{k}", "POINT")
         lamp.energy, lamp.color, lamp.shadow_soft_size = 4 * np.pi * float(power), tuple(map(float, colour)), float(radius)
+        # a sphere light, as Mitsuba's and the physics': Blender's default softens the fall-off
+        # near what the light touches (a lamp's shade), which left Cycles 8-38% darker than Mitsuba
+        lamp.use_soft_falloff = False
         lamp_obj = bpy.data.objects.new(f"lamp{k}", lamp)
         lamp_obj.location = tuple(map(float, position))
         scene.collection.objects.link(lamp_obj)
@@ -82,9 +93,6 @@ def build(data):
             area_obj.rotation_mode = "QUATERNION"
             area_obj.rotation_quaternion = direction.to_track_quat("-Z", "Y")
             scene.collection.objects.link(area_obj)
-    bpy.context.view_layer.objects.active = obj
-    obj.select_set(True)
-    return mesh, light
 
 
 def main(scene_path, out_path, samples):
