@@ -63,10 +63,11 @@ def house_inputs(sim: Simulator):
     return vertices, faces, np.concatenate(albedo), area, cached
 
 
-def window_panes(scene) -> dict[str, np.ndarray]:
-    """Each window's pane (centre, facing, horizontal axis, width and height), as _daylight lights it."""
+def window_panes(objects) -> dict[str, np.ndarray]:
+    """Each window's pane among a scene's ``objects`` (centre, facing, horizontal axis, width and
+    height), as _daylight lights it."""
     rows = []
-    for obj in scene.objects:
+    for obj in objects:
         if obj.nyu_class != "window":
             continue
         obb = obj.obb
@@ -207,7 +208,7 @@ def write_scene(path: Path, sim: Simulator, vertices, faces, albedo, lights, sid
              lamp_position=np.array([lamp.position for lamp in lamps]).reshape(-1, 3),
              lamp_colour=np.array([lamp.colour for lamp in lamps]).reshape(-1, 3),
              lamp_power=np.array([lamp.power for lamp in lamps]),
-             lamp_radius=np.array([lamp.radius for lamp in lamps]), **window_panes(sim.scene))
+             lamp_radius=np.array([lamp.radius for lamp in lamps]), **window_panes(sim.scene.objects))
 
 
 def compare_house(seed: int, args) -> list[tuple]:
@@ -272,7 +273,7 @@ def closed_room(args, samples: int = 512):
         np.savez(Path(tmp) / "room.npz", vertices=vertices, faces=facing_sides(vertices, faces, sides), albedo=albedo,
                  normals=sides, lamp_position=np.array([lamp.position]), lamp_colour=np.array([lamp.colour]),
                  lamp_power=np.array([lamp.power]), lamp_radius=np.array([lamp.radius]),
-                 **window_panes(type("NoWindows", (), {"objects": []})))
+                 **window_panes([]))
         for renderer, path in (("cycles", args.bpy), ("mitsuba", args.mitsuba)):
             if path:
                 bakes[f"{renderer} {samples} spp"] = worker_bake(renderer, Path(tmp) / "room.npz", samples, path,
