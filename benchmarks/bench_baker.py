@@ -249,9 +249,10 @@ def compare_house(seed: int, args) -> list[tuple]:
 
 
 def closed_room(args, samples: int = 512):
-    """The bakers in one closed 4 x 4 x 2.6 m room with a 1 m table and one ceiling lamp (grey
+    """The bakers in one closed 4 x 4 x 2.6 m room with a 1 x 1 m table and one ceiling lamp (grey
     surfaces, albedo 0.5): the mean light of its floor, walls, ceiling and the table's top and
-    underside, where no house's complexity comes between them."""
+    underside, where no house's complexity comes between them; then the direct light alone (albedo
+    0, which Cycles' bake cannot divide by), and the inverse-square law's for a point lamp."""
     import trimesh
 
     from roomenv.scene.light_bake import Light
@@ -265,19 +266,19 @@ def closed_room(args, samples: int = 512):
     room.invert()   # seen from inside
     mesh = trimesh.util.concatenate([room, table])
     vertices, faces = np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces)
-    albedo = np.full((len(vertices), 3), 0.5)
     lamp = Light((0.0, 0.0, 2.35), (1.0, 1.0, 1.0), 2.2, 0.25)
     sides = open_sides(vertices, faces)
-    bakes = {"embree (roomenv)": bake_light(vertices, faces, albedo, [lamp])}
-    with tempfile.TemporaryDirectory() as tmp:
-        np.savez(Path(tmp) / "room.npz", vertices=vertices, faces=facing_sides(vertices, faces, sides), albedo=albedo,
-                 normals=sides, lamp_position=np.array([lamp.position]), lamp_colour=np.array([lamp.colour]),
-                 lamp_power=np.array([lamp.power]), lamp_radius=np.array([lamp.radius]),
-                 **window_panes([]))
-        for renderer, path in (("cycles", args.bpy), ("mitsuba", args.mitsuba)):
-            if path:
-                bakes[f"{renderer} {samples} spp"] = worker_bake(renderer, Path(tmp) / "room.npz", samples, path,
-                                                                 Path(tmp))[0]
+    bakes = {}
+    for grey in (0.5, 0.0):
+        renderers = {"cycles": args.bpy if grey else None, "mitsuba": args.mitsuba}
+        suffix = "" if grey else ", direct light only"
+        bakes.update({f"{name}{suffix}": light for name, light in
+                      _room_bakes(vertices, faces, sides, np.full((len(vertices), 3), grey), lamp, renderers,
+                                  samples).items()})
+    offset = np.asarray(lamp.position) - vertices
+    distance = np.linalg.norm(offset, axis=1)
+    cosine = np.maximum(np.einsum("ij,ij->i", offset, sides), 0.0) / distance
+    bakes["inverse square, a point lamp, no shadows"] = np.repeat((lamp.power * cosine / distance ** 2)[:, None], 3, axis=1)
     up, down, z = sides[:, 2] > 0.9, sides[:, 2] < -0.9, vertices[:, 2]
     places = {"floor": up & (z < 0.01), "walls": np.abs(sides[:, 2]) < 0.1, "ceiling": down & (z > 2.59),
               "table top": up & (z > 0.7), "table underside": down & (z < 1.0)}
@@ -286,6 +287,20 @@ def closed_room(args, samples: int = 512):
     for name, light in bakes.items():
         y = light @ LUMINANCE
         print(f"| {name} | " + " | ".join(f"{y[mask].mean():.3f}" for mask in places.values()) + " |")
+
+
+def _room_bakes(vertices, faces, sides, albedo, lamp, renderers: dict, samples: int) -> dict[str, np.ndarray]:
+    """roomenv's bake of a scene lit by one lamp, and each renderer's whose path is given."""
+    bakes = {"embree (roomenv)": bake_light(vertices, faces, albedo, [lamp])}
+    with tempfile.TemporaryDirectory() as tmp:
+        np.savez(Path(tmp) / "room.npz", vertices=vertices, faces=facing_sides(vertices, faces, sides), albedo=albedo,
+                 normals=sides, lamp_position=np.array([lamp.position]), lamp_colour=np.array([lamp.colour]),
+                 lamp_power=np.array([lamp.power]), lamp_radius=np.array([lamp.radius]), **window_panes([]))
+        for renderer, path in renderers.items():
+            if path:
+                bakes[f"{renderer} {samples} spp"] = worker_bake(renderer, Path(tmp) / "room.npz", samples, path,
+                                                                 Path(tmp))[0]
+    return bakes
 
 
 def main(argv=None) -> int:
