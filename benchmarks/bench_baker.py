@@ -327,6 +327,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if not (args.bpy or args.mitsuba):
         parser.error("give --bpy or --mitsuba (or both): the bakers roomenv's is compared with")
+    for option, path in (("--bpy", args.bpy), ("--mitsuba", args.mitsuba)):
+        if path and not Path(path).is_dir():
+            parser.error(f"{option} {path}: no such folder (pip install --target FOLDER ...)")
     if not {"cycles": args.bpy, "mitsuba": args.mitsuba}[args.reference]:
         parser.error(f"the reference is {args.reference}: give --{'bpy' if args.reference == 'cycles' else 'mitsuba'}")
     if args.closed_room:

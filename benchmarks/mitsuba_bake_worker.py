@@ -5,8 +5,8 @@
 
 Mitsuba renders images and has no bake, so this is the estimator a bake on Mitsuba would be, on
 its own ray tracing, emitters and BSDFs (the ``llvm_ad_rgb`` variant, vectorised over every
-vertex): at each vertex, 2 mm off the surface along its normal (SCENE.npz's ``normals`` where it
-has them: the sides roomenv's bake lights, so that only the light transport differs), SAMPLES emitter samples
+vertex): at each vertex, 2 mm off the surface along SCENE.npz's ``normals`` (the sides roomenv's
+bake lights, so that only the light transport differs), SAMPLES emitter samples
 (``Scene.sample_emitter_direction``, shadow rays included) times the cosine give the direct light,
 and SAMPLES cosine-weighted rays, each bringing back the albedo times one emitter sample's light
 where it lands, give one diffuse bounce. Lamps are spheres of the light's radius with radiance
@@ -72,15 +72,6 @@ def scene_dict(data, ply_path):
     return scene
 
 
-def vertex_normals(vertices, faces):
-    corners = vertices[faces]
-    face_normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    normals = np.zeros_like(vertices)
-    np.add.at(normals, faces.reshape(-1), np.repeat(face_normals, 3, axis=0))
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    return np.where(length > 1e-12, normals / np.maximum(length, 1e-12), [0.0, 0.0, 1.0])
-
-
 def direct(scene, si, normal, sampler):
     """One emitter sample's irradiance at interactions ``si`` on the side of ``normal``."""
     ds, weight = scene.sample_emitter_direction(si, sampler.next_2d(), True)
@@ -124,8 +115,7 @@ def main(scene_path, out_path, samples):
     write_ply(ply, vertices, faces, data["albedo"])
     scene = mi.load_dict(scene_dict(data, ply))
     built = time.perf_counter()
-    normals = data["normals"] if "normals" in data else vertex_normals(vertices, faces)
-    light = bake(scene, vertices, normals.astype(np.float64), int(samples))
+    light = bake(scene, vertices, data["normals"].astype(np.float64), int(samples))
     baked = time.perf_counter()
     np.save(out_path, light.astype(np.float32))
     print(f"mitsuba: built in {built - start:.1f} s, baked {samples} samples in {baked - built:.1f} s", flush=True)
